@@ -1,0 +1,49 @@
+# rllab3: every target sets up what it needs (a project .venv with torch==2.13.0 CPU first).
+PYTHON ?= python3.11
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+TORCH  := torch==2.13.0
+STAMP  := $(VENV)/.installed
+ARGS   ?=
+
+.PHONY: setup run test test-all lint format bench report reproduce clean help
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
+
+$(PY):
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+
+# torch first, pinned: an unpinned torch (asked for by any package) pulls a multi-GB CUDA build.
+$(STAMP): $(PY) pyproject.toml
+	$(PIP) install --quiet $(TORCH)
+	$(PIP) install --quiet -e ".[dev]"
+	@touch $(STAMP)
+
+setup: $(STAMP)  ## create .venv and install torch (CPU) + rllab3 with its dev extras
+
+run: setup  ## train the default experiment (REINFORCE, constant baseline b=20, seed 0) and test it
+	$(PY) -m rllab3 $(ARGS)
+
+test: setup  ## the test suite without the slow tests
+	$(PY) -m pytest -m "not slow" -q $(ARGS)
+
+test-all: setup  ## every test, slow ones included
+	$(PY) -m pytest -q $(ARGS)
+
+lint: setup  ## ruff lint and format check
+	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff format --check src tests benchmarks
+
+format: setup  ## apply ruff's fixes and formatting
+	$(VENV)/bin/ruff check --fix src tests benchmarks
+	$(VENV)/bin/ruff format src tests benchmarks
+
+bench: setup  ## speed benchmarks (ratios against plain references), see benchmarks/
+	$(PY) benchmarks/reinforce_throughput.py $(ARGS)
+
+clean:  ## remove the venv and caches (not outputs/)
+	rm -rf $(VENV) .pytest_cache .ruff_cache build dist src/*.egg-info

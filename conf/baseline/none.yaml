@@ -1,0 +1,2 @@
+# Plain REINFORCE: advantage = G_t.
+name: none

@@ -1,0 +1,38 @@
+# rllab3's primary config. Compose a run from the groups below, e.g.
+#   python -m rllab3 algo=reinforce baseline=normalized seed=3
+# Every key is typed and validated before training (src/rllab3/config.py).
+defaults:
+  - algo: reinforce
+  - baseline: constant
+  - env: continuous_cartpole
+  - _self_
+
+seed: 0                 # seeds python, numpy, torch and the envs; same seed -> same CSVs
+threads: 1              # torch intra-op threads per run (1 is fastest for these small nets)
+
+eval:
+  episodes: 100         # test episodes of the selected model, mean (deterministic) action
+  model: best           # best: the lab's rule (strictly best training return); final: last weights
+  seed: 1000000         # the test env is seeded with seed + eval.seed (independent of training)
+
+progress: auto          # auto: a bar on a terminal, periodic lines otherwise; bar | lines | off
+
+logger:
+  tensorboard: false    # also write TensorBoard event files into the run directory
+
+checkpoint:
+  every_episodes: 500   # REINFORCE: checkpoint at every N-th episode boundary
+  every_steps: 10000    # PPO/SAC: SB3 model (and SAC's replay buffer) every N env steps
+
+resume: false           # continue the run in hydra.run.dir=<dir> from its last checkpoint
+overwrite: false        # allow starting into a directory that already holds a completed run
+
+hydra:
+  job:
+    name: rllab3
+    chdir: false
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${algo.name}_${baseline.name}_seed${seed}
+  sweep:
+    dir: outputs/multirun/${oc.select:experiment_name,adhoc}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${rllab3_job_dirname:${hydra.overrides.task}}  # e.g. baseline=none,seed=3

@@ -1,0 +1,40 @@
+"""The algorithm registry: what ``algo=<name>`` dispatches to.
+
+Each entry names the config schema (``rllab3.config``), the trainer, and what the algorithm
+accepts. A trainer is ``train(run: RunConfig, rundir: RunDir) -> dict`` and returns the
+summary fields it measured; the CLI does the rest. To add an algorithm: write
+``conf/algo/<name>.yaml``, its dataclass in ``config.py`` (or next to its trainer), the trainer,
+and one line here.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from rllab3.config import ReinforceConfig
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    schema: type
+    trainer: str  # "module:function", imported lazily so `algo=reinforce` never imports SB3
+    uses_baseline: bool
+    discrete_actions: bool
+    extra_check: Callable[[Any], None] | None = None
+
+    def load_trainer(self) -> Callable[..., dict[str, Any]]:
+        module, func = self.trainer.split(":")
+        return getattr(importlib.import_module(module), func)
+
+
+ALGORITHMS: dict[str, Algorithm] = {
+    "reinforce": Algorithm(
+        schema=ReinforceConfig,
+        trainer="rllab3.algorithms.reinforce:train",
+        uses_baseline=True,
+        discrete_actions=True,
+    ),
+}

@@ -1,0 +1,381 @@
+"""REINFORCE, as the lab ran it, in one file (CleanRL's spirit: read it top to bottom).
+
+The maths mirrors the report's equations:
+
+    G_t      = sum_k gamma^k r_{t+k}                      returns_to_go
+    G'_t     = G_t - b(s_t)                                rllab3.baselines
+    loss     = -1/T sum_t log pi(a_t|s_t) G'_t             reinforce_loss
+    theta   <- theta - lr * Adam(grad loss)                one update per episode
+
+Speed: acting needs no autograd. The policy's mean (or logits) for each step is computed in
+numpy from the current weights; after the episode, one batched forward of all its states gives
+the log-probabilities with their graph, and one backward the gradient. It is the same gradient
+as building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
+
+The lab's choices kept here (see ``original-lab-setup.md``): Normal(mean, std=5) with the raw,
+unclipped sample sent to the env (the env clips it) and its log-prob used; weights N(0, 1),
+biases 0; Adam lr 5e-3; gamma 0.98; the best model is the one right after the update of the
+episode with the strictly highest training return so far.
+"""
+
+from __future__ import annotations
+
+import copy
+import random
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.distributions import Categorical, Normal
+
+from rllab3 import rundir as rd
+from rllab3.baselines import ValueBaseline, baseline_weights
+from rllab3.envs import is_discrete, make_env
+from rllab3.evaluation import evaluate_policy
+from rllab3.progress import Progress
+
+MODEL_FORMAT = "rllab3-reinforce-policy/1"
+CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
+
+
+# ----------------------------------------------------------------------------- the maths
+def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """G_t = r_t + gamma * G_{t+1}, computed backwards in float64."""
+    out = np.empty(len(rewards), dtype=np.float64)
+    running = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        running = float(rewards[t]) + gamma * running
+        out[t] = running
+    return out
+
+
+def reinforce_loss(log_probs: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """-(1/T) sum_t log pi(a_t|s_t) G'_t: minimising it is the report's gradient ascent."""
+    return -(log_probs * weights).mean()
+
+
+# ----------------------------------------------------------------------------- the policy
+class Policy(nn.Module):
+    """Linear(obs, h) -> ReLU -> Linear(h, out): a Normal's mean, or softmax logits.
+
+    ``std`` is the Normal's standard deviation (the lab's code used 5; the report's text
+    "sigma^2 = 5" means std = sqrt(5)). ``squash="tanh"`` bounds the mean to [-1, 1].
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int | None,
+        hidden_size: int = 64,
+        init: str = "normal",
+        std: float = 5.0,
+        squash: str = "none",
+    ) -> None:
+        super().__init__()
+        self.discrete = n_actions is not None
+        self.fc1 = nn.Linear(obs_dim, hidden_size)
+        self.fc2 = nn.Linear(hidden_size, n_actions if self.discrete else 1)
+        self.std = std
+        self.squash = squash
+        if init == "normal":  # the lab: normal_(0, 1) weights, zero biases
+            for layer in (self.fc1, self.fc2):
+                nn.init.normal_(layer.weight, 0.0, 1.0)
+                nn.init.zeros_(layer.bias)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        out = self.fc2(torch.relu(self.fc1(obs)))
+        if self.discrete:
+            return out
+        out = out.squeeze(-1)
+        return torch.tanh(out) if self.squash == "tanh" else out
+
+    def distribution(self, obs: torch.Tensor) -> Normal | Categorical:
+        out = self(obs)
+        return Categorical(logits=out) if self.discrete else Normal(out, self.std)
+
+    def numpy_forward(self, obs: np.ndarray) -> np.ndarray:
+        """``forward`` without autograd, in numpy, for one state ``(d,)`` or a batch ``(n, d)``."""
+        w1, b1 = self.fc1.weight.detach().numpy(), self.fc1.bias.detach().numpy()
+        w2, b2 = self.fc2.weight.detach().numpy(), self.fc2.bias.detach().numpy()
+        out = np.maximum(obs @ w1.T + b1, 0.0) @ w2.T + b2
+        if self.discrete:
+            return out
+        out = out[..., 0]
+        return np.tanh(out) if self.squash == "tanh" else out
+
+    def act(self, obs: np.ndarray, rng: np.random.Generator) -> float | int:
+        """Sample an action (no autograd): raw Normal sample, or a softmax draw."""
+        out = self.numpy_forward(obs)
+        if self.discrete:
+            p = np.exp(out - out.max())
+            return int(np.searchsorted(np.cumsum(p / p.sum()), rng.random(), side="right"))
+        return float(out) + self.std * float(rng.standard_normal())
+
+    def deterministic_action(self, obs: np.ndarray) -> np.ndarray:
+        """The test-time action for a batch: the mean (continuous) or the argmax (discrete)."""
+        out = self.numpy_forward(obs)
+        return out.argmax(-1) if self.discrete else out
+
+    def spec(self) -> dict[str, Any]:
+        return {
+            "obs_dim": self.fc1.in_features,
+            "hidden_size": self.fc1.out_features,
+            "n_actions": self.fc2.out_features if self.discrete else None,
+            "std": self.std,
+            "squash": self.squash,
+        }
+
+
+def save_policy(
+    path: Path, policy: Policy, state_dict: dict[str, torch.Tensor], info: dict[str, Any]
+) -> None:
+    """A model file: the policy's spec and weights, loadable with ``weights_only=True``."""
+    with rd.atomic_path(path) as tmp:
+        torch.save(
+            {"format": MODEL_FORMAT, "spec": policy.spec(), "state_dict": state_dict, "info": info},
+            tmp,
+        )
+
+
+def load_policy(path: str | Path) -> Policy:
+    """Rebuild a saved policy. Raises ``ValueError`` naming the file if it is not one."""
+    from rllab3.checkpoint import safe_torch_load
+
+    data = safe_torch_load(path, expected_format=MODEL_FORMAT)
+    spec = data["spec"]
+    policy = Policy(
+        spec["obs_dim"],
+        spec["n_actions"],
+        spec["hidden_size"],
+        init="default",
+        std=spec["std"],
+        squash=spec["squash"],
+    )
+    try:
+        policy.load_state_dict(data["state_dict"])
+    except (RuntimeError, KeyError) as err:
+        raise ValueError(f"{path}: weights do not fit the policy it describes ({err})") from None
+    return policy
+
+
+# ----------------------------------------------------------------------------- training state
+@dataclass
+class TrainState:
+    """Everything a checkpoint needs to continue exactly where training stopped."""
+
+    episode: int = 0
+    timesteps: int = 0
+    wall_time_s: float = 0.0
+    best_return: float = float("-inf")
+    best_episode: int = -1
+    best_state: dict[str, torch.Tensor] | None = None
+    recent_returns: deque = field(default_factory=lambda: deque(maxlen=100))
+
+
+def _rng_states(rng: np.random.Generator, env: Any) -> dict[str, Any]:
+    return {
+        "python": random.getstate(),
+        "numpy": np.random.get_state(),
+        "generator": rng.bit_generator.state,
+        "torch": torch.get_rng_state(),
+        "env": env.unwrapped.np_random.bit_generator.state,
+    }
+
+
+def _set_rng_states(states: dict[str, Any], rng: np.random.Generator, env: Any) -> None:
+    random.setstate(states["python"])
+    np.random.set_state(states["numpy"])
+    rng.bit_generator.state = states["generator"]
+    torch.set_rng_state(states["torch"])
+    env.unwrapped.np_random.bit_generator.state = states["env"]
+
+
+# ----------------------------------------------------------------------------- the loop
+def train(
+    run: Any, rundir: rd.RunDir, resume: bool = False, stop_requested: Any = None
+) -> dict[str, Any]:
+    """Train REINFORCE for ``run.algo.episodes`` episodes into ``rundir``; return the summary."""
+    from rllab3 import checkpoint as ckpt
+
+    algo, base = run.algo, run.baseline
+
+    # Seeding: python, numpy, torch, the action sampler and the env's reset.
+    random.seed(run.seed)
+    np.random.seed(run.seed)
+    torch.manual_seed(run.seed)
+    rng = np.random.default_rng(run.seed)
+    env = make_env(run.env)
+    env.reset(seed=run.seed)
+    env.action_space.seed(run.seed)
+
+    obs_dim = env.observation_space.shape[0]
+    n_actions = int(env.action_space.n) if is_discrete(env) else None
+    policy = Policy(
+        obs_dim,
+        n_actions,
+        algo.policy.hidden_size,
+        algo.policy.init.value,
+        algo.policy.std,
+        algo.policy.squash.value,
+    )
+    optimizer = torch.optim.Adam(policy.parameters(), lr=algo.lr)
+    critic = (
+        ValueBaseline(obs_dim, base.hidden_size, base.lr, base.epochs)
+        if base.name == "value"
+        else None
+    )
+
+    state = TrainState()
+    if resume:
+        saved = ckpt.load_reinforce_checkpoint(rundir)
+        if saved is not None:
+            policy.load_state_dict(saved["policy"])
+            optimizer.load_state_dict(saved["optimizer"])
+            if critic is not None:
+                critic.load_state(saved["critic"])
+            state = saved["train_state"]
+            _set_rng_states(saved["rng"], rng, env)
+            ckpt.truncate_logs_to(rundir, rewards=state.episode, losses=state.episode)
+
+    loss_fields = ["update", "timesteps", "loss"] + (["value_loss"] if critic else [])
+    rewards_log = rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
+    losses_log = rundir.csv(rd.LOSSES, loss_fields)
+    every = ckpt.checkpoint_every(run)
+    progress = Progress(
+        algo.episodes, "episode", run.progress.value, line_every=algo.log_every, start=state.episode
+    )
+    t_start = time.perf_counter() - state.wall_time_s
+    interrupted = False
+    try:
+        episode_states: list[np.ndarray] = []
+        episode_actions: list[float | int] = []
+        while state.episode < algo.episodes:
+            # ---- one episode, acting without autograd
+            obs, _ = env.reset()
+            episode_states.clear()
+            episode_actions.clear()
+            done = False
+            while not done:
+                action = policy.act(obs, rng)
+                episode_states.append(obs)
+                episode_actions.append(action)
+                obs, _, terminated, truncated, _ = env.step(action)
+                done = terminated or truncated
+            length = len(episode_actions)
+            rewards = np.ones(length)  # +1 per step, the failing step included
+
+            # ---- one update: a batched forward gives every log-prob with its graph
+            returns = returns_to_go(rewards, algo.gamma)
+            states_t = torch.as_tensor(np.stack(episode_states))
+            actions_t = torch.as_tensor(
+                np.asarray(episode_actions), dtype=torch.int64 if n_actions else torch.float32
+            )
+            weights = baseline_weights(base, returns, states_t, critic)
+            log_probs = policy.distribution(states_t).log_prob(actions_t)
+            loss = reinforce_loss(log_probs, torch.as_tensor(weights, dtype=torch.float32))
+            loss_value = loss.item()
+            ckpt.guard_finite(loss_value, "loss", f"episode {state.episode}")
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            value_loss = critic.update(states_t, returns) if critic is not None else None
+
+            # ---- bookkeeping: CSV rows, the lab's best-model rule, progress
+            state.timesteps += length
+            episode_return = float(rewards.sum())
+            state.recent_returns.append(episode_return)
+            wall = time.perf_counter() - t_start
+            rewards_log.write(
+                {
+                    "episode": state.episode,
+                    "timesteps": state.timesteps,
+                    "return": episode_return,
+                    "length": length,
+                    "wall_time_s": round(wall, 4),
+                }
+            )
+            loss_row = {"update": state.episode, "timesteps": state.timesteps, "loss": loss_value}
+            if critic is not None:
+                loss_row["value_loss"] = value_loss
+            losses_log.write(loss_row)
+            if episode_return > state.best_return:
+                state.best_return, state.best_episode = episode_return, state.episode
+                state.best_state = copy.deepcopy(policy.state_dict())
+            state.episode += 1
+            progress.update(
+                1,
+                env_steps=length,
+                mean_return=float(np.mean(state.recent_returns)),
+                loss=loss_value,
+            )
+
+            if state.episode % every == 0 or (stop_requested and stop_requested()):
+                ckpt.guard_finite_params(policy, f"episode {state.episode - 1}")
+                state.wall_time_s = time.perf_counter() - t_start
+                ckpt.save_reinforce_checkpoint(
+                    rundir, policy, optimizer, critic, state, _rng_states(rng, env)
+                )
+                if stop_requested and stop_requested():
+                    interrupted = True
+                    break
+    finally:
+        progress.close()
+        rewards_log.close()
+        losses_log.close()
+    train_time = time.perf_counter() - t_start
+    if interrupted:
+        return {
+            "status": "interrupted",
+            "train_episodes": state.episode,
+            "train_timesteps": state.timesteps,
+            "train_time_s": train_time,
+        }
+    ckpt.guard_finite_params(policy, f"episode {state.episode - 1}")
+
+    # ---- models and the test of the selected one
+    final_state = copy.deepcopy(policy.state_dict())
+    best_state = state.best_state if state.best_state is not None else final_state
+    save_policy(
+        rundir.model_path("best", ".pt"),
+        policy,
+        best_state,
+        {"episode": state.best_episode, "train_return": state.best_return},
+    )
+    save_policy(
+        rundir.model_path("final", ".pt"), policy, final_state, {"episode": state.episode - 1}
+    )
+
+    t_eval = time.perf_counter()
+    results = {}
+    for which, weights_ in (("best", best_state), ("final", final_state)):
+        policy.load_state_dict(weights_)
+        results[which] = evaluate_policy(
+            policy.deterministic_action, run.env, run.eval.episodes, seed=run.seed + run.eval.seed
+        )
+    eval_time = time.perf_counter() - t_eval
+    selected = run.eval.model.value
+    returns_sel, lengths_sel = results[selected]
+    rundir.write_eval(returns_sel, lengths_sel)
+    return {
+        "status": "completed",
+        "train_episodes": state.episode,
+        "train_timesteps": state.timesteps,
+        "train_time_s": train_time,
+        "steps_per_s": state.timesteps / max(train_time, 1e-9),
+        "best_episode": state.best_episode,
+        "best_train_return": state.best_return,
+        "selected_model": selected,
+        "eval_episodes": len(returns_sel),
+        "eval_return_mean": float(np.mean(returns_sel)),
+        "eval_return_std": float(np.std(returns_sel)),
+        "eval_time_s": eval_time,
+        "eval_by_model": {
+            k: {"return_mean": float(np.mean(r)), "return_std": float(np.std(r))}
+            for k, (r, _) in results.items()
+        },
+    }

@@ -1,0 +1,163 @@
+"""Checkpoints, safe loading and numerical guards.
+
+A REINFORCE checkpoint is written at an episode boundary and holds everything the next
+episode depends on: policy and critic weights, both optimisers, every RNG (python, numpy's
+global and the trainer's Generator, torch, the env's), the best-model state and the counters.
+Resuming drops the CSV rows written after it, so the finished files are byte-identical to an
+uninterrupted run (timing column aside).
+
+Files are read with ``torch.load(weights_only=True)``: a checkpoint or model from elsewhere can
+hold only tensors and plain data, never code. Anything wrong with a file becomes a
+``ValueError`` that names it.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+import zipfile
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from rllab3 import rundir as rd
+
+REINFORCE_CHECKPOINT = "reinforce.pt"
+CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
+
+
+class NumericalError(RuntimeError):
+    """A NaN or inf in a loss or in the parameters."""
+
+
+def guard_finite(value: float, what: str, where: str) -> None:
+    if not math.isfinite(value):
+        raise NumericalError(f"{what} became {value} at {where}; the run was stopped")
+
+
+def guard_finite_params(module: torch.nn.Module, where: str) -> None:
+    for name, p in module.named_parameters():
+        if not torch.isfinite(p).all():
+            raise NumericalError(f"parameter {name} holds NaN/inf at {where}; the run was stopped")
+
+
+def checkpoint_every(run: Any) -> int:
+    return int(run.checkpoint.every_episodes)
+
+
+def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dict[str, Any]:
+    """``torch.load(weights_only=True)`` with one clear error for every way a file can be bad."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except (
+        RuntimeError,
+        EOFError,
+        pickle.UnpicklingError,
+        zipfile.BadZipFile,
+        OSError,
+        ValueError,
+        AttributeError,
+    ) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ValueError(
+            f"{path}: not a readable rllab3 file (truncated, corrupt or from "
+            f"elsewhere): {first[:200]}"
+        ) from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: unexpected content ({type(data).__name__})")
+    if expected_format is not None and data.get("format") != expected_format:
+        raise ValueError(f"{path}: format {data.get('format')!r}, expected {expected_format!r}")
+    return data
+
+
+# ----------------------------------------------------------------------------- REINFORCE
+def _checkpoint_path(rundir: rd.RunDir) -> Path:
+    return rundir.checkpoint_dir / REINFORCE_CHECKPOINT
+
+
+def _plain_rng(states: dict[str, Any]) -> dict[str, Any]:
+    """RNG states as tensors and plain data (what ``weights_only`` loading accepts)."""
+    name, key, pos, has_gauss, cached = states["numpy"]
+    return {
+        **states,
+        "numpy": {
+            "name": name,
+            "key": torch.from_numpy(np.asarray(key).copy()),
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached": float(cached),
+        },
+    }
+
+
+def _rng_from_plain(states: dict[str, Any]) -> dict[str, Any]:
+    n = states["numpy"]
+    legacy = (n["name"], n["key"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"])
+    python = states["python"]
+    python = (python[0], tuple(python[1]), python[2])
+    return {**states, "numpy": legacy, "python": python}
+
+
+def save_reinforce_checkpoint(
+    rundir: rd.RunDir,
+    policy: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    critic: Any,
+    state: Any,
+    rng_states: dict[str, Any],
+) -> None:
+    rundir.checkpoint_dir.mkdir(exist_ok=True)
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "policy": policy.state_dict(),
+        "optimizer": optimizer.state_dict(),
+        "critic": critic.state() if critic is not None else None,
+        "train_state": {
+            "episode": state.episode,
+            "timesteps": state.timesteps,
+            "wall_time_s": state.wall_time_s,
+            "best_return": state.best_return,
+            "best_episode": state.best_episode,
+            "best_state": state.best_state,
+            "recent_returns": list(state.recent_returns),
+        },
+        "rng": _plain_rng(rng_states),
+    }
+    with rd.atomic_path(_checkpoint_path(rundir)) as tmp:
+        torch.save(payload, tmp)
+
+
+def load_reinforce_checkpoint(rundir: rd.RunDir) -> dict[str, Any] | None:
+    """The last checkpoint of ``rundir`` (None if it has none), ready for the trainer."""
+    from rllab3.algorithms.reinforce import TrainState
+
+    path = _checkpoint_path(rundir)
+    if not path.exists():
+        return None
+    data = safe_torch_load(path, expected_format=CHECKPOINT_FORMAT)
+    try:
+        ts = data["train_state"]
+        state = TrainState(
+            episode=int(ts["episode"]),
+            timesteps=int(ts["timesteps"]),
+            wall_time_s=float(ts["wall_time_s"]),
+            best_return=float(ts["best_return"]),
+            best_episode=int(ts["best_episode"]),
+            best_state=ts["best_state"],
+            recent_returns=deque(ts["recent_returns"], maxlen=100),
+        )
+        return {**data, "train_state": state, "rng": _rng_from_plain(data["rng"])}
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{path}: checkpoint is incomplete ({err})") from None
+
+
+def truncate_logs_to(rundir: rd.RunDir, rewards: int, losses: int) -> None:
+    """Drop CSV rows written after the checkpoint, so a resumed run duplicates nothing."""
+    rd.truncate_csv(rundir.file(rd.REWARDS), rewards)
+    rd.truncate_csv(rundir.file(rd.LOSSES), losses)

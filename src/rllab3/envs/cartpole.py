@@ -1,0 +1,154 @@
+"""The lab's continuous CartPole, ported to gymnasium.
+
+Physics, thresholds, reset and reward are those of gymnasium's ``CartPole-v1`` (explicit Euler,
+same formulas in the same order). Two things differ, as in the lab's code:
+
+* the action is a float in [-1, 1], clipped, and used directly as the force in newtons
+  (``force_mag = 10`` existed in the lab's file but was never used), so ``a = +1 / -1`` is
+  CartPole-v1 with ``force_mag = 1.0`` and discrete action ``1 / 0``;
+* the 500-step limit ends the episode as a true terminal (``terminated=True``), because the
+  lab's gym 0.21 env reported ``done=True`` there. ``time_limit_terminal=False`` gives the
+  gymnasium-correct reading (``truncated=True`` at the limit, so PPO/SAC bootstrap).
+
+The env keeps its own step counter instead of relying on a ``TimeLimit`` wrapper so that the
+terminal/truncated choice lives in one place.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+GRAVITY = 9.8
+MASS_CART = 1.0
+MASS_POLE = 0.1
+TOTAL_MASS = MASS_CART + MASS_POLE
+HALF_LENGTH = 0.5
+POLEMASS_LENGTH = MASS_POLE * HALF_LENGTH
+TAU = 0.02
+THETA_THRESHOLD = 12 * 2 * math.pi / 360
+X_THRESHOLD = 2.4
+MAX_FORCE = 1.0
+RESET_BOUND = 0.05
+
+
+def cartpole_dynamics(state: np.ndarray, force: np.ndarray | float) -> np.ndarray:
+    """One explicit-Euler step of the cart-pole, for one state ``(4,)`` or a batch ``(n, 4)``.
+
+    The same arithmetic as gymnasium's CartPole-v1 in the same order, so results agree bit for
+    bit. Used by the batched evaluator; :class:`ContinuousCartPoleEnv` uses the scalar copy in
+    ``step`` because per-call numpy overhead dominates for a single state.
+    """
+    x, x_dot, theta, theta_dot = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
+    costheta = np.cos(theta)
+    sintheta = np.sin(theta)
+    temp = (force + POLEMASS_LENGTH * np.square(theta_dot) * sintheta) / TOTAL_MASS
+    thetaacc = (GRAVITY * sintheta - costheta * temp) / (
+        HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * np.square(costheta) / TOTAL_MASS)
+    )
+    xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
+    return np.stack(
+        (x + TAU * x_dot, x_dot + TAU * xacc, theta + TAU * theta_dot, theta_dot + TAU * thetaacc),
+        axis=-1,
+    )
+
+
+def is_failure(state: np.ndarray) -> np.ndarray | bool:
+    """Cart off the track or pole past 12 degrees (works on ``(4,)`` and ``(n, 4)``)."""
+    x, theta = state[..., 0], state[..., 2]
+    return (
+        (x < -X_THRESHOLD)
+        | (x > X_THRESHOLD)
+        | (theta < -THETA_THRESHOLD)
+        | (theta > THETA_THRESHOLD)
+    )
+
+
+class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
+    """CartPole with a continuous force in [-1, 1] N (see the module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        max_episode_steps: int = 500,
+        time_limit_terminal: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
+        if max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.max_episode_steps = max_episode_steps
+        self.time_limit_terminal = time_limit_terminal
+        self.render_mode = render_mode
+
+        high = np.array(
+            [
+                X_THRESHOLD * 2,
+                np.finfo(np.float32).max,
+                THETA_THRESHOLD * 2,
+                np.finfo(np.float32).max,
+            ],
+            dtype=np.float32,
+        )
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+        self.action_space = spaces.Box(-MAX_FORCE, MAX_FORCE, shape=(1,), dtype=np.float32)
+        self.state: np.ndarray | None = None
+        self.elapsed_steps = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.state = self.np_random.uniform(low=-RESET_BOUND, high=RESET_BOUND, size=(4,))
+        self.elapsed_steps = 0
+        return np.array(self.state, dtype=np.float32), {}
+
+    def step(self, action: np.ndarray | float) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self.state is None:
+            raise RuntimeError("call reset() before step()")
+        # Lab behaviour: the raw policy sample goes in, the env clips it to +-1 N.
+        force = min(max(float(np.asarray(action).reshape(-1)[0]), -MAX_FORCE), MAX_FORCE)
+
+        # Scalar copy of cartpole_dynamics (np.float64 scalars, same operations, same order).
+        x, x_dot, theta, theta_dot = self.state
+        costheta = np.cos(theta)
+        sintheta = np.sin(theta)
+        temp = (force + POLEMASS_LENGTH * np.square(theta_dot) * sintheta) / TOTAL_MASS
+        thetaacc = (GRAVITY * sintheta - costheta * temp) / (
+            HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * np.square(costheta) / TOTAL_MASS)
+        )
+        xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
+        x = x + TAU * x_dot
+        x_dot = x_dot + TAU * xacc
+        theta = theta + TAU * theta_dot
+        theta_dot = theta_dot + TAU * thetaacc
+        self.state = np.array((x, x_dot, theta, theta_dot), dtype=np.float64)
+        self.elapsed_steps += 1
+
+        terminated = bool(
+            x < -X_THRESHOLD
+            or x > X_THRESHOLD
+            or theta < -THETA_THRESHOLD
+            or theta > THETA_THRESHOLD
+        )
+        truncated = False
+        if self.elapsed_steps >= self.max_episode_steps and not terminated:
+            if self.time_limit_terminal:
+                terminated = True
+            else:
+                truncated = True
+        # +1 on every step, the failing one included (as CartPole-v1 and the lab).
+        return np.array(self.state, dtype=np.float32), 1.0, terminated, truncated, {}
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from rllab3.envs.render import render_cartpole
+
+        return render_cartpole(self.state, step=self.elapsed_steps)

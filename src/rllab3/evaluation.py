@@ -1,0 +1,80 @@
+"""The test phase: deterministic episodes of a trained policy.
+
+``evaluate_policy`` runs ``n`` test episodes of ``act(obs_batch) -> actions`` on the env that
+an ``env`` config describes. For the continuous CartPole all episodes are stepped together as
+one batch: one policy forward per time step for every live episode, and the dynamics
+vectorised in numpy (``envs.cartpole.cartpole_dynamics``). Initial states are drawn exactly as
+``n`` sequential ``reset()`` calls of an env seeded with ``seed`` would draw them, so the batched
+returns equal the sequential ones (``evaluate_sequential``, kept as the reference and for other
+envs; a test checks the two agree).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from rllab3.envs import make_env
+from rllab3.envs.cartpole import MAX_FORCE, RESET_BOUND, cartpole_dynamics, is_failure
+
+Actor = Callable[[np.ndarray], np.ndarray]
+
+
+def evaluate_sequential(
+    act: Actor, env_cfg: Any, episodes: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """One env, one episode after another (the reference implementation)."""
+    env = make_env(env_cfg)
+    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
+    obs, _ = env.reset(seed=seed)
+    for i in range(episodes):
+        if i:
+            obs, _ = env.reset()
+        done, total, n = False, 0.0, 0
+        while not done:
+            action = np.asarray(act(obs[None]))[0]
+            obs, reward, terminated, truncated, _ = env.step(
+                action.item()
+                if np.ndim(action) == 0 and env_cfg.name == "cartpole"
+                else np.atleast_1d(action).astype(np.float32)
+            )
+            total += float(reward)
+            n += 1
+            done = terminated or truncated
+        returns[i], lengths[i] = total, n
+    env.close()
+    return returns, lengths
+
+
+def evaluate_batched_cartpole(
+    act: Actor, max_steps: int, episodes: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """All test episodes of the continuous CartPole stepped together."""
+    # gymnasium seeds an env's np_random exactly like this, and each reset() draws 4 uniforms.
+    rng, _ = seeding.np_random(seed)
+    state = np.stack([rng.uniform(-RESET_BOUND, RESET_BOUND, size=(4,)) for _ in range(episodes)])
+    lengths = np.zeros(episodes, dtype=np.int64)
+    alive = np.arange(episodes)
+    for _ in range(max_steps):
+        if alive.size == 0:
+            break
+        s = state[alive]
+        action = np.asarray(act(s.astype(np.float32)), dtype=np.float64).reshape(len(alive), -1)
+        force = np.clip(action[:, 0], -MAX_FORCE, MAX_FORCE)
+        s = cartpole_dynamics(s, force)
+        state[alive] = s
+        lengths[alive] += 1
+        alive = alive[~is_failure(s)]
+    return lengths.astype(np.float64), lengths  # +1 per step: return = length
+
+
+def evaluate_policy(
+    act: Actor, env_cfg: Any, episodes: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Returns and lengths of ``episodes`` deterministic test episodes."""
+    if env_cfg.name == "continuous_cartpole":
+        return evaluate_batched_cartpole(act, int(env_cfg.max_episode_steps), episodes, seed)
+    return evaluate_sequential(act, env_cfg, episodes, seed)

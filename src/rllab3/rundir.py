@@ -1,0 +1,369 @@
+"""The run directory: the one module that writes and reads a run's files.
+
+Layout (every algorithm)::
+
+    <run dir>/
+      config.yaml      resolved config of the run (validated, every default filled in)
+      command.txt      the command line that started it
+      meta.json        git commit, package versions, host, start time
+      rewards.csv      one row per training episode, flushed as training goes
+      losses.csv       one row per update (REINFORCE) / SB3 training log step
+      eval.csv         one row per test episode of the selected model
+      summary.json     status ("completed", "failed", "interrupted"), results, timings
+      best_model.*     the lab's best model (.pt for REINFORCE, SB3 .zip for PPO/SAC)
+      final_model.*    the weights at the end of training
+      .hydra/          Hydra's own record of the composition
+
+``summary.json`` and the models are written atomically (temporary file, then rename), and CSV
+rows are whole lines: a reader drops a torn last line, so an interrupted run never leaves a
+file that cannot be read.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import platform
+import socket
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+REWARDS = "rewards.csv"
+LOSSES = "losses.csv"
+EVAL = "eval.csv"
+SUMMARY = "summary.json"
+CONFIG = "config.yaml"
+COMMAND = "command.txt"
+META = "meta.json"
+
+REWARD_FIELDS = ("episode", "timesteps", "return", "length", "wall_time_s")
+EVAL_FIELDS = ("episode", "return", "length")
+
+TRACKED_PACKAGES = (
+    "rllab3",
+    "torch",
+    "numpy",
+    "gymnasium",
+    "stable-baselines3",
+    "hydra-core",
+    "omegaconf",
+    "pandas",
+    "matplotlib",
+    "scipy",
+    "sbx-rl",
+    "jax",
+)
+
+
+# ----------------------------------------------------------------------------- atomic writes
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename (never half a file)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False, default=str) + "\n")
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; rename it over ``path`` if the block succeeds.
+
+    For writers that insist on a file name (``torch.save``, SB3's ``model.save``).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+# ----------------------------------------------------------------------------- CSV logs
+class CsvLog:
+    """Append-only CSV, one whole line per row, flushed after every row.
+
+    Opening an existing file appends to it (after dropping a torn last line), so a resumed run
+    continues the same file; the header is written once.
+    """
+
+    def __init__(self, path: Path, fieldnames: Iterable[str]) -> None:
+        self.path = Path(path)
+        self.fieldnames = list(fieldnames)
+        exists = self.path.exists() and self.path.stat().st_size > 0
+        if exists:
+            drop_torn_last_line(self.path)
+        self._fh = open(self.path, "a", newline="", encoding="utf-8")  # noqa: SIM115
+        self._writer = csv.DictWriter(
+            self._fh, fieldnames=self.fieldnames, extrasaction="raise", lineterminator="\n"
+        )
+        if not exists:
+            self._writer.writeheader()
+            self._fh.flush()
+
+    def write(self, row: dict[str, Any]) -> None:
+        # Build the line in memory and write it with one call, so a crash leaves whole lines.
+        buf = io.StringIO()
+        csv.DictWriter(buf, fieldnames=self.fieldnames, lineterminator="\n").writerow(
+            {k: _fmt(v) for k, v in row.items()}
+        )
+        self._fh.write(buf.getvalue())
+        self._fh.flush()
+
+    def close(self) -> None:
+        if not self._fh.closed:
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+            self._fh.close()
+
+    def __enter__(self) -> CsvLog:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _fmt(v: Any) -> Any:
+    if isinstance(v, float):
+        return repr(v)  # shortest round-trip representation: identical runs, identical bytes
+    if hasattr(v, "item"):  # numpy / torch scalars
+        return _fmt(v.item())
+    return v
+
+
+def drop_torn_last_line(path: Path) -> bool:
+    """Cut a last line that lacks its newline (a write torn by a crash). True if one was cut."""
+    path = Path(path)
+    with open(path, "rb+") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        if size == 0:
+            return False
+        fh.seek(size - 1)
+        if fh.read(1) == b"\n":
+            return False
+        # Find the last newline and cut after it.
+        chunk = min(size, 1 << 16)
+        fh.seek(size - chunk)
+        data = fh.read(chunk)
+        cut = data.rfind(b"\n")
+        fh.truncate(size - chunk + cut + 1 if cut >= 0 else 0)
+        return True
+
+
+def read_csv_rows(path: Path) -> list[dict[str, str]]:
+    """Rows of a run CSV as dicts, ignoring a torn last line (without touching the file)."""
+    text = Path(path).read_text(encoding="utf-8")
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def truncate_csv(path: Path, keep: int) -> None:
+    """Keep the header and the first ``keep`` whole rows (used when resuming from a checkpoint)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    drop_torn_last_line(path)
+    with open(path, "rb") as fh:
+        lines = fh.readlines()
+    atomic_write_bytes(path, b"".join(lines[: 1 + keep]))
+
+
+# ----------------------------------------------------------------------------- metadata
+def git_commit() -> dict[str, Any]:
+    """Commit of the source tree rllab3 was imported from (None when not a git checkout)."""
+    src = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=src,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = bool(
+            subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"],
+                cwd=src,
+                capture_output=True,
+                text=True,
+                timeout=5,
+                check=True,
+            ).stdout.strip()
+        )
+        return {"commit": commit, "dirty": dirty}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+def package_versions() -> dict[str, str | None]:
+    out: dict[str, str | None] = {}
+    for name in TRACKED_PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return out
+
+
+def machine_info() -> dict[str, Any]:
+    return {
+        "hostname": socket.gethostname(),
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or None,
+        "cpu_count": os.cpu_count(),
+        "python": sys.version.split()[0],
+    }
+
+
+def now_iso() -> str:
+    return datetime.now(UTC).astimezone().isoformat(timespec="seconds")
+
+
+# ----------------------------------------------------------------------------- the run dir
+@dataclass
+class RunDir:
+    """A run's directory. Writers and readers (the report) both go through this class."""
+
+    path: Path
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+
+    # -- paths
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+    def model_path(self, which: str, suffix: str) -> Path:
+        """``best_model.pt`` / ``final_model.zip`` etc."""
+        return self.path / f"{which}_model{suffix}"
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.path / "checkpoints"
+
+    # -- writing
+    def ensure_writable(self) -> None:
+        """Create the directory and prove we can write into it, before any training starts."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        probe = self.path / ".write-test"
+        probe.write_text("ok")
+        probe.unlink()
+
+    def write_start(self, config: dict[str, Any], command: list[str]) -> None:
+        atomic_write_text(self.file(CONFIG), yaml.safe_dump(config, sort_keys=False))
+        atomic_write_text(self.file(COMMAND), " ".join(_shell_quote(a) for a in command) + "\n")
+        atomic_write_json(
+            self.file(META),
+            {
+                "started_at": now_iso(),
+                "git": git_commit(),
+                "packages": package_versions(),
+                "machine": machine_info(),
+                "argv": command,
+                "cwd": os.getcwd(),
+            },
+        )
+
+    def csv(self, name: str, fieldnames: Iterable[str]) -> CsvLog:
+        return CsvLog(self.file(name), fieldnames)
+
+    def write_eval(self, returns: Iterable[float], lengths: Iterable[int]) -> None:
+        rows = ["episode,return,length\n"] + [
+            f"{i},{_fmt(float(r))},{int(n)}\n"
+            for i, (r, n) in enumerate(zip(returns, lengths, strict=False))
+        ]
+        atomic_write_text(self.file(EVAL), "".join(rows))
+
+    def write_summary(self, summary: dict[str, Any]) -> None:
+        atomic_write_json(self.file(SUMMARY), {"finished_at": now_iso(), **summary})
+
+    # -- reading
+    def exists(self) -> bool:
+        return self.file(CONFIG).exists() or self.file(SUMMARY).exists()
+
+    def read_summary(self) -> dict[str, Any] | None:
+        try:
+            return json.loads(self.file(SUMMARY).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return None
+
+    def read_config(self) -> dict[str, Any]:
+        data = yaml.safe_load(self.file(CONFIG).read_text(encoding="utf-8"))
+        if not isinstance(data, dict):
+            raise ValueError(f"{self.file(CONFIG)} is not a mapping")
+        return data
+
+    def read_meta(self) -> dict[str, Any]:
+        return json.loads(self.file(META).read_text(encoding="utf-8"))
+
+    def read_csv(self, name: str) -> list[dict[str, str]]:
+        return read_csv_rows(self.file(name))
+
+    def status(self) -> str | None:
+        summary = self.read_summary()
+        return None if summary is None else summary.get("status")
+
+    def is_completed(self) -> bool:
+        try:
+            return self.status() == "completed"
+        except (OSError, ValueError):
+            return False
+
+
+def find_runs(*roots: Path) -> list[RunDir]:
+    """Every run directory below ``roots`` (single runs and sweep jobs), sorted by path."""
+    found: set[Path] = set()
+    for root in roots:
+        root = Path(root)
+        if not root.exists():
+            continue
+        for marker in (CONFIG, SUMMARY):
+            for p in root.rglob(marker):
+                if ".hydra" in p.parts or "checkpoints" in p.parts:
+                    continue
+                found.add(p.parent)
+    return [RunDir(p) for p in sorted(found)]
+
+
+def _shell_quote(arg: str) -> str:
+    import shlex
+
+    return shlex.quote(arg)

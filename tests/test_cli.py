@@ -1,0 +1,148 @@
+"""End-to-end runs of ``python -m rllab3`` on tiny budgets."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+import torch
+
+from rllab3.algorithms.reinforce import load_policy
+from rllab3.rundir import RunDir
+
+RUN_FILES = (
+    "config.yaml",
+    "command.txt",
+    "meta.json",
+    "rewards.csv",
+    "losses.csv",
+    "eval.csv",
+    "summary.json",
+    "best_model.pt",
+    "final_model.pt",
+)
+TINY = ["algo.episodes=50", "eval.episodes=5", "progress=off"]
+
+
+@pytest.mark.parametrize("baseline", ["none", "constant", "normalized", "value"])
+def test_each_baseline_writes_the_full_run_directory(cli, tmp_path, baseline):
+    res = cli("algo=reinforce", f"baseline={baseline}", *TINY, "hydra.run.dir=run")
+    assert res.returncode == 0, res.stderr
+    run = tmp_path / "run"
+    for name in RUN_FILES:
+        assert (run / name).is_file(), name
+    summary = json.loads((run / "summary.json").read_text())
+    for key in (
+        "status",
+        "algo",
+        "baseline",
+        "env",
+        "seed",
+        "train_episodes",
+        "train_timesteps",
+        "train_time_s",
+        "eval_episodes",
+        "eval_return_mean",
+        "eval_return_std",
+        "selected_model",
+    ):
+        assert key in summary, key
+    assert summary["status"] == "completed" and summary["baseline"] == baseline
+    rewards = pd.read_csv(run / "rewards.csv")
+    assert list(rewards.columns[:5]) == ["episode", "timesteps", "return", "length", "wall_time_s"]
+    assert len(rewards) == 50 and rewards["timesteps"].iloc[-1] == summary["train_timesteps"]
+    assert (rewards["return"] == rewards["length"]).all()
+    losses = pd.read_csv(run / "losses.csv")
+    assert len(losses) == 50 and {"update", "timesteps", "loss"} <= set(losses.columns)
+    ev = pd.read_csv(run / "eval.csv")
+    assert len(ev) == 5 and ev["return"].mean() == pytest.approx(summary["eval_return_mean"])
+    meta = json.loads((run / "meta.json").read_text())
+    assert {"git", "packages", "machine", "started_at"} <= set(meta)
+    assert "torch" in meta["packages"]
+    policy = load_policy(run / "best_model.pt")
+    assert policy(torch.zeros(1, 4)).shape == (1,)
+    assert f"baseline={baseline}" in (run / "command.txt").read_text()
+    assert RunDir(run).read_config()["baseline"]["name"] == baseline
+
+
+def test_discrete_cartpole_uses_a_softmax_policy(cli, tmp_path):
+    res = cli("env=cartpole", *TINY, "hydra.run.dir=run")
+    assert res.returncode == 0, res.stderr
+    policy = load_policy(tmp_path / "run" / "best_model.pt")
+    assert policy.discrete and policy(torch.zeros(1, 4)).shape == (1, 2)
+
+
+def _csv_bytes(path, drop=("wall_time_s",)):
+    df = pd.read_csv(path)
+    return df.drop(columns=[c for c in drop if c in df.columns]).to_csv(index=False)
+
+
+def test_same_seed_same_csvs_other_seed_differs(cli, tmp_path):
+    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
+        res = cli("baseline=value", *TINY, f"seed={seed}", f"hydra.run.dir={name}")
+        assert res.returncode == 0, res.stderr
+    for csv in ("rewards.csv", "losses.csv", "eval.csv"):
+        assert _csv_bytes(tmp_path / "a" / csv) == _csv_bytes(tmp_path / "b" / csv), csv
+    assert _csv_bytes(tmp_path / "a" / "rewards.csv") != _csv_bytes(tmp_path / "c" / "rewards.csv")
+    assert (tmp_path / "a" / "eval.csv").read_bytes() == (tmp_path / "b" / "eval.csv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("algo.episodes=-3", "algo.episodes"),
+        ("algo.policy.std=0", "algo.policy.std"),
+        ("seed=abc", "seed"),
+        ("baseline.value=foo", "baseline.value"),
+    ],
+)
+def test_bad_value_one_line_exit_2_no_files(cli, tmp_path, override, key):
+    res = cli(override, "hydra.run.dir=run")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"rllab3: error: {key}"), res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+    assert not (tmp_path / "run").exists()
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_bad_value_in_a_sweep_is_refused_before_any_job(cli, tmp_path):
+    res = cli("-m", "seed=0,1", "algo.episodes=0")
+    assert res.returncode == 2 and "algo.episodes" in res.stderr
+    assert not (tmp_path / "outputs").exists() and not (tmp_path / "multirun").exists()
+
+
+def test_unknown_option_gets_hydras_message_with_choices(cli, tmp_path):
+    res = cli("baseline=median", "hydra.run.dir=run")
+    assert res.returncode != 0
+    assert "median" in res.stderr and "constant" in res.stderr and "normalized" in res.stderr
+
+
+def test_sweep_names_job_dirs_from_config(cli, tmp_path):
+    res = cli(
+        "-m",
+        "baseline=none,constant,normalized,value",
+        "seed=0,1",
+        *TINY,
+        "hydra.sweep.dir=sweep",
+        timeout=900,
+    )
+    assert res.returncode == 0, res.stderr
+    jobs = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
+    expected = sorted(
+        f"baseline={b},seed={s}"
+        for b in ("none", "constant", "normalized", "value")
+        for s in (0, 1)
+    )
+    assert jobs == expected
+    for job in jobs:
+        assert RunDir(tmp_path / "sweep" / job).is_completed()
+
+
+def test_runs_from_any_working_directory(cli, tmp_path):
+    sub = tmp_path / "deep" / "er"
+    sub.mkdir(parents=True)
+    res = cli(*TINY, f"hydra.run.dir={sub}/run")
+    assert res.returncode == 0, res.stderr
+    assert "test return" in res.stdout

@@ -1,0 +1,79 @@
+"""Every config group composes (Hydra's compose API) and validates; bad values are refused."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rllab3.cli import conf_dir
+from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig, validate
+
+GROUPS = ("algo", "baseline", "env")
+
+
+def _options(group: str) -> list[str]:
+    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
+
+
+def test_defaults_are_the_lab(compose_cfg):
+    run = validate(compose_cfg())
+    assert isinstance(run.algo, ReinforceConfig)
+    assert (run.algo.episodes, run.algo.lr, run.algo.gamma) == (10000, 5e-3, 0.98)
+    assert (run.algo.policy.std, run.algo.policy.squash.value) == (5.0, "none")
+    assert (run.algo.policy.hidden_size, run.algo.policy.init.value) == (64, "normal")
+    assert isinstance(run.baseline, ConstantBaselineConfig) and run.baseline.value == 20.0
+    assert run.env.name == "continuous_cartpole" and run.env.time_limit_terminal
+    assert (run.seed, run.eval.episodes, run.eval.model.value) == (0, 100, "best")
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
+    options = _options(group)
+    assert options, f"conf/{group} is empty"
+    for option in options:
+        overrides = [f"{group}={option}"]
+        if group == "algo" and option != "reinforce":
+            overrides.append("baseline=none")
+        run = validate(compose_cfg(overrides))
+        assert getattr(run, group).name == option
+
+
+def test_report_text_std_is_one_override_away(compose_cfg):
+    run = validate(compose_cfg(["algo.policy.std=2.23606797749979", "algo.policy.squash=tanh"]))
+    assert run.algo.policy.std == pytest.approx(5**0.5)
+    assert run.algo.policy.squash.value == "tanh"
+
+
+@pytest.mark.parametrize(
+    ("override", "key", "allowed"),
+    [
+        ("algo.episodes=-3", "algo.episodes", "positive integer"),
+        ("algo.policy.std=0", "algo.policy.std", "positive number"),
+        ("seed=abc", "seed", "an integer"),
+        ("baseline.value=foo", "baseline.value", "a number"),
+        ("algo.policy.squash=sigmoid", "algo.policy.squash", "one of none, tanh"),
+        ("algo.gamma=1.5", "algo.gamma", "[0, 1]"),
+        ("eval.model=worst", "eval.model", "one of best, final"),
+        ("eval.episodes=0", "eval.episodes", "positive integer"),
+        ("+algo.bogus=1", "algo.bogus", "unknown key"),
+    ],
+)
+def test_bad_values_name_key_and_allowed(compose_cfg, override, key, allowed):
+    with pytest.raises(ConfigError) as err:
+        validate(compose_cfg([override]))
+    assert err.value.key == key
+    assert allowed in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_discrete_cartpole_with_gymnasium_truncation_only(compose_cfg):
+    with pytest.raises(ConfigError, match=r"env\.time_limit_terminal"):
+        validate(compose_cfg(["env=cartpole", "env.time_limit_terminal=true"]))
+
+
+def test_experiment_configs_travel_with_conf():
+    # conf/experiment links to the top-level experiments/ folder (the wheel copies it).
+    assert (conf_dir() / "experiment").resolve() == (
+        Path(conf_dir()).parent / "experiments"
+    ).resolve()

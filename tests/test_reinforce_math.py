@@ -1,0 +1,134 @@
+"""REINFORCE's maths against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from rllab3.algorithms.reinforce import Policy, reinforce_loss, returns_to_go
+from rllab3.baselines import (
+    ValueBaseline,
+    baseline_weights,
+    constant_baseline,
+    no_baseline,
+    normalized_returns,
+)
+from rllab3.config import ConstantBaselineConfig, NoBaselineConfig, NormalizedBaselineConfig
+
+
+def test_returns_to_go_by_hand():
+    # r = (1, 1, 1), gamma 0.5: G = (1 + .5 + .25, 1 + .5, 1)
+    np.testing.assert_allclose(returns_to_go(np.ones(3), 0.5), [1.75, 1.5, 1.0])
+    np.testing.assert_allclose(
+        returns_to_go(np.array([1.0, 2.0, 3.0]), 0.9), [1 + 0.9 * 2 + 0.81 * 3, 2 + 0.9 * 3, 3]
+    )
+    assert returns_to_go(np.ones(1), 0.98)[0] == 1.0
+
+
+def test_returns_to_go_geometric_series():
+    g = returns_to_go(np.ones(500), 0.98)
+    assert g[0] == pytest.approx((1 - 0.98**500) / (1 - 0.98))
+    assert np.all(np.diff(g) < 0)
+
+
+def test_baselines_by_hand():
+    g = np.array([3.0, 2.0, 1.0])
+    np.testing.assert_array_equal(no_baseline(g), g)
+    np.testing.assert_array_equal(constant_baseline(g, 20.0), [-17.0, -18.0, -19.0])
+    # mean 2, unbiased std 1
+    np.testing.assert_allclose(normalized_returns(g), [1.0, 0.0, -1.0])
+    # torch's unbiased std, as the lab
+    t = torch.tensor(g)
+    np.testing.assert_allclose(normalized_returns(g), ((t - t.mean()) / t.std()).numpy())
+
+
+def test_normalized_guards_degenerate_episodes():
+    assert normalized_returns(np.array([5.0]))[0] == 0.0
+    np.testing.assert_array_equal(normalized_returns(np.array([2.0, 2.0])), [0.0, 0.0])
+
+
+def test_baseline_dispatch():
+    g, s = np.array([3.0, 2.0, 1.0]), torch.zeros(3, 4)
+    np.testing.assert_array_equal(baseline_weights(NoBaselineConfig(), g, s, None), g)
+    np.testing.assert_array_equal(
+        baseline_weights(ConstantBaselineConfig(value=1.0), g, s, None), g - 1
+    )
+    np.testing.assert_allclose(baseline_weights(NormalizedBaselineConfig(), g, s, None), [1, 0, -1])
+
+
+def test_value_baseline_advantage_and_learning():
+    torch.manual_seed(0)
+    critic = ValueBaseline(obs_dim=4, hidden_size=16, lr=0.05, epochs=1)
+    states = torch.randn(32, 4)
+    g = np.linspace(10, 1, 32)
+    with torch.no_grad():
+        v = critic(states).double().numpy()
+    np.testing.assert_allclose(critic.advantages(g, states), g - v)
+    first = critic.update(states, g)
+    for _ in range(300):
+        last = critic.update(states, g)
+    assert last < first / 20  # the critic fits the returns, so advantages shrink
+
+
+def test_loss_by_hand():
+    logp = torch.tensor([-1.0, -2.0])
+    w = torch.tensor([3.0, -1.0])
+    # -(1/2) * ((-1)(3) + (-2)(-1)) = -(1/2)(-3 + 2) = 0.5
+    assert reinforce_loss(logp, w).item() == pytest.approx(0.5)
+
+
+def test_gaussian_log_prob_and_gradient_direction():
+    torch.manual_seed(0)
+    policy = Policy(4, None, hidden_size=8, std=5.0)
+    s = torch.randn(1, 4)
+    mean = policy(s).item()
+    a = torch.tensor([mean + 1.0])
+    logp = policy.distribution(s).log_prob(a)
+    expected = -0.5 * (1.0 / 5.0) ** 2 - math.log(5.0) - 0.5 * math.log(2 * math.pi)
+    assert logp.item() == pytest.approx(expected, rel=1e-5)
+    # A positive weight on an action above the mean pushes the mean up.
+    loss = reinforce_loss(logp, torch.tensor([1.0]))
+    loss.backward()
+    with torch.no_grad():
+        for p in policy.parameters():
+            p -= 0.01 * p.grad
+    assert policy(s).item() > mean
+
+
+def test_numpy_forward_matches_torch():
+    torch.manual_seed(1)
+    for n_actions, squash in ((None, "none"), (None, "tanh"), (2, "none")):
+        policy = Policy(4, n_actions, squash=squash)
+        x = np.random.default_rng(0).normal(size=(10, 4)).astype(np.float32)
+        np.testing.assert_allclose(
+            policy.numpy_forward(x),
+            policy(torch.as_tensor(x)).detach().numpy(),
+            rtol=1e-5,
+            atol=1e-4,
+        )
+
+
+def test_lab_init_is_standard_normal_with_zero_bias():
+    torch.manual_seed(0)
+    p = Policy(4, None, hidden_size=4096, init="normal")
+    assert torch.all(p.fc1.bias == 0) and torch.all(p.fc2.bias == 0)
+    assert abs(p.fc1.weight.std().item() - 1.0) < 0.03
+
+
+def test_batched_log_probs_equal_per_step_log_probs():
+    """The trainer's one batched forward gives the per-step graph's gradient."""
+    torch.manual_seed(0)
+    policy = Policy(4, None, hidden_size=16)
+    states = torch.randn(20, 4)
+    actions = torch.randn(20) * 5
+    w = torch.randn(20)
+    reinforce_loss(policy.distribution(states).log_prob(actions), w).backward()
+    batched = [p.grad.clone() for p in policy.parameters()]
+    policy.zero_grad()
+    per_step = torch.stack([policy.distribution(states[i]).log_prob(actions[i]) for i in range(20)])
+    reinforce_loss(per_step, w).backward()
+    for g1, p in zip(batched, policy.parameters(), strict=False):
+        torch.testing.assert_close(g1, p.grad)
