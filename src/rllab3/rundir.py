@@ -124,6 +124,7 @@ class CsvLog:
     def __init__(self, path: Path, fieldnames: Iterable[str]) -> None:
         self.path = Path(path)
         self.fieldnames = list(fieldnames)
+        self._known = set(self.fieldnames)
         exists = self.path.exists() and self.path.stat().st_size > 0
         if exists:
             drop_torn_last_line(self.path)
@@ -136,12 +137,13 @@ class CsvLog:
             self._fh.flush()
 
     def write(self, row: dict[str, Any]) -> None:
-        # Build the line in memory and write it with one call, so a crash leaves whole lines.
-        buf = io.StringIO()
-        csv.DictWriter(buf, fieldnames=self.fieldnames, lineterminator="\n").writerow(
-            {k: _fmt(v) for k, v in row.items()}
-        )
-        self._fh.write(buf.getvalue())
+        """Append one row (a dict over ``fieldnames``) as one whole line, and flush it."""
+        unknown = row.keys() - self._known
+        if unknown:
+            raise ValueError(f"{self.path.name}: unknown columns {sorted(unknown)}")
+        # One write call per row, so a crash leaves whole lines only (numbers need no quoting;
+        # anything else goes through the csv module).
+        self._fh.write(",".join(_cell(row.get(k, "")) for k in self.fieldnames) + "\n")
         self._fh.flush()
 
     def close(self) -> None:
@@ -155,6 +157,18 @@ class CsvLog:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _cell(v: Any) -> str:
+    v = _fmt(v)
+    if v is None:
+        return ""
+    text = str(v)
+    if any(c in text for c in ',"\n\r'):
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="").writerow([text])
+        return buf.getvalue()
+    return text
 
 
 def _fmt(v: Any) -> Any:

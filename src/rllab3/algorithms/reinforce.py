@@ -20,10 +20,11 @@ episode with the strictly highest training return so far.
 
 from __future__ import annotations
 
-import copy
+import math
 import random
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,13 +109,37 @@ class Policy(nn.Module):
         out = out[..., 0]
         return np.tanh(out) if self.squash == "tanh" else out
 
-    def act(self, obs: np.ndarray, rng: np.random.Generator) -> float | int:
-        """Sample an action (no autograd): raw Normal sample, or a softmax draw."""
-        out = self.numpy_forward(obs)
+    def actor(self, rng: np.random.Generator) -> Callable[[np.ndarray], float | int]:
+        """A sampler ``obs -> action`` for one episode (no autograd; weights read once).
+
+        Continuous: the raw Normal sample mean + std * N(0, 1). Discrete: a softmax draw.
+        Valid until the next optimiser step changes the weights.
+        """
+        w1t = np.ascontiguousarray(self.fc1.weight.detach().numpy().T)
+        b1 = self.fc1.bias.detach().numpy().copy()
+        w2t = np.ascontiguousarray(self.fc2.weight.detach().numpy().T)
+        b2 = self.fc2.bias.detach().numpy().copy()
+        std, tanh = self.std, self.squash == "tanh"
+        normal, uniform = rng.standard_normal, rng.random
+
         if self.discrete:
-            p = np.exp(out - out.max())
-            return int(np.searchsorted(np.cumsum(p / p.sum()), rng.random(), side="right"))
-        return float(out) + self.std * float(rng.standard_normal())
+            def sample_discrete(obs: np.ndarray) -> int:
+                logits = np.maximum(obs @ w1t + b1, 0.0) @ w2t + b2
+                p = np.exp(logits - logits.max())
+                return int(np.searchsorted(np.cumsum(p / p.sum()), uniform(), side="right"))
+
+            return sample_discrete
+
+        w2 = w2t[:, 0].copy()
+        bias = float(b2[0])
+
+        def sample_continuous(obs: np.ndarray) -> float:
+            h = obs @ w1t
+            h += b1
+            mean = float(np.maximum(h, 0.0, out=h) @ w2) + bias
+            return (math.tanh(mean) if tanh else mean) + std * normal()
+
+        return sample_continuous
 
     def deterministic_action(self, obs: np.ndarray) -> np.ndarray:
         """The test-time action for a batch: the mean (continuous) or the argmax (discrete)."""
@@ -161,6 +186,10 @@ def load_policy(path: str | Path) -> Policy:
     except (RuntimeError, KeyError) as err:
         raise ValueError(f"{path}: weights do not fit the policy it describes ({err})") from None
     return policy
+
+
+def _clone(state_dict: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in state_dict.items()}
 
 
 # ----------------------------------------------------------------------------- training state
@@ -259,9 +288,10 @@ def train(
             obs, _ = env.reset()
             episode_states.clear()
             episode_actions.clear()
+            act = policy.actor(rng)
             done = False
             while not done:
-                action = policy.act(obs, rng)
+                action = act(obs)
                 episode_states.append(obs)
                 episode_actions.append(action)
                 obs, _, terminated, truncated, _ = env.step(action)
@@ -305,7 +335,7 @@ def train(
             losses_log.write(loss_row)
             if episode_return > state.best_return:
                 state.best_return, state.best_episode = episode_return, state.episode
-                state.best_state = copy.deepcopy(policy.state_dict())
+                state.best_state = _clone(policy.state_dict())
             state.episode += 1
             progress.update(
                 1,
@@ -338,7 +368,7 @@ def train(
     ckpt.guard_finite_params(policy, f"episode {state.episode - 1}")
 
     # ---- models and the test of the selected one
-    final_state = copy.deepcopy(policy.state_dict())
+    final_state = _clone(policy.state_dict())
     best_state = state.best_state if state.best_state is not None else final_state
     save_policy(
         rundir.model_path("best", ".pt"),

@@ -98,8 +98,17 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.action_space = spaces.Box(-MAX_FORCE, MAX_FORCE, shape=(1,), dtype=np.float32)
-        self.state: np.ndarray | None = None
+        self._state: tuple[float, float, float, float] | None = None
         self.elapsed_steps = 0
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """(x, x_dot, theta, theta_dot) in float64, as CartPole-v1's ``state``."""
+        return None if self._state is None else np.array(self._state, dtype=np.float64)
+
+    @state.setter
+    def state(self, value: np.ndarray | None) -> None:
+        self._state = None if value is None else tuple(float(v) for v in value)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -107,28 +116,31 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         self.state = self.np_random.uniform(low=-RESET_BOUND, high=RESET_BOUND, size=(4,))
         self.elapsed_steps = 0
-        return np.array(self.state, dtype=np.float32), {}
+        return np.array(self._state, dtype=np.float32), {}
 
     def step(self, action: np.ndarray | float) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self.state is None:
+        if self._state is None:
             raise RuntimeError("call reset() before step()")
         # Lab behaviour: the raw policy sample goes in, the env clips it to +-1 N.
-        force = min(max(float(np.asarray(action).reshape(-1)[0]), -MAX_FORCE), MAX_FORCE)
+        force = action if isinstance(action, float) else float(np.asarray(action).reshape(-1)[0])
+        force = min(max(force, -MAX_FORCE), MAX_FORCE)
 
-        # Scalar copy of cartpole_dynamics (np.float64 scalars, same operations, same order).
-        x, x_dot, theta, theta_dot = self.state
-        costheta = np.cos(theta)
-        sintheta = np.sin(theta)
-        temp = (force + POLEMASS_LENGTH * np.square(theta_dot) * sintheta) / TOTAL_MASS
+        # Scalar copy of cartpole_dynamics on python floats: math's libm functions give the
+        # same values as numpy's scalar ufuncs at a fraction of the call cost (the tests check
+        # bit-equality with gymnasium's CartPole-v1).
+        x, x_dot, theta, theta_dot = self._state
+        costheta = math.cos(theta)
+        sintheta = math.sin(theta)
+        temp = (force + POLEMASS_LENGTH * theta_dot * theta_dot * sintheta) / TOTAL_MASS
         thetaacc = (GRAVITY * sintheta - costheta * temp) / (
-            HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * np.square(costheta) / TOTAL_MASS)
+            HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * costheta * costheta / TOTAL_MASS)
         )
         xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
         x = x + TAU * x_dot
         x_dot = x_dot + TAU * xacc
         theta = theta + TAU * theta_dot
         theta_dot = theta_dot + TAU * thetaacc
-        self.state = np.array((x, x_dot, theta, theta_dot), dtype=np.float64)
+        self._state = (x, x_dot, theta, theta_dot)
         self.elapsed_steps += 1
 
         terminated = bool(
@@ -144,7 +156,7 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
             else:
                 truncated = True
         # +1 on every step, the failing one included (as CartPole-v1 and the lab).
-        return np.array(self.state, dtype=np.float32), 1.0, terminated, truncated, {}
+        return np.array(self._state, dtype=np.float32), 1.0, terminated, truncated, {}
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
