@@ -50,8 +50,9 @@ def naive_reinforce(episodes: int, seed: int) -> tuple[int, float]:
             obs, reward, terminated, truncated, _ = env.step(action.numpy())
             rewards.append(reward)
             done = terminated or truncated
-        weights = torch.as_tensor(returns_to_go(np.array(rewards), 0.98) - 20.0,
-                                  dtype=torch.float32)
+        weights = torch.as_tensor(
+            returns_to_go(np.array(rewards), 0.98) - 20.0, dtype=torch.float32
+        )
         loss = reinforce_loss(torch.stack(log_probs).squeeze(-1), weights)
         optimizer.zero_grad()
         loss.backward()
@@ -65,8 +66,15 @@ def rllab3_reinforce(episodes: int, seed: int) -> tuple[int, float]:
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="bench"):
-        cfg = compose("config", overrides=[f"algo.episodes={episodes}", f"seed={seed}",
-                                           "eval.episodes=1", "progress=off"])
+        cfg = compose(
+            "config",
+            overrides=[
+                f"algo.episodes={episodes}",
+                f"seed={seed}",
+                "eval.episodes=1",
+                "progress=off",
+            ],
+        )
     run = validate(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         summary = train(run, RunDir(Path(tmp)))
@@ -86,14 +94,20 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         ours.append(s / t)
         s, t = naive_reinforce(args.episodes, seed=r)
         naive.append(s / t)
-        print(f"round {r}: rllab3 {ours[-1]:,.0f} steps/s, naive {naive[-1]:,.0f} steps/s",
-              file=sys.stderr)
-    result = {"rllab3_steps_per_s": statistics.median(ours),
-              "naive_steps_per_s": statistics.median(naive)}
+        print(
+            f"round {r}: rllab3 {ours[-1]:,.0f} steps/s, naive {naive[-1]:,.0f} steps/s",
+            file=sys.stderr,
+        )
+    result = {
+        "rllab3_steps_per_s": statistics.median(ours),
+        "naive_steps_per_s": statistics.median(naive),
+    }
     result["ratio"] = result["rllab3_steps_per_s"] / result["naive_steps_per_s"]
-    print(f"REINFORCE throughput ({args.episodes} episodes x {args.rounds} rounds, 1 thread): "
-          f"rllab3 {result['rllab3_steps_per_s']:,.0f} env steps/s, naive per-step autograd "
-          f"{result['naive_steps_per_s']:,.0f} env steps/s, ratio {result['ratio']:.1f}x")
+    print(
+        f"REINFORCE throughput ({args.episodes} episodes x {args.rounds} rounds, 1 thread): "
+        f"rllab3 {result['rllab3_steps_per_s']:,.0f} env steps/s, naive per-step autograd "
+        f"{result['naive_steps_per_s']:,.0f} env steps/s, ratio {result['ratio']:.1f}x"
+    )
     return result
 
 

@@ -8,7 +8,7 @@ uninterrupted run (timing column aside).
 
 Files are read with ``torch.load(weights_only=True)``: a checkpoint or model from elsewhere can
 hold only tensors and plain data, never code. Anything wrong with a file becomes a
-``ValueError`` that names it.
+``CheckpointError`` that names it.
 """
 
 from __future__ import annotations
@@ -33,6 +33,10 @@ class NumericalError(RuntimeError):
     """A NaN or inf in a loss or in the parameters."""
 
 
+class CheckpointError(ValueError):
+    """A model or checkpoint file that is missing, truncated, corrupt or does not fit."""
+
+
 def guard_finite(value: float, what: str, where: str) -> None:
     if not math.isfinite(value):
         raise NumericalError(f"{what} became {value} at {where}; the run was stopped")
@@ -52,7 +56,7 @@ def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dic
     """``torch.load(weights_only=True)`` with one clear error for every way a file can be bad."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"{path}: no such file")
+        raise CheckpointError(f"{path}: no such file")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except (
@@ -65,14 +69,16 @@ def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dic
         AttributeError,
     ) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise ValueError(
+        raise CheckpointError(
             f"{path}: not a readable rllab3 file (truncated, corrupt or from "
             f"elsewhere): {first[:200]}"
         ) from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: unexpected content ({type(data).__name__})")
+        raise CheckpointError(f"{path}: unexpected content ({type(data).__name__})")
     if expected_format is not None and data.get("format") != expected_format:
-        raise ValueError(f"{path}: format {data.get('format')!r}, expected {expected_format!r}")
+        raise CheckpointError(
+            f"{path}: format {data.get('format')!r}, expected {expected_format!r}"
+        )
     return data
 
 
@@ -154,7 +160,7 @@ def load_reinforce_checkpoint(rundir: rd.RunDir) -> dict[str, Any] | None:
         )
         return {**data, "train_state": state, "rng": _rng_from_plain(data["rng"])}
     except (KeyError, TypeError, ValueError) as err:
-        raise ValueError(f"{path}: checkpoint is incomplete ({err})") from None
+        raise CheckpointError(f"{path}: checkpoint is incomplete ({err})") from None
 
 
 def truncate_logs_to(rundir: rd.RunDir, rewards: int, losses: int) -> None:

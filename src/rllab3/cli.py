@@ -26,6 +26,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
+from rllab3.checkpoint import CheckpointError
 from rllab3.config import ConfigError, RunConfig, to_container, validate
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
@@ -129,12 +130,28 @@ def prevalidate(argv: list[str]) -> None:
         jobs = job_overrides(argv)
         if jobs is None:
             return
+        multirun = any(a in ("-m", "--multirun") for a in argv)
         with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
             for overrides in jobs:
-                cfg = compose("config", overrides=overrides)
-                validate(cfg)
+                cfg = compose("config", overrides=overrides, return_hydra_config=True)
+                key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+                out = OmegaConf.select(cfg, key, throw_on_resolution_failure=False)
+                validate(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]))
+                if out is not None:
+                    check_writable(Path(str(out)), key)
     except (HydraException, OmegaConfBaseException):
         return  # Hydra reports its own composition errors (with the choices) when it runs
+
+
+def check_writable(path: Path, key: str) -> None:
+    """The output directory can be created and written (checked on its nearest ancestor)."""
+    probe = path.absolute()
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(key, f"cannot create {path}: {probe} is not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(key, f"cannot create {path}: {probe} is not writable")
 
 
 def main() -> None:
@@ -269,6 +286,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         summary = algo.load_trainer()(run_cfg, rundir, resume=run_cfg.resume, stop_requested=stop)
+    except CheckpointError as err:  # bad input from outside: not a failure of the run itself
+        error_exit(str(err))
     except Exception as err:  # record the failure in the run directory, then report it
         (out / "error.log").write_text(traceback.format_exc(), encoding="utf-8")
         rundir.write_summary(

@@ -123,6 +123,7 @@ class Policy(nn.Module):
         normal, uniform = rng.standard_normal, rng.random
 
         if self.discrete:
+
             def sample_discrete(obs: np.ndarray) -> int:
                 logits = np.maximum(obs @ w1t + b1, 0.0) @ w2t + b2
                 p = np.exp(logits - logits.max())
@@ -168,8 +169,8 @@ def save_policy(
 
 
 def load_policy(path: str | Path) -> Policy:
-    """Rebuild a saved policy. Raises ``ValueError`` naming the file if it is not one."""
-    from rllab3.checkpoint import safe_torch_load
+    """Rebuild a saved policy. Raises ``CheckpointError`` naming the file if it is not one."""
+    from rllab3.checkpoint import CheckpointError, safe_torch_load
 
     data = safe_torch_load(path, expected_format=MODEL_FORMAT)
     spec = data["spec"]
@@ -184,7 +185,9 @@ def load_policy(path: str | Path) -> Policy:
     try:
         policy.load_state_dict(data["state_dict"])
     except (RuntimeError, KeyError) as err:
-        raise ValueError(f"{path}: weights do not fit the policy it describes ({err})") from None
+        raise CheckpointError(
+            f"{path}: weights do not fit the policy it describes ({err})"
+        ) from None
     return policy
 
 
@@ -263,10 +266,15 @@ def train(
     if resume:
         saved = ckpt.load_reinforce_checkpoint(rundir)
         if saved is not None:
-            policy.load_state_dict(saved["policy"])
-            optimizer.load_state_dict(saved["optimizer"])
-            if critic is not None:
-                critic.load_state(saved["critic"])
+            try:
+                policy.load_state_dict(saved["policy"])
+                optimizer.load_state_dict(saved["optimizer"])
+                if critic is not None:
+                    critic.load_state(saved["critic"])
+            except (RuntimeError, KeyError, ValueError, TypeError) as err:
+                raise ckpt.CheckpointError(
+                    f"{rundir.checkpoint_dir}: checkpoint does not fit this run's config ({err})"
+                ) from None
             state = saved["train_state"]
             _set_rng_states(saved["rng"], rng, env)
             ckpt.truncate_logs_to(rundir, rewards=state.episode, losses=state.episode)

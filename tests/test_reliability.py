@@ -1,0 +1,174 @@
+"""Crash safety: SIGKILL/SIGTERM and exact resume, guards, refusals, bad files."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import torch
+
+from rllab3.rundir import drop_torn_last_line, read_csv_rows
+
+EPISODES = 1500
+BASE = [
+    f"algo.episodes={EPISODES}",
+    "eval.episodes=20",
+    "checkpoint.every_episodes=100",
+    "baseline=value",
+    "seed=7",
+    "progress=off",
+]
+
+
+def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "rllab3", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+
+
+def _rows(path: Path) -> int:
+    try:
+        with open(path, "rb") as fh:
+            return max(fh.read().count(b"\n") - 1, 0)
+    except FileNotFoundError:
+        return 0
+
+
+def _wait_rows(proc: subprocess.Popen, csv: Path, rows: int, timeout: float = 120) -> None:
+    deadline = time.monotonic() + timeout
+    while _rows(csv) < rows:
+        if proc.poll() is not None:
+            pytest.fail(f"run ended before {rows} rows: {proc.stderr.read()}")
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"no {rows} rows after {timeout} s")
+        time.sleep(0.005)
+
+
+def _without_timing(path: Path) -> str:
+    df = pd.read_csv(path)
+    return df.drop(columns=[c for c in ("wall_time_s",) if c in df.columns]).to_csv(index=False)
+
+
+def _same_run(a: Path, b: Path) -> None:
+    for name in ("rewards.csv", "losses.csv"):
+        assert _without_timing(a / name) == _without_timing(b / name), name
+    assert (a / "eval.csv").read_bytes() == (b / "eval.csv").read_bytes()
+    for model in ("best_model.pt", "final_model.pt"):
+        sa = torch.load(a / model, weights_only=True)["state_dict"]
+        sb = torch.load(b / model, weights_only=True)["state_dict"]
+        assert sa.keys() == sb.keys()
+        for k in sa:
+            assert torch.equal(sa[k], sb[k]), (model, k)
+    keep = ("eval_return_mean", "eval_return_std", "train_timesteps", "best_episode", "status")
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    assert {k: sa[k] for k in keep} == {k: sb[k] for k in keep}
+
+
+def test_sigkill_three_times_then_resume_is_identical_to_uninterrupted(tmp_path):
+    ref = _start([*BASE, "hydra.run.dir=ref"], tmp_path)
+    assert ref.wait(timeout=300) == 0, ref.stderr.read()
+
+    run = tmp_path / "run"
+    args = [*BASE, f"hydra.run.dir={run}"]
+    for moment in (250, 700, 1200):  # rows of rewards.csv at which the run is killed
+        proc = _start(args if moment == 250 else ["resume=true", f"hydra.run.dir={run}"], tmp_path)
+        _wait_rows(proc, run / "rewards.csv", moment)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        assert not (run / "summary.json").exists()
+    proc = _start(["resume=true", f"hydra.run.dir={run}"], tmp_path)
+    assert proc.wait(timeout=300) == 0, proc.stderr.read()
+    _same_run(tmp_path / "ref", run)
+    assert len(pd.read_csv(run / "rewards.csv")) == EPISODES
+
+
+def test_sigterm_stops_cleanly_and_resumes(tmp_path):
+    run = tmp_path / "run"
+    proc = _start([*BASE, f"hydra.run.dir={run}"], tmp_path)
+    _wait_rows(proc, run / "rewards.csv", 300)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 143
+    err = proc.stderr.read()
+    assert "resume=true" in err and str(run) in err
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    rows = len(pd.read_csv(run / "rewards.csv"))
+    assert summary["train_episodes"] == rows  # the checkpoint holds every written row
+    proc = _start(["resume=true", f"hydra.run.dir={run}"], tmp_path)
+    assert proc.wait(timeout=300) == 0, proc.stderr.read()
+    assert json.loads((run / "summary.json").read_text())["status"] == "completed"
+    df = pd.read_csv(run / "rewards.csv")
+    assert list(df["episode"]) == list(range(EPISODES))
+
+
+def test_nan_guard_stops_with_failed_status_and_keeps_csvs(cli, tmp_path):
+    res = cli("baseline.value=1e39", "algo.episodes=20", "progress=off", "hydra.run.dir=run")
+    assert res.returncode == 1
+    assert "loss became" in res.stderr and "episode 0" in res.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["status"] == "failed" and "episode 0" in summary["error"]
+    assert (tmp_path / "run" / "rewards.csv").exists()
+    assert "Traceback" in (tmp_path / "run" / "error.log").read_text()
+
+
+def test_completed_run_is_not_overwritten_unless_asked(cli, tmp_path):
+    args = ("algo.episodes=10", "eval.episodes=2", "progress=off", "hydra.run.dir=run")
+    assert cli(*args).returncode == 0
+    before = (tmp_path / "run" / "rewards.csv").read_bytes()
+    res = cli(*args, "seed=1")
+    assert res.returncode == 2 and "overwrite=true" in res.stderr
+    assert (tmp_path / "run" / "rewards.csv").read_bytes() == before
+    res = cli(*args, "seed=1", "overwrite=true")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "run" / "rewards.csv").read_bytes() != before
+
+
+def test_unwritable_output_directory_is_refused_before_training(cli, tmp_path):
+    (tmp_path / "a_file").write_text("x")
+    res = cli("hydra.run.dir=a_file/run")
+    assert res.returncode == 2
+    assert (
+        res.stderr.strip().startswith("rllab3: error: hydra.run.dir")
+        and "not a directory" in res.stderr
+    )
+    assert "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage"])
+def test_corrupt_checkpoint_is_a_clear_error(cli, tmp_path, damage):
+    run = tmp_path / "run"
+    assert (
+        cli(
+            "algo.episodes=20", "checkpoint.every_episodes=10", "progress=off", "hydra.run.dir=run"
+        ).returncode
+        == 0
+    )
+    (run / "summary.json").unlink()  # pretend it was interrupted
+    ckpt = run / "checkpoints" / "reinforce.pt"
+    data = ckpt.read_bytes()
+    ckpt.write_bytes(data[: len(data) // 2] if damage == "truncate" else b"not a checkpoint")
+    res = cli("resume=true", "hydra.run.dir=run")
+    assert res.returncode == 2
+    assert str(ckpt) in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_torn_last_line_is_dropped(tmp_path):
+    p = tmp_path / "rewards.csv"
+    p.write_text("episode,return\n0,1.0\n1,2")
+    assert [r["episode"] for r in read_csv_rows(p)] == ["0"]
+    assert drop_torn_last_line(p) and p.read_text() == "episode,return\n0,1.0\n"
+    assert not drop_torn_last_line(p)
