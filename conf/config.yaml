@@ -36,3 +36,26 @@ hydra:
   sweep:
     dir: outputs/multirun/${oc.select:experiment_name,adhoc}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${rllab3_job_dirname:${hydra.overrides.task}}  # e.g. baseline=none,seed=3
+  help:
+    app_name: rllab3
+    header: |-
+      rllab3: REINFORCE (4 baselines) vs Stable-Baselines3 PPO and SAC on a continuous CartPole.
+
+      Usage: python -m rllab3 [group=option ...] [key=value ...]          one run
+             python -m rllab3 -m key=a,b seed=0,1,2 ...                    a sweep
+             python -m rllab3 -m +experiment=table1                        a study cell
+      Examples:
+             python -m rllab3 baseline=normalized seed=3
+             python -m rllab3 algo=sac seed=3 algo.total_timesteps=20000
+             python -m rllab3 algo.policy.std=2.23606797749979   (the report's sigma^2 = 5)
+    footer: |-
+      Runs write into outputs/ (see README "Run directories"); resume an interrupted run with
+      python -m rllab3 resume=true hydra.run.dir=<run dir>. Hydra's own options: --hydra-help.
+    template: |-
+      ${hydra.help.header}
+
+      == Config groups (choose one option each: group=option) ==
+      $APP_CONFIG_GROUPS
+      == Defaults of this composition (override any key with key=value) ==
+      $CONFIG
+      ${hydra.help.footer}

@@ -146,3 +146,11 @@ def test_runs_from_any_working_directory(cli, tmp_path):
     res = cli(*TINY, f"hydra.run.dir={sub}/run")
     assert res.returncode == 0, res.stderr
     assert "test return" in res.stdout
+
+
+def test_help_lists_the_groups(cli):
+    res = cli("--help")
+    assert res.returncode == 0
+    assert "baseline: constant, none, normalized, value" in res.stdout
+    assert "env: cartpole, continuous_cartpole" in res.stdout
+    assert "resume=true" in res.stdout

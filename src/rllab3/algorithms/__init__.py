@@ -21,19 +21,29 @@ from rllab3.config import ReinforceConfig
 class Algorithm:
     schema: type
     trainer: str  # "module:function", imported lazily so `algo=reinforce` never imports SB3
+    actor_loader: str  # "module:function": (rundir, "best"|"final") -> obs_batch -> actions
     uses_baseline: bool
     discrete_actions: bool
     extra_check: Callable[[Any], None] | None = None
 
     def load_trainer(self) -> Callable[..., dict[str, Any]]:
-        module, func = self.trainer.split(":")
-        return getattr(importlib.import_module(module), func)
+        return _resolve(self.trainer)
+
+    def load_actor(self, rundir: Any, which: str) -> Callable[[Any], Any]:
+        """The deterministic test-time policy of a run's saved ``which`` model."""
+        return _resolve(self.actor_loader)(rundir, which)
+
+
+def _resolve(target: str) -> Any:
+    module, func = target.split(":")
+    return getattr(importlib.import_module(module), func)
 
 
 ALGORITHMS: dict[str, Algorithm] = {
     "reinforce": Algorithm(
         schema=ReinforceConfig,
         trainer="rllab3.algorithms.reinforce:train",
+        actor_loader="rllab3.algorithms.reinforce:load_actor",
         uses_baseline=True,
         discrete_actions=True,
     ),

@@ -135,9 +135,9 @@ class Policy(nn.Module):
         bias = float(b2[0])
 
         def sample_continuous(obs: np.ndarray) -> float:
-            h = obs @ w1t
+            h = np.dot(obs, w1t)  # np.dot: the cheapest call for one small vector
             h += b1
-            mean = float(np.maximum(h, 0.0, out=h) @ w2) + bias
+            mean = float(np.dot(np.maximum(h, 0.0, out=h), w2)) + bias
             return (math.tanh(mean) if tanh else mean) + std * normal()
 
         return sample_continuous
@@ -193,6 +193,11 @@ def load_policy(path: str | Path) -> Policy:
 
 def _clone(state_dict: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone() for k, v in state_dict.items()}
+
+
+def load_actor(rundir: rd.RunDir, which: str) -> Callable[[np.ndarray], np.ndarray]:
+    """The test-time policy (mean / argmax action) of a run's ``best`` or ``final`` model."""
+    return load_policy(rundir.model_path(which, ".pt")).deterministic_action
 
 
 # ----------------------------------------------------------------------------- training state

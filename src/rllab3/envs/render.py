@@ -34,8 +34,18 @@ def render_cartpole(
         fill=(40, 40, 40),
     )
     pole_len = 2 * HALF_LENGTH * scale
-    tip = (cart_x + pole_len * math.sin(theta), track_y - pole_len * math.cos(theta))
-    draw.line([(cart_x, track_y), tip], fill=(202, 152, 101), width=10)
+    # The pole as a rotated rectangle (PIL's thick lines get jagged at small angles).
+    half_w = 5.0
+    ux, uy = math.sin(theta), -math.cos(theta)  # along the pole, screen coordinates
+    nx, ny = -uy, ux  # across it
+    corners = [
+        (
+            cart_x + sx * half_w * nx + t * pole_len * ux,
+            track_y + sx * half_w * ny + t * pole_len * uy,
+        )
+        for sx, t in ((-1, 0), (1, 0), (1, 1), (-1, 1))
+    ]
+    draw.polygon(corners, fill=(202, 152, 101))
     draw.ellipse([cart_x - 5, track_y - 5, cart_x + 5, track_y + 5], fill=(129, 132, 203))
     draw.text((10, 10), f"step {step}", fill=(0, 0, 0))
     draw.text((10, 25), f"x = {x:+.2f} m   theta = {math.degrees(theta):+.1f} deg", fill=(0, 0, 0))

@@ -1,0 +1,83 @@
+"""Re-evaluation of saved runs and headless rollout GIFs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from rllab3.algorithms.reinforce import Policy
+from rllab3.evaluate import main as evaluate_main
+from rllab3.evaluation import evaluate_batched_cartpole, evaluate_sequential
+
+
+@pytest.fixture
+def reinforce_run(cli, tmp_path):
+    res = cli("algo.episodes=60", "eval.episodes=7", "progress=off", "hydra.run.dir=run")
+    assert res.returncode == 0, res.stderr
+    return tmp_path / "run"
+
+
+def test_reevaluation_reproduces_eval_csv(reinforce_run, tmp_path):
+    original = (reinforce_run / "eval.csv").read_bytes()
+    (reinforce_run / "eval.csv").unlink()
+    assert evaluate_main([str(reinforce_run), "--write"]) == 0
+    assert (reinforce_run / "eval.csv").read_bytes() == original
+
+
+def test_gif_has_frames_of_the_right_size(reinforce_run, tmp_path):
+    gif = tmp_path / "rollout.gif"
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rllab3.evaluate",
+            str(reinforce_run),
+            "--episodes",
+            "2",
+            "--model",
+            "final",
+            "--gif",
+            str(gif),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "wrote" in out.stdout
+    with Image.open(gif) as im:
+        assert im.size == (600, 400)
+        assert im.n_frames >= 5
+        first = np.asarray(im.convert("RGB"))
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB"))
+    assert not np.array_equal(first, last)  # the cart-pole moved
+
+
+def test_not_a_run_dir_is_a_clear_error(tmp_path, capsys):
+    assert evaluate_main([str(tmp_path)]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("squash", ["none", "tanh"])
+def test_batched_evaluation_equals_sequential_for_reinforce(squash):
+    import torch
+
+    torch.manual_seed(0)
+    policy = Policy(4, None, hidden_size=64, init="default", squash=squash)
+    # Scale the weights so some episodes fail early and some reach the limit.
+    with torch.no_grad():
+        policy.fc2.weight.mul_(3.0)
+    env_cfg = type(
+        "E",
+        (),
+        {"name": "continuous_cartpole", "max_episode_steps": 500, "time_limit_terminal": True},
+    )()
+    seq = evaluate_sequential(policy.deterministic_action, env_cfg, 30, seed=123)
+    bat = evaluate_batched_cartpole(policy.deterministic_action, 500, 30, seed=123)
+    np.testing.assert_array_equal(seq[0], bat[0])
+    np.testing.assert_array_equal(seq[1], bat[1])
+    assert len(set(seq[1].tolist())) > 1
