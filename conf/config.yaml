@@ -2,8 +2,8 @@
 #   python -m rllab3 algo=reinforce baseline=normalized seed=3
 # Every key is typed and validated before training (src/rllab3/config.py).
 defaults:
+  - baseline: constant    # before algo: conf/algo/{ppo,sac}.yaml override it to none
   - algo: reinforce
-  - baseline: constant
   - env: continuous_cartpole
   - _self_
 

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from rllab3.algorithms.sb3_config import PPOConfig, SACConfig, check_sb3
 from rllab3.config import ReinforceConfig
 
 
@@ -36,5 +37,19 @@ ALGORITHMS: dict[str, Algorithm] = {
         trainer="rllab3.algorithms.reinforce:train",
         uses_baseline=True,
         discrete_actions=True,
+    ),
+    "ppo": Algorithm(
+        schema=PPOConfig,
+        trainer="rllab3.algorithms.sb3:train",
+        uses_baseline=False,
+        discrete_actions=True,
+        extra_check=check_sb3,
+    ),
+    "sac": Algorithm(
+        schema=SACConfig,
+        trainer="rllab3.algorithms.sb3:train",
+        uses_baseline=False,
+        discrete_actions=False,
+        extra_check=check_sb3,
     ),
 }

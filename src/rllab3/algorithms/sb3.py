@@ -1,0 +1,487 @@
+"""PPO and SAC through Stable-Baselines3, as the lab ran them: build, attach callbacks, learn.
+
+Training is plain SB3: ``PPO("MlpPolicy", Monitor(env), seed=seed, device="cpu", **algo)``
+(``SAC`` likewise) with the arguments of ``conf/algo/{ppo,sac}.yaml``, then ``model.learn``.
+rllab3 only listens, through callbacks that write the run directory (``rllab3.rundir``):
+
+* :class:`EpisodeLog`: one ``rewards.csv`` row per training episode (Monitor's episode info);
+  progress.
+* :class:`ModelSelection`: the lab's ``EvalCallback``: every ``algo.eval_freq`` steps,
+  ``algo.eval_episodes`` deterministic episodes on a separate env; a strictly better mean
+  replaces ``best_model.zip``; one ``evaluations.csv`` row per evaluation.
+* :class:`Checkpointer`: every ``checkpoint.every_steps`` steps the model (and SAC's replay
+  buffer) into ``checkpoints/``, so ``resume=true`` can continue.
+* :class:`StopOnRequest`: SIGINT/SIGTERM ends ``learn`` at the next step; checkpoint, then
+  status ``interrupted``.
+* :class:`LossesWriter`, an output format of SB3's own logger: one ``losses.csv`` row per SB3 log
+  dump that carries training values (PPO: once per rollout update; SAC: every ``log_interval``
+  episodes), every ``train/*`` value SB3 records as a column. ``loss`` means:
+
+  - PPO: SB3's ``train/loss``, the total minimised objective
+    ``policy_gradient_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (last minibatch
+    of the update);
+  - SAC: ``actor_loss + critic_loss`` (SB3's means over the last ``train`` call), the sum of the
+    two networks' objectives; the temperature's ``ent_coef_loss`` is its own column.
+
+Timing: ``train_time_s`` is the wall time of ``learn`` minus the time spent in the model
+selection evaluations and checkpoint saves (learning alone); ``learn_time_s`` is all of
+``learn``, the lab's measurement (it timed ``model.learn`` with its ``EvalCallback`` inside).
+
+Selection evaluation ``k`` uses the initial states of ``seed + SELECTION_SEED + k`` and the
+final test ``seed + eval.seed``, so model selection never sees the test episodes. Episodes are
+stepped as one batch (``rllab3.evaluation``); their returns equal SB3's sequential
+``evaluate_policy`` on the same initial states (tested).
+
+Resuming restores the model, SAC's replay buffer, the best model and the counters, and drops
+the CSV rows written after the checkpoint. It continues SB3's training but is not bit-identical
+to an uninterrupted run (SB3 checkpoints hold no env or RNG state, PPO's partial rollout is
+lost): the resumed part is reseeded with ``seed + timesteps``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import math
+import shutil
+import time
+from collections import deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
+from stable_baselines3.common.monitor import Monitor
+
+from rllab3 import rundir as rd
+from rllab3.algorithms.sb3_config import sb3_class, sb3_kwargs
+from rllab3.envs import make_env
+from rllab3.evaluation import evaluate_policy
+from rllab3.progress import Progress
+
+SELECTION_SEED = 2_000_000
+EVALUATIONS = "evaluations.csv"
+EVALUATION_FIELDS = ("evaluation", "timesteps", "return_mean", "return_std", "length_mean", "best")
+TENSORBOARD_DIR = "tensorboard"
+CHECKPOINT_STATE = "sb3_latest.json"
+CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
+
+
+# ----------------------------------------------------------------------------- the model
+def make_train_env(env_cfg: Any) -> Monitor:
+    """The training env as the lab had it: the env wrapped in SB3's ``Monitor``."""
+    return Monitor(make_env(env_cfg))
+
+
+def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
+    """``PPO`` / ``SAC`` from the validated config (also used by validation, on a spare env)."""
+    cls = sb3_class(run.algo.name)
+    return cls(run.algo.policy, env, seed=seed, device="cpu", verbose=0, **sb3_kwargs(run.algo))
+
+
+def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
+    """``act(obs_batch)`` for ``rllab3.evaluation``: SB3's deterministic ``predict``."""
+    return lambda obs: model.predict(obs, deterministic=True)[0]
+
+
+# ----------------------------------------------------------------------------- bookkeeping
+class Stopwatch:
+    """Wall time of ``learn`` with the time inside :meth:`paused` blocks counted apart."""
+
+    def __init__(self, offset: float = 0.0) -> None:
+        self._t0 = time.perf_counter()
+        self._offset = offset
+        self.paused_s: dict[str, float] = {}
+
+    def total(self) -> float:
+        return time.perf_counter() - self._t0
+
+    def elapsed(self) -> float:
+        """Training time so far: everything but the paused blocks (plus the resumed offset)."""
+        return self._offset + self.total() - sum(self.paused_s.values())
+
+    @contextlib.contextmanager
+    def paused(self, what: str) -> Iterator[None]:
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.paused_s[what] = self.paused_s.get(what, 0.0) + time.perf_counter() - t
+
+
+@dataclass
+class TrainState:
+    """The counters a checkpoint carries (besides the SB3 model itself)."""
+
+    episodes: int = 0
+    train_time_s: float = 0.0
+    learn_time_s: float = 0.0
+    selection_time_s: float = 0.0
+    best_return: float = float("-inf")
+    best_timesteps: int | None = None
+    evaluations: int = 0
+    loss_rows: int = 0
+    last_n_updates: int | None = None
+    pending_train_values: dict[str, float] = dataclasses.field(default_factory=dict)
+
+
+def _csv_header(path: Path) -> list[str] | None:
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    with open(path, newline="", encoding="utf-8") as fh:
+        return next(csv.reader(fh), None)
+
+
+class LossesWriter(KVWriter):
+    """An SB3 logger output: ``losses.csv`` rows from the dumps that carry ``train/*`` values.
+
+    Columns: ``update`` (row number), ``timesteps`` (env steps when the logged ``train()`` ran),
+    ``loss`` (see the module docstring), then SB3's ``train/*`` keys without the prefix. The
+    columns are fixed by the first row (a resumed run keeps the file's header).
+
+    SB3 dumps PPO's values of update ``k`` at the end of rollout ``k + 1`` (and never the last
+    update's: the trainer dumps once more after ``learn``), so the step of the dump is not the
+    step of the update; :class:`TrainTimesteps` tracks the latter.
+    """
+
+    def __init__(self, rundir: rd.RunDir, state: TrainState) -> None:
+        self.path = rundir.file(rd.LOSSES)
+        self.rundir, self.state = rundir, state
+        self.train_timesteps = 0  # set by TrainTimesteps
+        self._log: rd.CsvLog | None = None
+
+    def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
+        train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
+        if not train or train.get("n_updates") == self.state.last_n_updates:
+            return  # no update since the last row (e.g. PPO's first dump)
+        if "loss" in train:
+            loss = train.pop("loss")
+        else:
+            loss = float(train["actor_loss"]) + float(train["critic_loss"])
+        row = {
+            "update": self.state.loss_rows,
+            "timesteps": self.train_timesteps,
+            "loss": float(loss),
+            **train,
+        }
+        if self._log is None:
+            self._log = self.rundir.csv(rd.LOSSES, _csv_header(self.path) or list(row))
+        self._log.write({k: v for k, v in row.items() if k in self._log.fieldnames})
+        self.state.loss_rows += 1
+        self.state.last_n_updates = train.get("n_updates")
+
+    def close(self) -> None:
+        if self._log is not None:
+            self._log.close()
+
+
+class TrainTimesteps(BaseCallback):
+    """The env steps at SB3's last ``train()``: learn alternates rollouts and ``train()``, so
+    it is the step count when the current rollout started."""
+
+    def __init__(self, losses: LossesWriter):
+        super().__init__()
+        self.losses = losses
+
+    def _on_rollout_start(self) -> None:
+        self.losses.train_timesteps = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class EpisodeLog(BaseCallback):
+    """One ``rewards.csv`` row per finished training episode; progress per episode."""
+
+    def __init__(self, rundir: rd.RunDir, state: TrainState, clock: Stopwatch, progress: Progress):
+        super().__init__()
+        self.state, self.clock, self.progress = state, clock, progress
+        self.log = rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
+        self.recent: deque[float] = deque(maxlen=100)
+        self._counted = progress.count
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            episode = info.get("episode")
+            if episode is None:
+                continue
+            episode_return = float(episode["r"])
+            self.log.write(
+                {
+                    "episode": self.state.episodes,
+                    "timesteps": self.num_timesteps,
+                    "return": episode_return,
+                    "length": int(episode["l"]),
+                    "wall_time_s": round(self.clock.elapsed(), 4),
+                }
+            )
+            self.state.episodes += 1
+            self.recent.append(episode_return)
+            self.progress.update(
+                self.num_timesteps - self._counted,
+                env_steps=self.num_timesteps - self._counted,
+                mean_return=float(np.mean(self.recent)),
+            )
+            self._counted = self.num_timesteps
+        return True
+
+    def close(self) -> None:
+        self.log.close()
+
+
+class ModelSelection(BaseCallback):
+    """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
+
+    def __init__(self, run: Any, rundir: rd.RunDir, state: TrainState, clock: Stopwatch):
+        super().__init__()
+        self.run, self.rundir, self.state, self.clock = run, rundir, state, clock
+        self.log = rundir.csv(EVALUATIONS, EVALUATION_FIELDS)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.run.algo.eval_freq:
+            return True
+        with self.clock.paused("selection"):
+            returns, lengths = evaluate_policy(
+                deterministic_actor(self.model),
+                self.run.env,
+                self.run.algo.eval_episodes,
+                seed=self.run.seed + SELECTION_SEED + self.state.evaluations,
+            )
+            mean = float(np.mean(returns))
+            best = mean > self.state.best_return
+            if best:
+                self.state.best_return, self.state.best_timesteps = mean, self.num_timesteps
+                with rd.atomic_path(self.rundir.model_path("best", ".zip")) as tmp:
+                    self.model.save(tmp)
+            self.log.write(
+                {
+                    "evaluation": self.state.evaluations,
+                    "timesteps": self.num_timesteps,
+                    "return_mean": mean,
+                    "return_std": float(np.std(returns)),
+                    "length_mean": float(np.mean(lengths)),
+                    "best": best,
+                }
+            )
+            self.state.evaluations += 1
+            # As EvalCallback, into SB3's logger (TensorBoard); written with the next dump.
+            self.logger.record("eval/mean_reward", mean)
+            self.logger.record("eval/mean_ep_length", float(np.mean(lengths)))
+        return True
+
+    def close(self) -> None:
+        self.log.close()
+
+
+class Checkpointer(BaseCallback):
+    """Every ``every_steps`` env steps: a checkpoint for ``resume=true``."""
+
+    def __init__(self, save: Callable[[], None], every_steps: int, clock: Stopwatch):
+        super().__init__()
+        self.save, self.every_steps, self.clock = save, every_steps, clock
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every_steps == 0:
+            with self.clock.paused("checkpoint"):
+                self.save()
+        return True
+
+
+class StopOnRequest(BaseCallback):
+    """Ends ``learn`` at the next step once SIGINT/SIGTERM set the CLI's stop flag."""
+
+    def __init__(self, stop_requested: Callable[[], bool] | None):
+        super().__init__()
+        self.stop_requested = stop_requested
+        self.stopped = False
+
+    def _on_step(self) -> bool:
+        if self.stop_requested is not None and self.stop_requested():
+            self.stopped = True
+        return not self.stopped
+
+
+# ----------------------------------------------------------------------------- checkpoints
+def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) -> None:
+    """``checkpoints/sb3_<steps>/`` (model, SAC's replay buffer, best model), then the pointer.
+
+    ``sb3_latest.json`` is written last and names the complete directory, so a crash while
+    saving leaves the previous checkpoint in force.
+    """
+    root = rundir.checkpoint_dir
+    folder = root / f"sb3_{model.num_timesteps}"
+    folder.mkdir(parents=True, exist_ok=True)
+    with rd.atomic_path(folder / "model.zip") as tmp:
+        model.save(tmp)
+    if getattr(model, "replay_buffer", None) is not None:
+        with rd.atomic_path(folder / "replay_buffer.pkl") as tmp:
+            model.save_replay_buffer(tmp)
+    best = rundir.model_path("best", ".zip")
+    if best.exists():
+        with rd.atomic_path(folder / best.name) as tmp:
+            shutil.copyfile(best, tmp)
+    state.pending_train_values = {
+        k: float(v) for k, v in model.logger.name_to_value.items() if k.startswith("train/")
+    }
+    rd.atomic_write_json(
+        root / CHECKPOINT_STATE,
+        {
+            "format": CHECKPOINT_FORMAT,
+            "folder": folder.name,
+            "timesteps": model.num_timesteps,
+            "state": dataclasses.asdict(state),
+        },
+    )
+    for old in root.glob("sb3_*"):
+        if old.is_dir() and old != folder:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorithm, TrainState]:
+    """The model and counters of the last checkpoint (``ValueError`` naming what is wrong)."""
+    import json
+
+    pointer = rundir.checkpoint_dir / CHECKPOINT_STATE
+    try:
+        data = json.loads(pointer.read_text(encoding="utf-8"))
+        if data.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"format {data.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
+        state = TrainState(**data["state"])
+        folder = rundir.checkpoint_dir / data["folder"]
+        model = sb3_class(run.algo.name).load(folder / "model.zip", env=env, device="cpu")
+        if (folder / "replay_buffer.pkl").exists():
+            model.load_replay_buffer(folder / "replay_buffer.pkl")
+        if (folder / "best_model.zip").exists():
+            with rd.atomic_path(rundir.model_path("best", ".zip")) as tmp:
+                shutil.copyfile(folder / "best_model.zip", tmp)
+    except (OSError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
+    return model, state
+
+
+# ----------------------------------------------------------------------------- the run
+def train(
+    run: Any, rundir: rd.RunDir, resume: bool = False, stop_requested: Any = None
+) -> dict[str, Any]:
+    """Train ``algo=ppo|sac`` for ``algo.total_timesteps`` into ``rundir``; return the summary."""
+    algo = run.algo
+    env = make_train_env(run.env)
+    state = TrainState()
+    if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
+        model, state = load_checkpoint(run, rundir, env)
+        model.set_random_seed(run.seed + model.num_timesteps)
+        rd.truncate_csv(rundir.file(rd.REWARDS), state.episodes)
+        rd.truncate_csv(rundir.file(rd.LOSSES), state.loss_rows)
+        rd.truncate_csv(rundir.file(EVALUATIONS), state.evaluations)
+    else:
+        # A fresh start (or a resume before the first checkpoint): no rows from before.
+        for name in (rd.REWARDS, rd.LOSSES, EVALUATIONS):
+            rd.truncate_csv(rundir.file(name), 0)
+        shutil.rmtree(rundir.file(TENSORBOARD_DIR), ignore_errors=True)
+        model = build_model(run, env, seed=run.seed)
+    start_timesteps = model.num_timesteps
+
+    losses = LossesWriter(rundir, state)
+    formats: list[KVWriter] = [losses]
+    if run.logger.tensorboard:
+        formats.append(TensorBoardOutputFormat(str(rundir.file(TENSORBOARD_DIR))))
+    model.set_logger(Logger(folder=None, output_formats=formats))
+    for key, value in state.pending_train_values.items():
+        model.logger.record(key, value)
+
+    clock = Stopwatch(offset=state.train_time_s)
+    progress = Progress(algo.total_timesteps, "step", run.progress.value, start=start_timesteps)
+    episode_log = EpisodeLog(rundir, state, clock, progress)
+    selection = ModelSelection(run, rundir, state, clock)
+    stop = StopOnRequest(stop_requested)
+
+    def checkpoint() -> None:
+        state.train_time_s = clock.elapsed()
+        state.learn_time_s = learn_time_before + clock.total()
+        state.selection_time_s = selection_time_before + clock.paused_s.get("selection", 0.0)
+        save_checkpoint(model, rundir, state)
+
+    learn_time_before, selection_time_before = state.learn_time_s, state.selection_time_s
+    callbacks = CallbackList(
+        [
+            TrainTimesteps(losses),
+            episode_log,
+            selection,
+            Checkpointer(checkpoint, run.checkpoint.every_steps, clock),
+            stop,
+        ]
+    )
+    try:
+        model.learn(
+            total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
+            callback=callbacks,
+            log_interval=algo.log_interval,
+            reset_num_timesteps=not resume or start_timesteps == 0,
+        )
+        learn_time = clock.total()
+        if not stop.stopped:  # learn ended with a train(): the last update is at the last step
+            losses.train_timesteps = model.num_timesteps
+        model.logger.dump(model.num_timesteps)  # the last update's values (SB3 dumps before it)
+        if stop.stopped:
+            checkpoint()
+    finally:
+        progress.close()
+        episode_log.close()
+        selection.close()
+        model.logger.close()
+        env.close()
+    state.train_time_s = clock.elapsed()
+    state.learn_time_s = learn_time_before + learn_time
+    state.selection_time_s = selection_time_before + clock.paused_s.get("selection", 0.0)
+    counts = {
+        "train_episodes": state.episodes,
+        "train_timesteps": int(model.num_timesteps),
+        "train_time_s": state.train_time_s,
+    }
+    if stop.stopped:
+        return {"status": "interrupted", **counts}
+
+    # ---- models and the test of the selected one
+    final_path = rundir.model_path("final", ".zip")
+    best_path = rundir.model_path("best", ".zip")
+    with rd.atomic_path(final_path) as tmp:
+        model.save(tmp)
+    if not best_path.exists():  # no selection evaluation ran (budget < eval_freq)
+        with rd.atomic_path(best_path) as tmp:
+            shutil.copyfile(final_path, tmp)
+    t_eval = time.perf_counter()
+    models = {"best": sb3_class(algo.name).load(best_path, device="cpu"), "final": model}
+    results = {
+        which: evaluate_policy(
+            deterministic_actor(m), run.env, run.eval.episodes, seed=run.seed + run.eval.seed
+        )
+        for which, m in models.items()
+    }
+    eval_time = time.perf_counter() - t_eval
+    selected = run.eval.model.value
+    returns, lengths = results[selected]
+    rundir.write_eval(returns, lengths)
+    return {
+        "status": "completed",
+        **counts,
+        "steps_per_s": model.num_timesteps / max(state.train_time_s, 1e-9),
+        "learn_time_s": state.learn_time_s,
+        "selection_time_s": state.selection_time_s,
+        "selection_evaluations": state.evaluations,
+        "best_timesteps": state.best_timesteps,
+        "best_selection_return": (state.best_return if math.isfinite(state.best_return) else None),
+        "selected_model": selected,
+        "eval_episodes": len(returns),
+        "eval_return_mean": float(np.mean(returns)),
+        "eval_return_std": float(np.std(returns)),
+        "eval_time_s": eval_time,
+        "eval_by_model": {
+            k: {"return_mean": float(np.mean(r)), "return_std": float(np.std(r))}
+            for k, (r, _) in results.items()
+        },
+    }

@@ -1,0 +1,351 @@
+"""PPO and SAC through Stable-Baselines3: run directories, plain-SB3 models, validation, seeds."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.evaluation import evaluate_policy as sb3_evaluate_policy
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from conftest import run_cli
+from rllab3.config import ConfigError, validate
+from rllab3.evaluation import evaluate_policy, evaluate_sequential
+from rllab3.rundir import RunDir
+
+SB3_FILES = (
+    "config.yaml",
+    "command.txt",
+    "meta.json",
+    "rewards.csv",
+    "losses.csv",
+    "evaluations.csv",
+    "eval.csv",
+    "summary.json",
+    "best_model.zip",
+    "final_model.zip",
+)
+COMMON = ["eval.episodes=5", "progress=off"]
+# Tiny budgets: PPO 4 rollouts of 512 steps, SAC 200 gradient steps; two selection evaluations.
+TINY = {
+    "ppo": ["algo=ppo", "algo.total_timesteps=2048", "algo.n_steps=512", "algo.eval_freq=1024"],
+    "sac": ["algo=sac", "algo.total_timesteps=300", "algo.eval_freq=150"],
+}
+LOSS_COLUMNS = {
+    "ppo": {
+        "policy_gradient_loss",
+        "value_loss",
+        "entropy_loss",
+        "approx_kl",
+        "clip_fraction",
+        "clip_range",
+        "explained_variance",
+        "learning_rate",
+        "n_updates",
+    },
+    "sac": {"actor_loss", "critic_loss", "ent_coef", "ent_coef_loss", "learning_rate", "n_updates"},
+}
+CARTPOLE = OmegaConf.create(
+    {"name": "continuous_cartpole", "max_episode_steps": 500, "time_limit_terminal": True}
+)
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    """Each algorithm twice with seed 3 (``a``, ``b``): the runs several tests read."""
+    root = tmp_path_factory.mktemp("sb3")
+    runs = {}
+    for algo, args in TINY.items():
+        for name in ("a", "b"):
+            res = run_cli([*args, *COMMON, "seed=3", f"hydra.run.dir={algo}_{name}"], root)
+            assert res.returncode == 0, res.stderr
+            runs[algo, name] = root / f"{algo}_{name}"
+    return runs
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_full_run_directory_and_summary(tiny_runs, algo):
+    run = tiny_runs[algo, "a"]
+    for name in SB3_FILES:
+        assert (run / name).is_file(), name
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert (summary["algo"], summary["baseline"], summary["seed"]) == (algo, "none", 3)
+    steps = 2048 if algo == "ppo" else 300
+    assert summary["train_timesteps"] == steps
+    assert 0 < summary["train_time_s"] <= summary["learn_time_s"]
+    assert summary["selection_evaluations"] == 2 and summary["selected_model"] == "best"
+    assert summary["best_timesteps"] in (steps // 2, steps)
+
+    rewards = pd.read_csv(run / "rewards.csv")
+    assert list(rewards.columns) == ["episode", "timesteps", "return", "length", "wall_time_s"]
+    assert len(rewards) == summary["train_episodes"] > 0
+    assert (rewards["episode"] == np.arange(len(rewards))).all()
+    assert (rewards["return"] == rewards["length"]).all()
+    assert (np.diff(rewards["timesteps"]) == rewards["length"].iloc[1:]).all()
+    assert rewards["timesteps"].iloc[0] == rewards["length"].iloc[0]
+    assert rewards["wall_time_s"].is_monotonic_increasing
+
+    losses = pd.read_csv(run / "losses.csv")
+    assert list(losses.columns[:3]) == ["update", "timesteps", "loss"]
+    assert LOSS_COLUMNS[algo] <= set(losses.columns)
+    assert np.isfinite(losses.drop(columns=["update", "timesteps"]).to_numpy(float)).all()
+    if algo == "ppo":  # one row per update, at the step the update ran
+        assert list(losses["timesteps"]) == [512, 1024, 1536, 2048]
+        assert list(losses["n_updates"]) == [10, 20, 30, 40]
+    else:  # SB3 dumps every 4 episodes; the last row is the end of training
+        assert losses["timesteps"].iloc[-1] == 300 and losses["n_updates"].iloc[-1] == 200
+        assert losses["loss"].to_numpy() == pytest.approx(
+            (losses["actor_loss"] + losses["critic_loss"]).to_numpy()
+        )
+
+    evaluations = pd.read_csv(run / "evaluations.csv")
+    assert list(evaluations["timesteps"]) == [steps // 2, steps]
+    best_row = evaluations.loc[evaluations["return_mean"].idxmax()]
+    assert best_row["timesteps"] == summary["best_timesteps"]
+
+    ev = pd.read_csv(run / "eval.csv")
+    assert len(ev) == 5 == summary["eval_episodes"]
+    assert ev["return"].mean() == pytest.approx(summary["eval_return_mean"])
+    assert summary["eval_by_model"]["best"]["return_mean"] == summary["eval_return_mean"]
+    assert RunDir(run).read_config()["algo"]["name"] == algo
+
+
+PLAIN_SB3 = """
+import sys, gymnasium as gym
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.evaluation import evaluate_policy
+for cls, path in ((PPO, sys.argv[1]), (SAC, sys.argv[2])):
+    for which in ("best_model.zip", "final_model.zip"):
+        model = cls.load(f"{path}/{which}", device="cpu")
+        env = gym.make("rllab3:ContinuousCartPole-v0")
+        mean, std = evaluate_policy(model, env, n_eval_episodes=3, deterministic=True)
+        assert 0 < mean <= 500, mean
+        print(cls.__name__, which, model.num_timesteps, mean)
+"""
+
+
+def test_models_are_plain_sb3_zips(tiny_runs):
+    res = subprocess.run(
+        [sys.executable, "-c", PLAIN_SB3, str(tiny_runs["ppo", "a"]), str(tiny_runs["sac", "a"])],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "PPO final_model.zip 2048" in res.stdout and "SAC final_model.zip 300" in res.stdout
+
+
+def _without_wall_time(path):
+    df = pd.read_csv(path)
+    return df.drop(columns=[c for c in ("wall_time_s",) if c in df.columns]).to_csv(index=False)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_same_seed_same_files(tiny_runs, algo):
+    a, b = tiny_runs[algo, "a"], tiny_runs[algo, "b"]
+    for name in ("rewards.csv", "losses.csv", "evaluations.csv", "eval.csv"):
+        assert _without_wall_time(a / name) == _without_wall_time(b / name), name
+    assert (a / "eval.csv").read_bytes() == (b / "eval.csv").read_bytes()
+
+
+def test_other_seed_differs(tiny_runs, tmp_path):
+    res = run_cli([*TINY["ppo"], *COMMON, "seed=4", "hydra.run.dir=run"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert _without_wall_time(tmp_path / "run" / "rewards.csv") != _without_wall_time(
+        tiny_runs["ppo", "a"] / "rewards.csv"
+    )
+
+
+def test_hyperparameters_in_the_zips_are_tables_3_and_4(cli, tmp_path, compose_cfg):
+    # Only the budget differs from the defaults; what SB3 saved is what trained.
+    for algo, steps in (("ppo", 2048), ("sac", 200)):
+        res = cli(f"algo={algo}", f"algo.total_timesteps={steps}", *COMMON, f"hydra.run.dir={algo}")
+        assert res.returncode == 0, res.stderr
+    ppo = PPO.load(tmp_path / "ppo" / "final_model.zip", device="cpu")
+    assert ppo.learning_rate == 3e-4 and ppo.lr_schedule(1.0) == 3e-4
+    assert (ppo.n_steps, ppo.batch_size, ppo.n_epochs) == (2048, 64, 10)
+    assert (ppo.gae_lambda, ppo.clip_range(1.0), ppo.gamma) == (0.95, 0.2, 0.99)
+    assert (ppo.ent_coef, ppo.vf_coef, ppo.max_grad_norm, ppo.clip_range_vf) == (
+        0.0,
+        0.5,
+        0.5,
+        None,
+    )
+    assert ppo.num_timesteps == 2048 and ppo.n_envs == 1
+    extractor = ppo.policy.mlp_extractor
+    assert [m.out_features for m in extractor.policy_net if hasattr(m, "out_features")] == [64, 64]
+    assert [m.out_features for m in extractor.value_net if hasattr(m, "out_features")] == [64, 64]
+    assert ppo.policy.activation_fn.__name__ == "Tanh"
+
+    sac = SAC.load(tmp_path / "sac" / "final_model.zip", device="cpu")
+    assert sac.learning_rate == 3e-4 and sac.batch_size == 64
+    assert (sac.buffer_size, sac.learning_starts) == (1_000_000, 100)
+    assert (sac.tau, sac.gamma, sac.target_update_interval) == (0.005, 0.99, 1)
+    assert (sac.train_freq.frequency, sac.train_freq.unit.value) == (1, "step")
+    assert sac.gradient_steps == -1 and sac.ent_coef == "auto"
+    assert sac.num_timesteps == 200
+    assert sac.policy.net_arch == [256, 256]
+
+    for algo in ("ppo", "sac"):
+        run = validate(compose_cfg([f"algo={algo}"]))
+        assert (run.algo.total_timesteps, run.algo.eval_freq, run.algo.eval_episodes) == (
+            100_000,
+            10_000,
+            5,
+        )
+        assert run.baseline.name == "none" and run.threads == 1 and run.eval.episodes == 100
+
+
+def test_discrete_cartpole_with_ppo(cli, tmp_path):
+    res = cli(*TINY["ppo"], "algo.total_timesteps=1024", "env=cartpole", *COMMON, "hydra.run.dir=r")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "r" / "summary.json").read_text())["status"] == "completed"
+
+
+def test_tensorboard_of_sb3s_logger(cli, tmp_path):
+    res = cli(
+        *TINY["sac"],
+        "algo.total_timesteps=150",
+        "logger.tensorboard=true",
+        *COMMON,
+        "hydra.run.dir=r",
+    )
+    assert res.returncode == 0, res.stderr
+    assert list((tmp_path / "r" / "tensorboard").glob("events.out.tfevents.*"))
+
+
+# ----------------------------------------------------------------------------- validation
+@pytest.mark.parametrize(
+    ("overrides", "key", "message"),
+    [
+        (["algo=ppo", "baseline=constant"], "baseline", "takes no baseline"),
+        (["algo=sac", "baseline=normalized"], "baseline", "takes no baseline"),
+        (["algo=ppo", "+algo.learning_rat=0.001"], "algo.learning_rat", "unknown key"),
+        (["algo=sac", "+algo.clip_range=0.2"], "algo.clip_range", "unknown key"),
+        (["algo=ppo", "+algo.seed=3"], "algo.seed", "unknown key"),
+        (["algo=ppo", "algo.n_steps=abc"], "algo.n_steps", "an integer"),
+        (["algo=ppo", "algo.batch_size=1"], "algo.batch_size", "> 1"),
+        (["algo=ppo", "algo.gae_lambda=1.5"], "algo.gae_lambda", "[0, 1]"),
+        (["algo=sac", "algo.tau=0"], "algo.tau", "(0, 1]"),
+        (["algo=sac", "algo.ent_coef=fancy"], "algo.ent_coef", "auto"),
+        (["algo=sac", "algo.train_freq=[2,epoch]"], "algo.train_freq", "step|episode"),
+        (["algo=sac", "algo.gradient_steps=-2"], "algo.gradient_steps", "-1"),
+        (["algo=sac", "env=cartpole"], "env", "continuous actions"),
+        (["algo=ppo", "algo.policy=Mlp"], "algo.policy", "MlpPolicy"),
+        (["algo=ppo", "+algo.policy_kwargs.net_arc=[8]"], "algo.policy_kwargs.net_arc", "takes:"),
+        (["algo=ppo", "algo.policy_kwargs.net_arch=[0]"], "algo.policy_kwargs.net_arch", "sizes"),
+        (
+            ["algo=sac", "algo.policy_kwargs.activation_fn=Foo"],
+            "algo.policy_kwargs.activation_fn",
+            "torch.nn",
+        ),
+        (
+            ["algo=ppo", "+algo.policy_kwargs.ortho_init=maybe"],
+            "algo.policy_kwargs.ortho_init",
+            "true or false",
+        ),
+        (["algo=sac", "algo.optimize_memory_usage=true"], "algo", "stable-baselines3 refused"),
+        (["algo=sac", "+algo.replay_buffer_kwargs.bogus=1"], "algo", "stable-baselines3 refused"),
+    ],
+)
+def test_bad_sb3_settings_are_one_line_errors(compose_cfg, overrides, key, message):
+    with pytest.raises(ConfigError) as err:
+        validate(compose_cfg(overrides))
+    assert err.value.key == key, str(err.value)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["algo=ppo", "algo.policy_kwargs.net_arch=[128,128]", "algo.gamma=0.95"],
+        [
+            "algo=ppo",
+            "~algo.policy_kwargs.net_arch",
+            "+algo.policy_kwargs.net_arch={pi:[32],vf:[64]}",
+        ],
+        [
+            "algo=ppo",
+            "algo.clip_range_vf=0.1",
+            "algo.target_kl=0.02",
+            "+algo.policy_kwargs.ortho_init=false",
+        ],
+        [
+            "algo=sac",
+            "algo.ent_coef=auto_0.1",
+            "algo.train_freq=[1,episode]",
+            "algo.batch_size=256",
+        ],
+        [
+            "algo=sac",
+            "algo.ent_coef=0.2",
+            "+algo.policy_kwargs.optimizer_class=AdamW",
+            "+algo.policy_kwargs.n_critics=1",
+        ],
+    ],
+)
+def test_any_sb3_argument_can_be_set(compose_cfg, overrides):
+    validate(compose_cfg(overrides))
+
+
+def test_cli_refuses_before_any_run_directory(cli, tmp_path):
+    for args in (["algo=ppo", "baseline=constant"], ["algo=sac", "+algo.buffer=10"]):
+        res = cli(*args, "hydra.run.dir=run")
+        assert res.returncode == 2, res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("rllab3: error: "), res.stderr
+        assert "Traceback" not in res.stderr + res.stdout
+        assert not (tmp_path / "run").exists()
+
+
+def test_schema_covers_the_sb3_constructor():
+    import dataclasses
+    import inspect
+
+    from rllab3.algorithms.sb3_config import (
+        NOT_FROM_CONFIG,
+        RLLAB3_KEYS,
+        PPOConfig,
+        SACConfig,
+    )
+
+    for schema, cls in ((PPOConfig, PPO), (SACConfig, SAC)):
+        fields = {f.name for f in dataclasses.fields(schema)} - set(RLLAB3_KEYS)
+        params = set(inspect.signature(cls.__init__).parameters) - NOT_FROM_CONFIG
+        assert fields == params, cls.__name__
+
+
+# ----------------------------------------------------------------------------- evaluation
+@pytest.mark.parametrize("cls", [PPO, SAC])
+def test_batched_evaluation_equals_sequential_for_sb3_policies(cls):
+    # Batched predict agrees with one-at-a-time predict to float rounding (~1e-9), which does
+    # not change an episode: the three evaluations give the same returns and lengths.
+    model = cls(
+        "MlpPolicy", Monitor(gym.make("rllab3:ContinuousCartPole-v0")), seed=0, device="cpu"
+    )
+
+    def act(obs):
+        return model.predict(obs, deterministic=True)[0]
+
+    seq_returns, seq_lengths = evaluate_sequential(act, CARTPOLE, 20, seed=7)
+    batched_returns, batched_lengths = evaluate_policy(act, CARTPOLE, 20, seed=7)
+    np.testing.assert_array_equal(seq_returns, batched_returns)
+    np.testing.assert_array_equal(seq_lengths, batched_lengths)
+
+    # SB3's own: one reset with the seed, then the auto-resetting env continues the stream.
+    vec = DummyVecEnv([lambda: Monitor(gym.make("rllab3:ContinuousCartPole-v0"))])
+    vec.seed(7)
+    sb3_returns, sb3_lengths = sb3_evaluate_policy(
+        model, vec, n_eval_episodes=20, deterministic=True, return_episode_rewards=True
+    )
+    np.testing.assert_array_equal(np.asarray(sb3_returns), seq_returns)
+    np.testing.assert_array_equal(np.asarray(sb3_lengths), seq_lengths)
