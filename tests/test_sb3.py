@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
+import inspect
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 from omegaconf import OmegaConf
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.evaluation import evaluate_policy as sb3_evaluate_policy
@@ -17,6 +25,14 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from conftest import run_cli
+from rllab3.algorithms.sb3 import build_model, make_train_env
+from rllab3.algorithms.sb3_config import (
+    NOT_FROM_CONFIG,
+    RLLAB3_KEYS,
+    PPOConfig,
+    SACConfig,
+    sb3_kwargs,
+)
 from rllab3.config import ConfigError, validate
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
 from rllab3.rundir import RunDir
@@ -165,11 +181,23 @@ def test_other_seed_differs(tiny_runs, tmp_path):
     )
 
 
-def test_hyperparameters_in_the_zips_are_tables_3_and_4(cli, tmp_path, compose_cfg):
-    # Only the budget differs from the defaults; what SB3 saved is what trained.
-    for algo, steps in (("ppo", 2048), ("sac", 200)):
-        res = cli(f"algo={algo}", f"algo.total_timesteps={steps}", *COMMON, f"hydra.run.dir={algo}")
+@pytest.fixture(scope="module")
+def default_runs(tmp_path_factory):
+    """PPO (one rollout) and SAC (200 steps) with nothing but the budget changed, seed 0."""
+    root = tmp_path_factory.mktemp("sb3_defaults")
+    for algo, steps in DEFAULT_BUDGET.items():
+        args = [f"algo={algo}", f"algo.total_timesteps={steps}", *COMMON, f"hydra.run.dir={algo}"]
+        res = run_cli(args, root)
         assert res.returncode == 0, res.stderr
+    return root
+
+
+DEFAULT_BUDGET = {"ppo": 2048, "sac": 200}
+
+
+def test_hyperparameters_in_the_zips_are_tables_3_and_4(default_runs, compose_cfg):
+    # Only the budget differs from the defaults; what SB3 saved is what trained.
+    tmp_path = default_runs
     ppo = PPO.load(tmp_path / "ppo" / "final_model.zip", device="cpu")
     assert ppo.learning_rate == 3e-4 and ppo.lr_schedule(1.0) == 3e-4
     assert (ppo.n_steps, ppo.batch_size, ppo.n_epochs) == (2048, 64, 10)
@@ -308,16 +336,6 @@ def test_cli_refuses_before_any_run_directory(cli, tmp_path):
 
 
 def test_schema_covers_the_sb3_constructor():
-    import dataclasses
-    import inspect
-
-    from rllab3.algorithms.sb3_config import (
-        NOT_FROM_CONFIG,
-        RLLAB3_KEYS,
-        PPOConfig,
-        SACConfig,
-    )
-
     for schema, cls in ((PPOConfig, PPO), (SACConfig, SAC)):
         fields = {f.name for f in dataclasses.fields(schema)} - set(RLLAB3_KEYS)
         params = set(inspect.signature(cls.__init__).parameters) - NOT_FROM_CONFIG
@@ -349,3 +367,173 @@ def test_batched_evaluation_equals_sequential_for_sb3_policies(cls):
     )
     np.testing.assert_array_equal(np.asarray(sb3_returns), seq_returns)
     np.testing.assert_array_equal(np.asarray(sb3_lengths), seq_lengths)
+
+
+# ----------------------------------------------------------------------------- plain SB3
+def _plain_script():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "plain_sb3.py"
+    spec = importlib.util.spec_from_file_location("plain_sb3", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return path, module
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_plain_script_builds_the_same_model_as_the_config(compose_cfg, algo):
+    _, plain_sb3 = _plain_script()
+    run = validate(
+        compose_cfg(
+            [f"algo={algo}", "algo.buffer_size=1000"] if algo == "sac" else [f"algo={algo}"]
+        )
+    )
+    cls = PPO if algo == "ppo" else SAC
+    env = Monitor(gym.make("rllab3:ContinuousCartPole-v0"))
+    hyper = {
+        **plain_sb3.lab_hyperparameters(algo),
+        **({"buffer_size": 1000} if algo == "sac" else {}),
+    }
+    plain = cls("MlpPolicy", env, seed=0, device="cpu", **hyper)
+    ours = build_model(run, make_train_env(run.env), seed=0)
+    for name in sb3_kwargs(run.algo):
+        if name in ("policy_kwargs", "replay_buffer_kwargs"):
+            continue
+        a, b = (getattr(m, name if hasattr(m, name) else f"_{name}") for m in (plain, ours))
+        if callable(a):
+            a, b = a(1.0), b(1.0)
+        assert a == b, name
+    theirs, mine = plain.policy.state_dict(), ours.policy.state_dict()
+    assert list(theirs) == list(mine)
+    for key in theirs:  # same architecture, same initial weights
+        assert torch.equal(theirs[key], mine[key]), key
+
+
+def test_training_is_exactly_plain_sb3(tiny_runs, default_runs, tmp_path):
+    # The callbacks (model selection included) only listen: plain SB3 with the same seed
+    # experiences the same training episodes.
+    path, _ = _plain_script()
+    cases = [
+        ("sac", 300, 3, tiny_runs["sac", "a"]),
+        ("ppo", DEFAULT_BUDGET["ppo"], 0, default_runs / "ppo"),
+    ]
+    for algo, steps, seed, run in cases:
+        out = tmp_path / f"{algo}.csv"
+        res = subprocess.run(
+            [
+                sys.executable,
+                str(path),
+                "--algo",
+                algo,
+                "--timesteps",
+                str(steps),
+                "--seed",
+                str(seed),
+                "--episodes-csv",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert res.returncode == 0, res.stderr
+        assert "learn" in res.stdout
+        plain = pd.read_csv(out)
+        ours = pd.read_csv(run / "rewards.csv")
+        assert len(plain) == len(ours) > 0, algo
+        np.testing.assert_array_equal(plain["return"].to_numpy(), ours["return"].to_numpy())
+        np.testing.assert_array_equal(plain["length"].to_numpy(), ours["length"].to_numpy())
+
+
+# ----------------------------------------------------------------------------- stop and resume
+def _start(args, cwd):
+    return subprocess.Popen(
+        [sys.executable, "-m", "rllab3", *args],
+        cwd=cwd,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _interrupt_after_rows(proc, rewards, rows, signum):
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if rewards.exists() and len(rewards.read_text().splitlines()) > rows:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signum, err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("algo", "args", "rows", "signame"),
+    [
+        ("ppo", [*TINY["ppo"], "algo.total_timesteps=4096"], 10, "SIGINT"),
+        (
+            "sac",
+            [
+                *TINY["sac"],
+                "algo.total_timesteps=400",
+                "algo.buffer_size=1000",
+                "checkpoint.every_steps=100",
+            ],
+            3,
+            "SIGTERM",
+        ),
+    ],
+)
+def test_interrupt_checkpoints_and_resume_completes(tmp_path, algo, args, rows, signame):
+    run = tmp_path / "run"
+    signum = getattr(signal, signame)
+    err = _interrupt_after_rows(
+        _start([*args, *COMMON, "hydra.run.dir=run"], tmp_path), run / "rewards.csv", rows, signum
+    )
+    assert "resume with" in err
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    pointer = json.loads((run / "checkpoints" / "sb3_latest.json").read_text())
+    folder = run / "checkpoints" / pointer["folder"]
+    assert pointer["timesteps"] == summary["train_timesteps"]
+    assert [p.name for p in (run / "checkpoints").iterdir() if p.is_dir()] == [folder.name]
+    cls = PPO if algo == "ppo" else SAC
+    saved = cls.load(folder / "model.zip", device="cpu")
+    assert saved.num_timesteps == pointer["timesteps"]
+    if algo == "sac":
+        saved.load_replay_buffer(folder / "replay_buffer.pkl")
+        # The transition of the step that saw the stop flag is not stored yet.
+        assert saved.replay_buffer.size() in (pointer["timesteps"] - 1, pointer["timesteps"])
+    episodes_at_stop = summary["train_episodes"]
+
+    res = run_cli(["resume=true", "hydra.run.dir=run", "progress=off"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    total = 4096 if algo == "ppo" else 400
+    assert summary["train_timesteps"] >= total
+    rewards = pd.read_csv(run / "rewards.csv")
+    assert (rewards["episode"] == np.arange(len(rewards))).all()
+    assert rewards["timesteps"].is_monotonic_increasing and len(rewards) > episodes_at_stop
+    assert len(rewards) == summary["train_episodes"]
+    losses = pd.read_csv(run / "losses.csv")
+    assert (losses["update"] == np.arange(len(losses))).all()
+    assert losses["timesteps"].is_monotonic_increasing
+    assert cls.load(run / "final_model.zip").num_timesteps == summary["train_timesteps"]
+
+
+def test_periodic_checkpoint_keeps_only_the_latest(tiny_runs, tmp_path):
+    args = [*TINY["ppo"], "checkpoint.every_steps=512", *COMMON, "seed=3", "hydra.run.dir=r"]
+    res = run_cli(args, tmp_path)
+    assert res.returncode == 0, res.stderr
+    checkpoints = tmp_path / "r" / "checkpoints"
+    pointer = json.loads((checkpoints / "sb3_latest.json").read_text())
+    assert pointer["timesteps"] == 2048 and pointer["state"]["evaluations"] == 2
+    assert sorted(p.name for p in checkpoints.iterdir()) == ["sb3_2048", "sb3_latest.json"]
+    assert {p.name for p in (checkpoints / "sb3_2048").iterdir()} == {"model.zip", "best_model.zip"}
+    # Checkpointing does not touch training.
+    for name in ("rewards.csv", "losses.csv", "evaluations.csv"):
+        assert _without_wall_time(tmp_path / "r" / name) == _without_wall_time(
+            tiny_runs["ppo", "a"] / name
+        ), name
