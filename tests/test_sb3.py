@@ -35,7 +35,7 @@ from rllab3.algorithms.sb3_config import (
 )
 from rllab3.config import ConfigError, validate
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
-from rllab3.rundir import RunDir
+from rllab3.rundir import CsvLog, RunDir, read_csv_rows
 
 SB3_FILES = (
     "config.yaml",
@@ -537,3 +537,11 @@ def test_periodic_checkpoint_keeps_only_the_latest(tiny_runs, tmp_path):
         assert _without_wall_time(tmp_path / "r" / name) == _without_wall_time(
             tiny_runs["ppo", "a"] / name
         ), name
+
+
+def test_csv_rows_write_numpy_floats_as_plain_numbers(tmp_path):
+    # SB3 logs np.float64 (a float subclass that numpy 2 reprs as "np.float64(...)").
+    with CsvLog(tmp_path / "x.csv", ["a", "b"]) as log:
+        log.write({"a": np.float64(0.1), "b": np.float32(0.5)})
+    assert (tmp_path / "x.csv").read_text() == "a,b\n0.1,0.5\n"
+    assert read_csv_rows(tmp_path / "x.csv") == [{"a": "0.1", "b": "0.5"}]

@@ -4,6 +4,8 @@
 # values, and SB3's defaults (which the lab kept) written out. Set any of them from the command
 # line, e.g. algo.n_steps=512 algo.policy_kwargs.net_arch=[128,128]; a misspelt key or a bad
 # value is refused before training.
+# losses.csv `loss`: SB3's train/loss = policy_gradient_loss + ent_coef * entropy_loss
+# + vf_coef * value_loss (its last minibatch); every other train/* value has its own column.
 defaults:
   # Baselines are REINFORCE's: PPO records baseline=none (an explicit baseline=... is an error).
   # The package is the primary config's `baseline`, not algo.baseline.

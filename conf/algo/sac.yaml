@@ -4,6 +4,8 @@
 # values, the lab's code for the rest, and SB3's defaults (which the lab kept) written out. Set
 # any of them from the command line, e.g. algo.batch_size=256
 # algo.policy_kwargs.net_arch=[64,64]; a misspelt key or a bad value is refused before training.
+# losses.csv `loss`: actor_loss + critic_loss (the two networks' objectives);
+# ent_coef_loss (the temperature's) and every other train/* value have their own columns.
 defaults:
   # Baselines are REINFORCE's: SAC records baseline=none (an explicit baseline=... is an error).
   # The package is the primary config's `baseline`, not algo.baseline.

@@ -94,8 +94,11 @@ class Stopwatch:
     """Wall time of ``learn`` with the time inside :meth:`paused` blocks counted apart."""
 
     def __init__(self, offset: float = 0.0) -> None:
-        self._t0 = time.perf_counter()
         self._offset = offset
+        self.start()
+
+    def start(self) -> None:
+        self._t0 = time.perf_counter()
         self.paused_s: dict[str, float] = {}
 
     def total(self) -> float:
@@ -356,9 +359,12 @@ def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorith
         model = sb3_class(run.algo.name).load(folder / "model.zip", env=env, device="cpu")
         if (folder / "replay_buffer.pkl").exists():
             model.load_replay_buffer(folder / "replay_buffer.pkl")
-        if (folder / "best_model.zip").exists():
-            with rd.atomic_path(rundir.model_path("best", ".zip")) as tmp:
-                shutil.copyfile(folder / "best_model.zip", tmp)
+        best = rundir.model_path("best", ".zip")
+        if (folder / best.name).exists():
+            with rd.atomic_path(best) as tmp:
+                shutil.copyfile(folder / best.name, tmp)
+        else:  # a best model saved after the checkpoint belongs to the lost part of the run
+            best.unlink(missing_ok=True)
     except (OSError, KeyError, TypeError, ValueError) as err:
         raise ValueError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
     return model, state
@@ -382,6 +388,8 @@ def train(
         # A fresh start (or a resume before the first checkpoint): no rows from before.
         for name in (rd.REWARDS, rd.LOSSES, EVALUATIONS):
             rd.truncate_csv(rundir.file(name), 0)
+        for which in ("best", "final"):
+            rundir.model_path(which, ".zip").unlink(missing_ok=True)
         shutil.rmtree(rundir.file(TENSORBOARD_DIR), ignore_errors=True)
         model = build_model(run, env, seed=run.seed)
     start_timesteps = model.num_timesteps
@@ -400,13 +408,14 @@ def train(
     selection = ModelSelection(run, rundir, state, clock)
     stop = StopOnRequest(stop_requested)
 
+    learn_time_before, selection_time_before = state.learn_time_s, state.selection_time_s
+
     def checkpoint() -> None:
         state.train_time_s = clock.elapsed()
         state.learn_time_s = learn_time_before + clock.total()
         state.selection_time_s = selection_time_before + clock.paused_s.get("selection", 0.0)
         save_checkpoint(model, rundir, state)
 
-    learn_time_before, selection_time_before = state.learn_time_s, state.selection_time_s
     callbacks = CallbackList(
         [
             TrainTimesteps(losses),
@@ -417,13 +426,15 @@ def train(
         ]
     )
     try:
+        clock.start()
         model.learn(
             total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
             callback=callbacks,
             log_interval=algo.log_interval,
             reset_num_timesteps=not resume or start_timesteps == 0,
         )
-        learn_time = clock.total()
+        learn_time, train_time = clock.total(), clock.elapsed()
+        selection_time = clock.paused_s.get("selection", 0.0)
         if not stop.stopped:  # learn ended with a train(): the last update is at the last step
             losses.train_timesteps = model.num_timesteps
         model.logger.dump(model.num_timesteps)  # the last update's values (SB3 dumps before it)
@@ -435,9 +446,9 @@ def train(
         selection.close()
         model.logger.close()
         env.close()
-    state.train_time_s = clock.elapsed()
+    state.train_time_s = train_time
     state.learn_time_s = learn_time_before + learn_time
-    state.selection_time_s = selection_time_before + clock.paused_s.get("selection", 0.0)
+    state.selection_time_s = selection_time_before + selection_time
     counts = {
         "train_episodes": state.episodes,
         "train_timesteps": int(model.num_timesteps),
