@@ -158,9 +158,7 @@ class CsvLog:
 
 
 def _fmt(v: Any) -> Any:
-    if isinstance(
-        v, float
-    ):  # np.float64 too: float() so numpy 2 does not repr it as np.float64(..)
+    if isinstance(v, float):  # np.float64 too, which numpy 2 would repr as "np.float64(..)"
         return repr(float(v))  # shortest round-trip representation: identical runs, identical bytes
     if hasattr(v, "item"):  # numpy / torch scalars
         return _fmt(v.item())
