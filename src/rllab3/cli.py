@@ -241,7 +241,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         )
     elif had_files and rundir.exists():
         # Starting afresh over an old (unfinished or overwritten) run: clear its files first.
-        for name in (rd.REWARDS, rd.LOSSES, rd.EVAL, rd.SUMMARY):
+        for name in (rd.REWARDS, rd.LOSSES, rd.EVAL, rd.EVALUATIONS, rd.SUMMARY):
             with contextlib.suppress(FileNotFoundError):
                 rundir.file(name).unlink()
         shutil.rmtree(rundir.checkpoint_dir, ignore_errors=True)

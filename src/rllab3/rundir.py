@@ -9,9 +9,12 @@ Layout (every algorithm)::
       rewards.csv      one row per training episode, flushed as training goes
       losses.csv       one row per update (REINFORCE) / SB3 training log step
       eval.csv         one row per test episode of the selected model
+      evaluations.csv  PPO/SAC: one row per model-selection evaluation during training
       summary.json     status ("completed", "failed", "interrupted"), results, timings
       best_model.*     the lab's best model (.pt for REINFORCE, SB3 .zip for PPO/SAC)
       final_model.*    the weights at the end of training
+      checkpoints/     what resume=true continues from
+      tensorboard/     SB3's logger as TensorBoard events (logger.tensorboard=true)
       .hydra/          Hydra's own record of the composition
 
 ``summary.json`` and the models are written atomically (temporary file, then rename), and CSV
@@ -43,6 +46,7 @@ import yaml
 REWARDS = "rewards.csv"
 LOSSES = "losses.csv"
 EVAL = "eval.csv"
+EVALUATIONS = "evaluations.csv"
 SUMMARY = "summary.json"
 CONFIG = "config.yaml"
 COMMAND = "command.txt"
@@ -50,6 +54,7 @@ META = "meta.json"
 
 REWARD_FIELDS = ("episode", "timesteps", "return", "length", "wall_time_s")
 EVAL_FIELDS = ("episode", "return", "length")
+EVALUATION_FIELDS = ("evaluation", "timesteps", "return_mean", "return_std", "length_mean", "best")
 
 TRACKED_PACKAGES = (
     "rllab3",

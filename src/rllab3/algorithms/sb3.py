@@ -13,6 +13,7 @@ rllab3 only listens, through callbacks that write the run directory (``rllab3.ru
   buffer) into ``checkpoints/``, so ``resume=true`` can continue.
 * :class:`StopOnRequest`: SIGINT/SIGTERM ends ``learn`` at the next step; checkpoint, then
   status ``interrupted``.
+* :class:`TrainTimesteps`: the env step of SB3's last ``train()``, for ``losses.csv``.
 * :class:`LossesWriter`, an output format of SB3's own logger: one ``losses.csv`` row per SB3 log
   dump that carries training values (PPO: once per rollout update; SAC: every ``log_interval``
   episodes), every ``train/*`` value SB3 records as a column. ``loss`` means:
@@ -65,8 +66,6 @@ from rllab3.evaluation import evaluate_policy
 from rllab3.progress import Progress
 
 SELECTION_SEED = 2_000_000
-EVALUATIONS = "evaluations.csv"
-EVALUATION_FIELDS = ("evaluation", "timesteps", "return_mean", "return_std", "length_mean", "best")
 TENSORBOARD_DIR = "tensorboard"
 CHECKPOINT_STATE = "sb3_latest.json"
 CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
@@ -243,7 +242,7 @@ class ModelSelection(BaseCallback):
     def __init__(self, run: Any, rundir: rd.RunDir, state: TrainState, clock: Stopwatch):
         super().__init__()
         self.run, self.rundir, self.state, self.clock = run, rundir, state, clock
-        self.log = rundir.csv(EVALUATIONS, EVALUATION_FIELDS)
+        self.log = rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
 
     def _on_step(self) -> bool:
         if self.num_timesteps % self.run.algo.eval_freq:
@@ -383,10 +382,10 @@ def train(
         model.set_random_seed(run.seed + model.num_timesteps)
         rd.truncate_csv(rundir.file(rd.REWARDS), state.episodes)
         rd.truncate_csv(rundir.file(rd.LOSSES), state.loss_rows)
-        rd.truncate_csv(rundir.file(EVALUATIONS), state.evaluations)
+        rd.truncate_csv(rundir.file(rd.EVALUATIONS), state.evaluations)
     else:
         # A fresh start (or a resume before the first checkpoint): no rows from before.
-        for name in (rd.REWARDS, rd.LOSSES, EVALUATIONS):
+        for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
             rd.truncate_csv(rundir.file(name), 0)
         for which in ("best", "final"):
             rundir.model_path(which, ".zip").unlink(missing_ok=True)

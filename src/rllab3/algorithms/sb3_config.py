@@ -260,12 +260,11 @@ def policy_kwargs(algo: Any) -> dict[str, Any]:
 def sb3_kwargs(algo: Any) -> dict[str, Any]:
     """The keyword arguments of ``PPO(...)`` / ``SAC(...)`` besides policy, env and seed."""
     params = _constructor_params(sb3_class(algo.name))
-    defaults = {f.name: f for f in dataclasses.fields(algo)}
     out: dict[str, Any] = {}
-    for name, f in defaults.items():
+    for f in dataclasses.fields(algo):
+        name, value = f.name, getattr(algo, f.name)
         if name in RLLAB3_KEYS:
             continue
-        value = getattr(algo, name)
         if name not in params:
             # An older SB3 without this argument: fine while it keeps the schema's default.
             default = f.default_factory() if callable(f.default_factory) else f.default
@@ -277,11 +276,10 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
                 )
             continue
         out[name] = value
-    if "train_freq" in out and isinstance(out["train_freq"], list):
+    if isinstance(out.get("train_freq"), list):  # SB3 wants (n, "step"|"episode") as a tuple
         out["train_freq"] = tuple(out["train_freq"])
-    for name in ("replay_buffer_kwargs",):
-        if name in out and not out[name]:
-            out[name] = None
+    if "replay_buffer_kwargs" in out:
+        out["replay_buffer_kwargs"] = out["replay_buffer_kwargs"] or None
     out["policy_kwargs"] = policy_kwargs(algo) or None
     return out
 
