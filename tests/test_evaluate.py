@@ -81,3 +81,21 @@ def test_batched_evaluation_equals_sequential_for_reinforce(squash):
     np.testing.assert_array_equal(seq[0], bat[0])
     np.testing.assert_array_equal(seq[1], bat[1])
     assert len(set(seq[1].tolist())) > 1
+
+
+def test_reevaluation_reproduces_a_ppo_run(cli, tmp_path):
+    res = cli(
+        "algo=ppo",
+        "algo.total_timesteps=1024",
+        "algo.n_steps=512",
+        "algo.eval_freq=512",
+        "eval.episodes=5",
+        "progress=off",
+        "hydra.run.dir=ppo",
+    )
+    assert res.returncode == 0, res.stderr
+    run = tmp_path / "ppo"
+    original = (run / "eval.csv").read_bytes()
+    (run / "eval.csv").unlink()
+    assert evaluate_main([str(run), "--write"]) == 0
+    assert (run / "eval.csv").read_bytes() == original

@@ -51,6 +51,7 @@ ALGORITHMS: dict[str, Algorithm] = {
     "ppo": Algorithm(
         schema=PPOConfig,
         trainer="rllab3.algorithms.sb3:train",
+        actor_loader="rllab3.algorithms.sb3:load_actor",
         uses_baseline=False,
         discrete_actions=True,
         extra_check=check_sb3,
@@ -58,6 +59,7 @@ ALGORITHMS: dict[str, Algorithm] = {
     "sac": Algorithm(
         schema=SACConfig,
         trainer="rllab3.algorithms.sb3:train",
+        actor_loader="rllab3.algorithms.sb3:load_actor",
         uses_baseline=False,
         discrete_actions=False,
         extra_check=check_sb3,

@@ -88,6 +88,24 @@ def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarr
     return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
+def load_actor(rundir: rd.RunDir, which: str) -> Callable[[np.ndarray], np.ndarray]:
+    """The deterministic policy of a run's ``best`` / ``final`` model zip (plain SB3 load)."""
+    from rllab3.checkpoint import CheckpointError
+
+    path = rundir.model_path(which, ".zip")
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such file")
+    name = rundir.read_config()["algo"]["name"]
+    try:
+        model = sb3_class(name).load(path, device="cpu")
+    except Exception as err:  # SB3 raises many types for a bad zip; name the file
+        raise CheckpointError(
+            f"{path}: not a readable SB3 model ({type(err).__name__}: "
+            f"{str(err).splitlines()[0] if str(err) else ''})"
+        ) from None
+    return deterministic_actor(model)
+
+
 # ----------------------------------------------------------------------------- bookkeeping
 class Stopwatch:
     """Wall time of ``learn`` with the time inside :meth:`paused` blocks counted apart."""
