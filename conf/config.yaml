@@ -36,3 +36,6 @@ hydra:
   sweep:
     dir: outputs/multirun/${oc.select:experiment_name,adhoc}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${rllab3_job_dirname:${hydra.overrides.task}}  # e.g. baseline=none,seed=3
+  callbacks:
+    sweep_summary:  # a sweep's last line: how many jobs completed and failed; exit 1 if any failed
+      _target_: rllab3.sweep.SweepSummary

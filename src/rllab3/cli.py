@@ -7,6 +7,10 @@
 3. The trainer writes its CSVs and models; the summary is written here, whatever happens:
    ``completed``, ``interrupted`` (SIGINT/SIGTERM: checkpoint, then exit 130/143) or
    ``failed`` (the message in ``summary.json``, the traceback in ``error.log``).
+
+In a sweep (``-m``) a job first looks at its directory (skip, resume, or start: see
+:mod:`rllab3.sweep`), a failed job is recorded and the sweep goes on, and the last line counts
+the failures.
 """
 
 from __future__ import annotations
@@ -23,9 +27,11 @@ from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
+from rllab3 import sweep
 from rllab3.config import ConfigError, RunConfig, to_container, validate
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
@@ -53,7 +59,8 @@ _PASSTHROUGH_FLAGS = {
 EXIT_BAD_CONFIG = 2
 EXIT_FAILED = 1
 SWEPT_KEYS_ENV = "RLLAB3_SWEPT_KEYS"  # set by main() for the sweep's jobs (inherited by workers)
-_NEVER_IN_DIRNAME = ("hydra", "experiment", "progress")
+_NEVER_IN_DIRNAME = ("hydra", "experiment", "progress")  # unless swept
+_THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 
 
 def job_dirname(task_overrides: Any) -> str:
@@ -67,9 +74,7 @@ def job_dirname(task_overrides: Any) -> str:
     parts = []
     for item in task_overrides:
         key = str(item).split("=", 1)[0].lstrip("+~")
-        if key.split(".")[0].split("/")[0] in _NEVER_IN_DIRNAME:
-            continue
-        if not swept or key in swept:
+        if key in swept or (not swept and key.split(".")[0].split("/")[0] not in _NEVER_IN_DIRNAME):
             parts.append(str(item).lstrip("+~").replace("/", "_"))
     return ",".join(parts) or "job"
 
@@ -94,6 +99,12 @@ def error_exit(message: str, status: int = EXIT_BAD_CONFIG) -> None:
 # ----------------------------------------------------------------------------- pre-validation
 def job_overrides(argv: list[str]) -> list[list[str]] | None:
     """The override list of every job ``argv`` would launch (None: leave it to Hydra)."""
+    planned = _plan_jobs(argv)
+    return None if planned is None else planned[0]
+
+
+def _plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None] | None:
+    """Every job's overrides, and (sweeps) the config the launching process composes."""
     from hydra import compose, initialize_config_dir
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -104,7 +115,7 @@ def job_overrides(argv: list[str]) -> list[list[str]] | None:
     overrides = [a for a in argv if not a.startswith("-")]
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
         if not multirun:
-            return [overrides]
+            return [overrides], None
         parser = OverridesParser.create()
         parsed = parser.parse_overrides(overrides)
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
@@ -116,7 +127,7 @@ def job_overrides(argv: list[str]) -> list[list[str]] | None:
         swept = [o.get_key_element().lstrip("+~") for o in all_overrides if o.is_sweep_override()]
         os.environ[SWEPT_KEYS_ENV] = ",".join(swept)
         batches = BasicSweeper.split_arguments(all_overrides, max_batch_size=None)
-        return [list(job) for batch in batches for job in batch]
+        return [list(job) for batch in batches for job in batch], base
 
 
 def prevalidate(argv: list[str]) -> None:
@@ -126,15 +137,57 @@ def prevalidate(argv: list[str]) -> None:
     from omegaconf.errors import OmegaConfBaseException
 
     try:
-        jobs = job_overrides(argv)
-        if jobs is None:
+        planned = _plan_jobs(argv)
+        if planned is None:
             return
+        jobs, controller = planned
+        composed = []
+        sweeping = controller is not None  # the jobs' hydra node names their directories
         with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
             for overrides in jobs:
-                cfg = compose("config", overrides=overrides)
-                validate(cfg)
+                cfg = compose("config", overrides=overrides, return_hydra_config=sweeping)
+                composed.append((cfg, validate(cfg)))
     except (HydraException, OmegaConfBaseException):
         return  # Hydra reports its own composition errors (with the choices) when it runs
+    if sweeping:
+        _check_sweep(controller, composed)
+
+
+def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]]) -> None:
+    """Before a sweep starts: refuse it over another config's results; prepare the workers."""
+    from hydra.core.utils import setup_globals
+    from omegaconf.errors import OmegaConfBaseException
+
+    # Workers (loky, submitit, sbatch) inherit the environment: BLAS/OpenMP read these when
+    # torch is first imported there, before a job's own _pin_threads runs.
+    threads = {run_cfg.threads for _, run_cfg in jobs}
+    if len(threads) == 1:
+        os.environ.update(dict.fromkeys(_THREAD_ENV, str(threads.pop())))
+
+    launcher = OmegaConf.select(controller, "hydra.runtime.choices", default={})
+    launcher = launcher.get("hydra/launcher")
+    late = {cfg.hydra.runtime.choices.get("hydra/launcher") for cfg, _ in jobs} - {launcher}
+    if late:
+        print(
+            f"rllab3: warning: a swept config selects hydra/launcher={sorted(map(str, late))[0]}, "
+            f"but the sweep is launched by hydra/launcher={launcher} (Hydra picks the launcher "
+            "before composing the jobs); put hydra/launcher=... on the command line",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    setup_globals()  # the ${now:...} resolver of hydra.sweep.dir
+    refused = []
+    for cfg, run_cfg in jobs:
+        try:
+            path = Path(str(cfg.hydra.sweep.dir)) / str(cfg.hydra.sweep.subdir)
+        except OmegaConfBaseException:
+            return  # a job dir only the job can name (e.g. ${hydra.job.num}): it checks itself
+        plan = sweep.plan_job(rd.RunDir(path), to_container(run_cfg), run_cfg.overwrite)
+        if plan.action is sweep.Action.refuse:
+            refused.append((path, plan.reason))
+    if refused:
+        raise ConfigError("", sweep.refusal([p for p, _ in refused], refused[0][1]))
 
 
 def main() -> None:
@@ -187,15 +240,15 @@ def _discard_hydra_files(path: Path, had_files: bool) -> None:
 
 def _pin_threads(threads: int) -> None:
     """One job, ``threads`` threads: torch, and the env vars children (BLAS, JAX) read."""
-    import torch
-
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    for var in _THREAD_ENV:  # before torch's first import in this process (a fresh worker)
         os.environ[var] = str(threads)
     os.environ.setdefault(
         "XLA_FLAGS",
         f"--xla_cpu_multi_thread_eigen={str(threads > 1).lower()}"
         f" intra_op_parallelism_threads={threads}",
     )
+    import torch
+
     torch.set_num_threads(threads)
     with contextlib.suppress(RuntimeError):  # only settable before the first parallel work
         torch.set_num_interop_threads(threads)
@@ -218,6 +271,18 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         _discard_hydra_files(out, had_files)
         error_exit(str(err))
     rundir = rd.RunDir(out)
+    in_sweep = HydraConfig.get().mode == RunMode.MULTIRUN
+
+    if in_sweep:
+        plan = sweep.plan_job(rundir, to_container(run_cfg), run_cfg.overwrite)
+        if plan.action is sweep.Action.skip:
+            print(f"rllab3: skip {out}: {plan.reason}", flush=True)
+            return rundir.read_summary() or {}
+        if plan.action is sweep.Action.refuse:  # main() refuses these before the sweep starts
+            raise RuntimeError(sweep.refusal([out], plan.reason))
+        if plan.reason:
+            print(f"rllab3: {out}: {plan.reason}", flush=True)
+        run_cfg.resume = plan.action is sweep.Action.resume
 
     if run_cfg.resume:
         if not rundir.file(rd.CONFIG).exists():
@@ -252,10 +317,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         error_exit(f"cannot write to the run directory {out}: {err.strerror or err}")
 
     _pin_threads(run_cfg.threads)
+    rundir.file(sweep.ERROR_LOG).unlink(missing_ok=True)  # a previous attempt's
     config = to_container(run_cfg)
     config.pop("resume", None)
     if not run_cfg.resume:
-        rundir.write_start(config, ["python", "-m", "rllab3", *sys.argv[1:]])
+        rundir.write_start(config, _command(out, in_sweep))
 
     algo = ALGORITHMS[run_cfg.algo.name]
     identity = {
@@ -265,23 +331,33 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "seed": run_cfg.seed,
     }
     stop = _StopFlag()
-    previous = {s: signal.signal(s, stop.handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    stop_signals = [signal.SIGINT, signal.SIGTERM]
+    scheduled = in_sweep and sweep.in_submitit_job()
+    if scheduled:  # the scheduler's warning before the time limit: checkpoint and stop too
+        stop_signals.append(sweep.time_limit_signal())
+    previous = {s: signal.signal(s, stop.handler) for s in stop_signals}
     t0 = time.perf_counter()
     try:
         summary = algo.load_trainer()(run_cfg, rundir, resume=run_cfg.resume, stop_requested=stop)
     except Exception as err:  # record the failure in the run directory, then report it
-        (out / "error.log").write_text(traceback.format_exc(), encoding="utf-8")
-        rundir.write_summary(
-            {
-                "status": "failed",
-                **identity,
-                "error": f"{type(err).__name__}: {err}",
-                "wall_time_s": time.perf_counter() - t0,
-            }
-        )
-        if HydraConfig.get().mode.name == "MULTIRUN":
-            raise
-        error_exit(f"run failed: {err} (traceback in {out / 'error.log'})", EXIT_FAILED)
+        log = rundir.file(sweep.ERROR_LOG)
+        log.write_text(traceback.format_exc(), encoding="utf-8")
+        failed = {
+            "status": "failed",
+            **identity,
+            "error": f"{type(err).__name__}: {err}",
+            "wall_time_s": time.perf_counter() - t0,
+        }
+        rundir.write_summary(failed)
+        if in_sweep:  # one line, and the sweep goes on; its last line counts the failures
+            print(
+                f"rllab3: job failed: {out}: {sweep.first_line(failed['error'])} "
+                f"(traceback in {log})",
+                file=sys.stderr,
+                flush=True,
+            )
+            return failed
+        error_exit(f"run failed: {err} (traceback in {log})", EXIT_FAILED)
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
@@ -291,16 +367,29 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     rundir.write_summary(summary)
     if summary["status"] == "interrupted":
         sig = stop.signum or signal.SIGINT
+        how = f"python -m rllab3 resume=true hydra.run.dir={out}"
+        if in_sweep:
+            how = f"the same sweep command with hydra.sweep.dir={HydraConfig.get().sweep.dir}"
         print(
             f"rllab3: interrupted after {summary.get('train_episodes', '?')} episodes / "
-            f"{summary.get('train_timesteps', '?')} steps; resume with: python -m rllab3 "
-            f"resume=true hydra.run.dir={out}",
+            f"{summary.get('train_timesteps', '?')} steps; resume with: {how}",
             file=sys.stderr,
             flush=True,
         )
+        if scheduled:  # one job of many stopped by its scheduler: the sweep's tally counts it
+            return summary
         sys.exit(128 + int(sig))
     _print_result(summary, out)
     return summary
+
+
+def _command(out: Path, in_sweep: bool) -> list[str]:
+    """The command that runs this job: a sweep job's process may be a loky or submitit worker,
+    whose argv is not the sweep's, so a job records its own overrides and directory."""
+    if not in_sweep:
+        return ["python", "-m", "rllab3", *sys.argv[1:]]
+    overrides = [str(o) for o in HydraConfig.get().overrides.task]
+    return ["python", "-m", "rllab3", *overrides, f"hydra.run.dir={out}"]
 
 
 def _print_result(summary: dict[str, Any], out: Path) -> None:

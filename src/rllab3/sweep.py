@@ -1,0 +1,201 @@
+"""Sweeps (``python -m rllab3 -m ...``): what each job does with its directory, and the tally.
+
+A sweep directory (``hydra.sweep.dir``) holds one run directory per job. Running the same sweep
+command into the same directory again continues it; every job looks at its directory first:
+
+=====================================================  ========================================
+the job directory holds                                the job
+=====================================================  ========================================
+nothing                                                runs
+a completed run with the same config                   is skipped (one line says so)
+an unfinished run with the same config and a           resumes from the checkpoint
+checkpoint (failed, interrupted, killed)
+an unfinished run without a checkpoint, or of a        starts afresh (the old files are
+different config                                       cleared)
+a completed run of a different config                  is refused before any job starts
+                                                       (``overwrite=true`` re-runs it)
+=====================================================  ========================================
+
+"The same config" is the validated config of ``config.yaml`` except :data:`NOT_COMPARED`, the
+keys that say how a run is started or shown, not what it computes.
+
+A job that raises records ``status: failed`` in its ``summary.json`` and the traceback in
+``error.log``, prints one line and returns normally, so the launcher runs the others. When the
+sweep ends, :class:`SweepSummary` (a Hydra callback, ``hydra.callbacks`` in conf/config.yaml)
+counts the run directories, prints one line and exits with status 1 if any is not completed.
+"""
+
+from __future__ import annotations
+
+import enum
+import os
+import signal
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from rllab3 import rundir as rd
+
+NOT_COMPARED = ("resume", "overwrite", "progress")
+ERROR_LOG = "error.log"
+EXIT_NOT_ALL_COMPLETED = 1
+_MAX_NAMED = 5  # failed runs named on the final line; the rest are counted
+
+
+class Action(enum.StrEnum):
+    run = "run"  # start afresh (clearing whatever an unfinished run left)
+    skip = "skip"
+    resume = "resume"
+    refuse = "refuse"
+
+
+@dataclass(frozen=True)
+class JobPlan:
+    action: Action
+    reason: str = ""
+
+
+def comparable(config: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in config.items() if k not in NOT_COMPARED}
+
+
+def changed_keys(old: Any, new: Any, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested config dicts."""
+    if not (isinstance(old, dict) and isinstance(new, dict)):
+        return [] if old == new else [prefix or "<config>"]
+    keys: list[str] = []
+    for k in sorted(set(old) | set(new), key=str):
+        where = f"{prefix}.{k}" if prefix else str(k)
+        if k not in old or k not in new:
+            keys.append(where)
+        else:
+            keys.extend(changed_keys(old[k], new[k], where))
+    return keys
+
+
+def has_checkpoint(run: rd.RunDir) -> bool:
+    return run.checkpoint_dir.is_dir() and any(run.checkpoint_dir.iterdir())
+
+
+def plan_job(run: rd.RunDir, config: dict[str, Any], overwrite: bool = False) -> JobPlan:
+    """What a sweep job with the validated ``config`` (``to_container``) does with ``run``."""
+    if not run.exists():
+        return JobPlan(Action.run)
+    if overwrite:
+        return JobPlan(Action.run, "overwrite=true: starting afresh")
+    try:
+        changed = changed_keys(comparable(run.read_config()), comparable(config))
+    except (OSError, ValueError) as err:  # yaml's errors are ValueErrors too
+        changed = [f"<unreadable {rd.CONFIG}: {type(err).__name__}>"]
+    if run.is_completed():
+        if not changed:
+            return JobPlan(Action.skip, "already completed with the same config")
+        shown = "differs in " + ", ".join(changed[:3])
+        shown += f" and {len(changed) - 3} more keys" if len(changed) > 3 else ""
+        return JobPlan(Action.refuse, f"holds a completed run of a different config ({shown})")
+    if not changed and has_checkpoint(run):
+        return JobPlan(Action.resume, "unfinished, same config: resuming from its checkpoint")
+    return JobPlan(Action.run, "unfinished: starting afresh")
+
+
+def refusal(paths: list[Path], reason: str) -> str:
+    """The one line that refuses a sweep over other results (``paths``: the job dirs)."""
+    more = len(paths) - 1
+    others = f" (and {more} more job director{'ies' if more > 1 else 'y'})" if more else ""
+    return (
+        f"{paths[0]}{others} {reason}; use another hydra.sweep.dir, or pass overwrite=true "
+        f"to re-run {'them' if more else 'it'}"
+    )
+
+
+def in_submitit_job() -> bool:
+    """True in a job that hydra-submitit-launcher started (on SLURM or ``submitit_local``)."""
+    return "SUBMITIT_EXECUTOR" in os.environ
+
+
+def time_limit_signal() -> signal.Signals:
+    """What submitit sends a job ``signal_delay_s`` before its time limit (USR2 unless set).
+
+    submitit's own handler would raise inside the training loop; rllab3's instead checkpoints
+    at the next episode and ends the job as ``interrupted``, which the next run resumes.
+    """
+    name = os.environ.get("SUBMITIT_PREEMPT_SIGNAL", "USR2")
+    return getattr(signal, f"SIG{name}", signal.SIGUSR2)
+
+
+def first_line(text: str, limit: int = 200) -> str:
+    line = text.strip().splitlines()[0] if text.strip() else ""
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+# ----------------------------------------------------------------------------- the tally
+@dataclass
+class SweepTally:
+    """The state of every run directory below a sweep directory."""
+
+    sweep_dir: Path
+    completed: list[rd.RunDir] = field(default_factory=list)
+    failed: list[rd.RunDir] = field(default_factory=list)
+    interrupted: list[rd.RunDir] = field(default_factory=list)
+    unfinished: list[rd.RunDir] = field(default_factory=list)  # no summary: killed, or running
+
+    @classmethod
+    def scan(cls, sweep_dir: Path) -> SweepTally:
+        tally = cls(Path(sweep_dir))
+        for run in rd.find_runs(tally.sweep_dir):
+            try:
+                status = run.status()
+            except (OSError, ValueError):
+                status = None
+            bucket = {
+                "completed": tally.completed,
+                "failed": tally.failed,
+                "interrupted": tally.interrupted,
+            }.get(status or "", tally.unfinished)
+            bucket.append(run)
+        return tally
+
+    @property
+    def all_completed(self) -> bool:
+        return not (self.failed or self.interrupted or self.unfinished)
+
+    def line(self) -> str:
+        counts = [f"{len(self.completed)} completed", f"{len(self.failed)} failed"]
+        if self.interrupted:
+            counts.append(f"{len(self.interrupted)} interrupted")
+        if self.unfinished:
+            counts.append(f"{len(self.unfinished)} unfinished")
+        text = f"rllab3: sweep finished: {', '.join(counts)}"
+        if len(self.failed) == 1:
+            text += f" (see {self.failed[0].file(ERROR_LOG)})"
+        elif self.failed:
+            names = [r.path.name for r in self.failed[:_MAX_NAMED]]
+            more = len(self.failed) - len(names)
+            text += (
+                f" (see {ERROR_LOG} in {self.sweep_dir}/: {', '.join(names)}"
+                f"{f' and {more} more' if more else ''})"
+            )
+        else:
+            text += f" ({self.sweep_dir})"
+        if self.interrupted or self.unfinished:
+            text += f"; to continue, re-run the sweep with hydra.sweep.dir={self.sweep_dir}"
+        return text
+
+
+class SweepSummary(Callback):
+    """Hydra callback: the last line of a sweep, and its exit status.
+
+    Runs in the process that launched the sweep (whatever the launcher: the jobs' own
+    processes never see ``on_multirun_end``), so it counts run directories, not job returns.
+    """
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        tally = SweepTally.scan(Path(str(config.hydra.sweep.dir)))
+        print(tally.line(), file=sys.stderr if tally.failed else sys.stdout, flush=True)
+        if not tally.all_completed:
+            # SystemExit passes through Hydra's callback guard (it catches Exception only).
+            sys.exit(EXIT_NOT_ALL_COMPLETED)
