@@ -108,7 +108,9 @@ def test_slurm_launcher_writes_the_batch_script(cli, tmp_path):
 
 
 # ----------------------------------------------------------------------------- failures
-@pytest.mark.parametrize("launcher", ["basic", "joblib", "submitit_local"])
+@pytest.mark.parametrize(
+    "launcher", ["basic", "joblib", pytest.param("submitit_local", marks=pytest.mark.slow)]
+)
 def test_a_failed_job_is_recorded_and_the_others_finish(cli, tmp_path, launcher):
     res = cli(
         "-m", f"algo.lr=0.005,{DIVERGING_LR},0.001", *TINY, f"hydra/launcher={launcher}",
