@@ -59,3 +59,6 @@ hydra:
       == Defaults of this composition (override any key with key=value) ==
       $CONFIG
       ${hydra.help.footer}
+  callbacks:
+    sweep_summary:  # a sweep's last line: how many jobs completed and failed; exit 1 if any failed
+      _target_: rllab3.sweep.SweepSummary

@@ -97,7 +97,11 @@ class Policy(nn.Module):
 
     def distribution(self, obs: torch.Tensor) -> Normal | Categorical:
         out = self(obs)
-        return Categorical(logits=out) if self.discrete else Normal(out, self.std)
+        # No argument validation: a NaN parameter must reach the loss, where the NaN guard
+        # stops the run with the episode it happened in (validation would raise elsewhere).
+        if self.discrete:
+            return Categorical(logits=out, validate_args=False)
+        return Normal(out, self.std, validate_args=False)
 
     def numpy_forward(self, obs: np.ndarray) -> np.ndarray:
         """``forward`` without autograd, in numpy, for one state ``(d,)`` or a batch ``(n, d)``."""
