@@ -36,9 +36,12 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 REWARDS = "rewards.csv"
 LOSSES = "losses.csv"
@@ -50,6 +53,8 @@ META = "meta.json"
 
 REWARD_FIELDS = ("episode", "timesteps", "return", "length", "wall_time_s")
 EVAL_FIELDS = ("episode", "return", "length")
+# Columns every row of a file must hold a number in (losses.csv varies by algorithm).
+REQUIRED_FIELDS = {REWARDS: REWARD_FIELDS, EVAL: EVAL_FIELDS, LOSSES: ()}
 
 TRACKED_PACKAGES = (
     "rllab3",
@@ -191,6 +196,40 @@ def read_csv_rows(path: Path) -> list[dict[str, str]]:
     if text and not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
     return list(csv.DictReader(io.StringIO(text)))
+
+
+def read_csv_frame(path: Path, required: Iterable[str] = ()) -> pd.DataFrame:
+    """A run CSV as a DataFrame, ignoring a torn last line (without touching the file).
+
+    ``required`` columns must exist and hold a number on every row. Anything else wrong with
+    the file (no header, ragged rows, text where a number belongs) raises ``ValueError`` naming
+    the file and the line, so a reader can list the run as corrupt instead of crashing.
+    """
+    import pandas as pd  # only readers need pandas; the trainers import this module too
+
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    if not text.strip():
+        raise ValueError(f"{path}: empty file (no header)")
+    try:
+        frame = pd.read_csv(io.StringIO(text))
+    except (pd.errors.ParserError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: {str(err).strip().splitlines()[-1]}") from None
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column(s) {', '.join(missing)} (has {', '.join(frame.columns)})"
+        )
+    for column in required:
+        values = pd.to_numeric(frame[column], errors="coerce")
+        bad = values.isna().to_numpy().nonzero()[0]
+        if len(bad):
+            line = int(bad[0]) + 2  # +1 for the header, +1 for 1-based line numbers
+            raise ValueError(f"{path}: line {line}: no number in column {column!r}")
+        frame[column] = values
+    return frame
 
 
 def truncate_csv(path: Path, keep: int) -> None:
@@ -336,6 +375,10 @@ class RunDir:
 
     def read_csv(self, name: str) -> list[dict[str, str]]:
         return read_csv_rows(self.file(name))
+
+    def read_frame(self, name: str) -> pd.DataFrame:
+        """``name`` as a DataFrame, checked against the layout (``read_csv_frame``)."""
+        return read_csv_frame(self.file(name), REQUIRED_FIELDS.get(name, ()))
 
     def status(self) -> str | None:
         summary = self.read_summary()
