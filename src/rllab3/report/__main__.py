@@ -1,0 +1,71 @@
+"""``python -m rllab3.report [RUN_ROOT ...] [--out DIR]``: build the report from run directories."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+DEFAULT_ROOT = Path("outputs")
+DEFAULT_OUT = Path("outputs/report")
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m rllab3.report",
+        description=(
+            "Tables 1-4, Figures 1-4 and report.md from rllab3 run directories (single runs and "
+            "multirun sweeps alike). Incomplete, failed or corrupt runs are listed as skipped."
+        ),
+    )
+    parser.add_argument(
+        "roots",
+        nargs="*",
+        type=Path,
+        metavar="RUN_ROOT",
+        help=f"directories searched for runs (default: {DEFAULT_ROOT}/)",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT}/)"
+    )
+    parser.add_argument(
+        "--no-figures", action="store_true", help="tables and report.md only (fast)"
+    )
+    bar = parser.add_mutually_exclusive_group()
+    bar.add_argument("--progress", action="store_true", default=None, help="always show a bar")
+    bar.add_argument("--quiet", action="store_true", help="no progress bar, only the result line")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    roots = args.roots or [DEFAULT_ROOT]
+    missing = [r for r in roots if not r.is_dir()]
+    if missing:
+        print(
+            "rllab3.report: error: no such directory: "
+            + ", ".join(str(m) for m in missing)
+            + " (train first, e.g. `make reproduce QUICK=1`, or name the run directories)",
+            file=sys.stderr,
+        )
+        return 2
+    from rllab3.report.build import build_report
+
+    progress = False if args.quiet else args.progress
+    report = build_report(roots, args.out, progress=progress, figures=not args.no_figures)
+    if not report.runs:
+        print(
+            f"rllab3.report: warning: no completed runs under {', '.join(map(str, roots))}",
+            file=sys.stderr,
+        )
+    print(
+        f"rllab3.report: {len(report.runs)} runs in {len(report.groups)} settings, "
+        f"{len(report.skipped)} skipped -> {report.report_md}"
+    )
+    for s in report.skipped:
+        print(f"  skipped {s.path}: {s.reason}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

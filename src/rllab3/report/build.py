@@ -1,0 +1,279 @@
+"""Build the whole report: read runs, write Tables 1-4, Figures 1-4 and ``report.md``."""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from rllab3.report.reference import load_reference
+from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs
+from rllab3.report.tables import Table, build_tables, fmt_value
+
+FIGURE_CAPTIONS = {
+    "figure1": (
+        "REINFORCE reward history per baseline: per-episode training return of each seed "
+        "(faint), its 100-episode moving average (mean over seeds, band: ± 1 std across seeds) "
+        "and the 500-step optimum (dashed)."
+    ),
+    "figure2": (
+        "REINFORCE loss history per baseline (loss of each episode's update; same conventions "
+        "as Figure 1, each panel on its own scale)."
+    ),
+    "figure3": (
+        "PPO and SAC learning curves: 100-episode moving average of the training episode "
+        "return against environment timesteps; faint: each seed, solid: mean over seeds on a "
+        "common timestep grid, band: ± 1 std across seeds."
+    ),
+    "figure4": (
+        "Distribution of test returns per method (not in the lab report): box over every test "
+        "episode of every seed (whiskers 1.5 IQR), diamonds: each seed's mean test return."
+    ),
+}
+
+
+@dataclass
+class Report:
+    out: Path
+    roots: list[Path]
+    runs: list[Run]
+    groups: list[Group]
+    skipped: list[Skipped]
+    tables: list[Table] = field(default_factory=list)
+    figures: dict[str, list[Path]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    no_figures: bool = False
+
+    @property
+    def report_md(self) -> Path:
+        return self.out / "report.md"
+
+
+def order_groups(groups: list[Group], reference: Mapping[str, Any]) -> list[Group]:
+    """Table order: REINFORCE by the study's baseline order, then the others by algo order."""
+    algos = list(reference["labels"]["algos"])
+    baselines = list(reference["labels"]["baselines"])
+
+    def rank(g: Group) -> tuple:
+        a = algos.index(g.algo) if g.algo in algos else len(algos)
+        b = baselines.index(g.baseline) if g.baseline in baselines else len(baselines)
+        return (a, b if g.algo == "reinforce" else 0, g.label)
+
+    return sorted(groups, key=rank)
+
+
+def build_report(
+    roots: Iterable[Path | str],
+    out: Path | str,
+    progress: bool | None = None,
+    figures: bool = True,
+) -> Report:
+    """Read every run below ``roots`` and write the report into ``out``.
+
+    ``progress``: a bar over the runs (None: only on a terminal). ``figures=False`` writes the
+    tables and report.md only (much faster: drawing is most of the time).
+    """
+    roots = [Path(r) for r in roots]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    reference = load_reference()
+    runs, skipped = load_runs(roots, progress=progress)
+    groups, duplicates = group_runs(runs)
+    skipped += duplicates
+    used = {id(r) for g in groups for r in g.runs}
+    runs = [r for r in runs if id(r) in used]
+    groups = order_groups(groups, reference)
+    report = Report(out, roots, runs, groups, sorted(skipped, key=lambda s: str(s.path)))
+    report.no_figures = not figures
+    report.notes += consistency_notes(runs)
+
+    report.tables = build_tables(groups, reference)
+    for table in report.tables:
+        table.write(out)
+    if figures:
+        from rllab3.report.figures import build_figures  # matplotlib only when drawing
+
+        report.figures = build_figures(groups, out)
+    report.report_md.write_text(render_markdown(report), encoding="utf-8")
+    return report
+
+
+def consistency_notes(runs: list[Run]) -> list[str]:
+    """Warnings that do not stop a run from counting (the tables use eval.csv)."""
+    notes = []
+    for run in runs:
+        expected = run.summary.get("eval_return_mean")
+        got = float(run.test_returns.mean())
+        if isinstance(expected, int | float) and abs(got - expected) > 1e-6 * max(1, abs(got)):
+            notes.append(
+                f"`{run.path}`: eval.csv mean {got:.4f} differs from summary.json's "
+                f"eval_return_mean {expected:.4f}; the tables use eval.csv."
+            )
+    return notes
+
+
+# ----------------------------------------------------------------------------- report.md
+def _rel(path: Path, base: Path) -> str:
+    try:
+        return os.path.relpath(path, base)
+    except ValueError:
+        return str(path)
+
+
+def _distinct(values: Iterable[Any]) -> list[Any]:
+    out: list[Any] = []
+    for v in values:
+        if v not in out:
+            out.append(v)
+    return out
+
+
+def _machine_line(machine: Mapping[str, Any]) -> str:
+    parts = [
+        str(machine.get("processor") or machine.get("machine") or "?"),
+        f"{machine.get('cpu_count', '?')} logical CPUs",
+        str(machine.get("platform", "?")),
+        f"Python {machine.get('python', '?')}",
+    ]
+    host = machine.get("hostname")
+    return ", ".join(parts) + (f" (host `{host}`)" if host else "")
+
+
+def _timespan(runs: list[Run]) -> str | None:
+    starts, ends = [], []
+    for r in runs:
+        for text, bucket in (
+            ((r.meta or {}).get("started_at"), starts),
+            (r.summary.get("finished_at"), ends),
+        ):
+            try:
+                bucket.append(datetime.fromisoformat(str(text)))
+            except ValueError:
+                continue
+    if not starts or not ends:
+        return None
+    first, last = min(starts), max(ends)
+    hours = (last - first).total_seconds() / 3600
+    return (
+        f"first run started {first.isoformat(timespec='seconds')}, last finished "
+        f"{last.isoformat(timespec='seconds')} ({hours:.2f} h wall clock)"
+    )
+
+
+def setup_section(report: Report) -> list[str]:
+    runs, groups = report.runs, report.groups
+    lines = ["## Setup", ""]
+    lines.append(
+        f"Read {len(runs) + len(report.skipped)} run directories under "
+        + ", ".join(f"`{r}`" for r in report.roots)
+        + f": {len(runs)} used in {len(groups)} settings, {len(report.skipped)} skipped"
+        + (" (listed at the end)." if report.skipped else ".")
+    )
+    lines.append("")
+    if groups:
+        lines += [
+            "| Setting | Seeds | Budget | Test episodes | Runs |",
+            "| :--- | :--- | ---: | ---: | :--- |",
+        ]
+        for g in groups:
+            budget = (
+                f"{g.get('algo.episodes')} episodes"
+                if g.get("algo.episodes") is not None
+                else _budget_text(g)
+            )
+            dirs = _distinct(_rel(r.path.parent, report.out) for r in g.runs)
+            lines.append(
+                f"| {g.label} | {' '.join(map(str, g.seeds))} | {budget} | "
+                f"{g.get('eval.episodes')} | {', '.join(f'`{d}`' for d in dirs)} |"
+            )
+        lines.append("")
+        total = sum(float(r.summary.get("train_time_s") or 0.0) for r in runs)
+        lines.append(f"- Training time, summed over runs: {total / 3600:.2f} h ({total:.0f} s).")
+        span = _timespan(runs)
+        if span:
+            lines.append(f"- Time span: {span}.")
+    metas = [r.meta for r in runs if r.meta]
+    machines = Counter(_machine_line(m.get("machine", {})) for m in metas)
+    for machine, n in machines.items():
+        lines.append(f"- Machine ({n} runs): {machine}.")
+    packages = Counter(
+        ", ".join(f"{k} {v}" for k, v in sorted((m.get("packages") or {}).items())) for m in metas
+    )
+    for pkgs, n in packages.items():
+        lines.append(f"- Packages ({n} runs): {pkgs}.")
+    commits = Counter(
+        f"{(m.get('git') or {}).get('commit') or 'not a git checkout'}"
+        + (" (uncommitted changes)" if (m.get("git") or {}).get("dirty") else "")
+        for m in metas
+    )
+    for commit, n in commits.items():
+        lines.append(f"- Code ({n} runs): `{commit}`.")
+    if len(metas) < len(runs):
+        lines.append(f"- {len(runs) - len(metas)} runs have no readable meta.json.")
+    lines.append(
+        "- Statistics: one score per seed (its mean test return); std across seeds is the "
+        "sample std; 95% CIs are percentile bootstraps over seeds (10000 resamples, fixed "
+        "seed); IQM is scipy's 25% trimmed mean over seeds. Runs whose configs differ in "
+        "anything but the seed and bookkeeping are never averaged together."
+    )
+    return lines
+
+
+def _budget_text(g: Group) -> str:
+    for key, value in g.setting.items():
+        if key.startswith("algo.") and key.endswith("total_timesteps"):
+            return f"{fmt_value(value)} timesteps"
+    return "?"
+
+
+def render_markdown(report: Report) -> str:
+    lines = [
+        "# rllab3 report: REINFORCE, PPO and SAC on the continuous CartPole",
+        "",
+        "Generated by `python -m rllab3.report "
+        + " ".join(str(r) for r in report.roots)
+        + f" --out {report.out}` from the run directories alone; the lab report's numbers "
+        "(`rllab3/report/reference.yaml`) are shown beside ours.",
+        "",
+    ]
+    lines += setup_section(report)
+    lines.append("")
+    for table in report.tables:
+        lines += [f"## {table.title}", "", f"{table.caption}", ""]
+        lines.append(table.to_markdown() if not table.empty else "_No completed runs._")
+        lines += [*table.notes, ""]
+        lines.append(
+            f"Files: [{table.name}.md]({table.name}.md), [{table.name}.csv]({table.name}.csv), "
+            f"[{table.name}.tex]({table.name}.tex)"
+        )
+        lines.append("")
+    for name, caption in FIGURE_CAPTIONS.items():
+        number = name.removeprefix("figure")
+        lines += [f"## Figure {number}", ""]
+        paths = report.figures.get(name)
+        if not paths:
+            why = "not drawn (--no-figures)" if report.no_figures else "no completed runs to draw"
+            lines += [f"_{why.capitalize()}._", ""]
+            continue
+        png, pdf = paths
+        lines += [
+            f"![Figure {number}]({png.name})",
+            "",
+            f"**Figure {number}.** {caption} ([PDF]({pdf.name}))",
+            "",
+        ]
+    lines += ["## Skipped runs", ""]
+    if report.skipped:
+        lines += ["| Run directory | Reason |", "| :--- | :--- |"]
+        for s in report.skipped:
+            reason = s.reason.replace("|", "\\|").replace("\n", " ")
+            lines.append(f"| `{s.path}` | {reason} |")
+    else:
+        lines.append("None: every run directory found was complete and readable.")
+    if report.notes:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in report.notes]
+    return "\n".join(lines).rstrip() + "\n"

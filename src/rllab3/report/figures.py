@@ -1,0 +1,295 @@
+"""Figures 1-4 in a paper's style: PNG (300 dpi) and PDF, readable at a 3.5 in column width.
+
+Conventions shared by every figure: one colour per method (the same in every figure), the mean
+over seeds as a solid line with a band of one sample std across seeds, thin faint lines for the
+raw data under it, the 500-step optimum dashed. Curves are computed on arrays (seeds x
+episodes), and what is drawn is thinned to what a column can show, so 10000 episodes x many
+seeds plot in well under a second.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no display, no GUI toolkit
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter
+
+from rllab3.report import stats
+from rllab3.report.runs import Group
+
+COLUMN_WIDTH = 3.5  # inches: one column of a two-column paper
+WINDOW = 100  # the lab's 100-episode moving average (and SB3's ep_rew_mean window)
+RAW_POINTS = 1200  # drawn points of a faint raw line (min/max per bin)
+CURVE_POINTS = 800  # drawn points of a smooth curve
+# Okabe-Ito: distinguishable with every common colour-vision deficiency, and in grey.
+PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000")
+
+PAPER_RC = {
+    "font.family": "serif",
+    "font.serif": ["DejaVu Serif"],
+    "mathtext.fontset": "dejavuserif",
+    "font.size": 7,
+    "axes.titlesize": 7,
+    "axes.labelsize": 7,
+    "xtick.labelsize": 6,
+    "ytick.labelsize": 6,
+    "legend.fontsize": 6,
+    "legend.frameon": False,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.linewidth": 0.6,
+    "axes.grid": True,
+    "grid.linewidth": 0.3,
+    "grid.alpha": 0.4,
+    "lines.linewidth": 1.0,
+    "xtick.major.width": 0.6,
+    "ytick.major.width": 0.6,
+    "xtick.major.size": 2.5,
+    "ytick.major.size": 2.5,
+    "figure.dpi": 100,
+    "savefig.dpi": 300,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02,
+    "pdf.fonttype": 42,  # TrueType in the PDF: text stays text (searchable, editable)
+    "ps.fonttype": 42,
+}
+
+
+@contextlib.contextmanager
+def paper_style() -> Iterator[None]:
+    """Every figure is drawn inside this: the one place the look is set."""
+    with plt.rc_context(PAPER_RC):
+        yield
+
+
+def colors_for(groups: Sequence[Group]) -> dict[str, str]:
+    return {g.label: PALETTE[i % len(PALETTE)] for i, g in enumerate(groups)}
+
+
+def save(fig: Figure, out: Path, stem: str) -> list[Path]:
+    paths = [Path(out) / f"{stem}.png", Path(out) / f"{stem}.pdf"]
+    fig.savefig(paths[0])
+    fig.savefig(paths[1], metadata={"CreationDate": None})  # same runs, same bytes
+    plt.close(fig)
+    return paths
+
+
+def _grid(n: int, height: float = 1.55) -> tuple[Figure, np.ndarray]:
+    ncols = 1 if n == 1 else 2
+    nrows = int(np.ceil(n / ncols))
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(COLUMN_WIDTH, height * nrows + 0.35), squeeze=False
+    )
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
+def _optimum(group: Group) -> float | None:
+    steps = group.get("env.max_episode_steps")
+    return float(steps) if steps is not None else None
+
+
+def _seeds_text(group: Group) -> str:
+    n = len(group.runs)
+    return f"{n} seed" + ("s" if n != 1 else "")
+
+
+def _legend(fig: Figure, handles: list, ncol: int = 2) -> None:
+    fig.legend(handles=handles, loc="lower center", ncol=ncol, bbox_to_anchor=(0.5, 1.0))
+
+
+def _history_figure(
+    groups: Sequence[Group],
+    colors: dict[str, str],
+    column: str,
+    ylabel: str,
+    raw_label: str,
+    frame: str,
+    mark_optimum: bool,
+) -> Figure:
+    fig, axes = _grid(len(groups))
+    for ax, g in zip(axes.flat, groups, strict=False):
+        data = [
+            getattr(r, frame)[column].to_numpy(dtype=float)
+            for r in g.runs
+            if getattr(r, frame) is not None
+        ]
+        curves = stats.stack_aligned(data)
+        x = np.arange(1, curves.shape[1] + 1, dtype=float)
+        color = colors[g.label]
+        # every seed's raw curve, fainter the more seeds overlap: the within-run variance the
+        # lab's plots show stays visible under the mean
+        alpha = float(np.clip(0.5 / len(curves), 0.06, 0.3))
+        for seed_curve in curves:
+            raw_x, raw_y = stats.decimate_minmax(x, seed_curve, RAW_POINTS)
+            ax.plot(raw_x, raw_y, color=color, alpha=alpha, lw=0.3, rasterized=True)
+        mean, low, high = stats.band(stats.moving_average(curves, WINDOW))
+        tx, tm, tl, th = stats.thin(x, mean, low, high, max_points=CURVE_POINTS)
+        if tl is not None:
+            ax.fill_between(tx, tl, th, color=color, alpha=0.25, lw=0)
+        ax.plot(tx, tm, color=color, lw=1.0)
+        optimum = _optimum(g)
+        if mark_optimum and optimum is not None:
+            ax.axhline(optimum, color="0.3", ls="--", lw=0.7)
+            ax.set_ylim(0, optimum * 1.06)
+        ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
+        ax.set_xlim(0, x[-1])
+        ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
+    for ax in axes[-1]:
+        ax.set_xlabel("Training episode")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(ylabel)
+    handles = [
+        Line2D([], [], color="0.35", alpha=0.4, lw=0.6, label=raw_label),
+        Line2D([], [], color="0.2", lw=1.0, label=f"{WINDOW}-episode moving average"),
+        Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
+    ]
+    if mark_optimum:
+        handles.append(Line2D([], [], color="0.3", ls="--", lw=0.7, label="optimum (500 steps)"))
+    _legend(fig, handles)
+    fig.tight_layout(h_pad=0.6, w_pad=0.8)
+    return fig
+
+
+def _thousands(x: float, _pos: int) -> str:
+    return f"{x / 1000:g}k" if x >= 1000 else f"{x:g}"
+
+
+def figure1(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
+    """REINFORCE reward history, one panel per baseline."""
+    return _history_figure(
+        groups,
+        colors,
+        "return",
+        "Episode return (steps)",
+        "per-episode return (each seed)",
+        "rewards",
+        mark_optimum=True,
+    )
+
+
+def figure2(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
+    """REINFORCE loss history, one panel per baseline (each with its own scale)."""
+    return _history_figure(
+        groups,
+        colors,
+        "loss",
+        "Policy loss (per update)",
+        "per-update loss (each seed)",
+        "losses",
+        mark_optimum=False,
+    )
+
+
+def figure3(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
+    """PPO / SAC learning curves against environment timesteps, one panel per method."""
+    fig, axes = _grid(len(groups))
+    for ax, g in zip(axes.flat, groups, strict=False):
+        xs = [r.rewards["timesteps"].to_numpy(dtype=float) for r in g.runs]
+        ys = [
+            stats.moving_average(r.rewards["return"].to_numpy(dtype=float), WINDOW) for r in g.runs
+        ]
+        grid, curves = stats.on_common_grid(xs, ys)
+        color = colors[g.label]
+        for x, y in zip(xs, ys, strict=True):
+            tx, ty = stats.thin(x, y, max_points=CURVE_POINTS)
+            ax.plot(tx, ty, color=color, alpha=0.3, lw=0.4)
+        mean, low, high = stats.band(curves)
+        if low is not None:
+            ax.fill_between(grid, low, high, color=color, alpha=0.25, lw=0)
+        ax.plot(grid, mean, color=color, lw=1.0)
+        optimum = _optimum(g)
+        if optimum is not None:
+            ax.axhline(optimum, color="0.3", ls="--", lw=0.7)
+            ax.set_ylim(0, optimum * 1.06)
+        ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
+        ax.set_xlim(0, max(float(x[-1]) for x in xs))
+        ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
+    for ax in axes[-1]:
+        ax.set_xlabel("Environment timesteps")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("Episode return (steps)")
+    handles = [
+        Line2D([], [], color="0.35", alpha=0.5, lw=0.6, label="one seed"),
+        Line2D([], [], color="0.2", lw=1.0, label=f"mean over seeds ({WINDOW}-ep. avg.)"),
+        Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
+        Line2D([], [], color="0.3", ls="--", lw=0.7, label="optimum (500 steps)"),
+    ]
+    _legend(fig, handles)
+    fig.tight_layout(h_pad=0.6, w_pad=0.8)
+    return fig
+
+
+def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
+    """Distribution of test returns per method: box over all test episodes, dots per seed."""
+    n = len(groups)
+    fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 0.36 * n + 0.75))
+    pos = np.arange(n)[::-1]  # first method on top
+    data = [np.concatenate([r.test_returns.to_numpy(dtype=float) for r in g.runs]) for g in groups]
+    box = ax.boxplot(
+        data,
+        positions=pos,
+        orientation="horizontal",
+        widths=0.55,
+        patch_artist=True,
+        showfliers=True,
+        flierprops={"marker": ".", "markersize": 2, "alpha": 0.4},
+        medianprops={"color": "0.1", "lw": 0.9},
+        whiskerprops={"lw": 0.6},
+        capprops={"lw": 0.6},
+        boxprops={"lw": 0.6},
+    )
+    for patch, g in zip(box["boxes"], groups, strict=True):
+        patch.set_facecolor(colors[g.label])
+        patch.set_alpha(0.45)
+    rng = np.random.default_rng(0)  # fixed jitter: the same runs give the same picture
+    for p, g in zip(pos, groups, strict=True):
+        means = np.array([float(r.test_returns.mean()) for r in g.runs])
+        jitter = rng.uniform(-0.12, 0.12, size=len(means))
+        ax.scatter(
+            means, p + jitter, s=9, marker="D", color=colors[g.label], ec="0.1", lw=0.4, zorder=3
+        )
+    ax.set_yticks(pos, [g.label.replace(", ", ",\n", 1) for g in groups])
+    optimum = max((o for o in (_optimum(g) for g in groups) if o is not None), default=None)
+    if optimum is not None:
+        ax.axvline(optimum, color="0.3", ls="--", lw=0.7)
+        ax.set_xlim(0, optimum * 1.04)
+    ax.set_xlabel("Test episode return (steps)")
+    ax.grid(axis="y", visible=False)
+    handles = [
+        Patch(facecolor="0.6", alpha=0.6, label="all test episodes (box: quartiles)"),
+        Line2D([], [], marker="D", ls="", color="0.6", mec="0.1", ms=3, label="one seed's mean"),
+    ]
+    _legend(fig, handles)
+    fig.tight_layout()
+    return fig
+
+
+def build_figures(groups: Sequence[Group], out: Path) -> dict[str, list[Path]]:
+    """Write every figure that has runs to draw; returns {figure name: [png, pdf]}."""
+    reinforce = [g for g in groups if g.algo == "reinforce"]
+    others = [g for g in groups if g.algo != "reinforce"]
+    colors = colors_for(list(groups))
+    written: dict[str, list[Path]] = {}
+    with paper_style():
+        if reinforce:
+            written["figure1"] = save(figure1(reinforce, colors), out, "fig1_reward_history")
+            with_losses = [g for g in reinforce if all(r.losses is not None for r in g.runs)]
+            if with_losses:
+                written["figure2"] = save(figure2(with_losses, colors), out, "fig2_loss_history")
+        if others:
+            written["figure3"] = save(figure3(others, colors), out, "fig3_learning_curves")
+        if groups:
+            written["figure4"] = save(figure4(list(groups), colors), out, "fig4_test_returns")
+    return written

@@ -1,0 +1,108 @@
+# The lab report's own numbers and names (shared/reference/lab3-report.md): the one place they
+# live. The report code reads them from here (rllab3.report.reference) and never types them.
+#
+# Every number below is ONE unseeded run of the original lab (original-lab-setup.md). A
+# reference value is shown beside a group of runs only when the group's resolved config matches
+# the `match` keys (dotted config keys); budgets are not matched, the tables show them instead.
+
+source: "Lab 3 report (single unseeded runs)"
+
+labels:
+  algos:
+    reinforce: REINFORCE
+    ppo: PPO
+    sac: SAC
+  # str.format()ted with the run's baseline config node
+  baselines:
+    none: "no baseline"
+    constant: "baseline b = {value:g}"
+    normalized: "normalized returns"
+    value: "learned value baseline"
+  # Hyperparameter names as the study's Tables 3 and 4 write them, looked up by the last part of
+  # a flattened algo key (learning_rate and hyperparams.learning_rate both read "Learning rate").
+  hyperparameters:
+    learning_rate: "Learning rate"
+    lr: "Learning rate"
+    n_steps: "Number of steps per update"
+    batch_size: "Batch size"
+    n_epochs: "Number of epochs"
+    gae_lambda: "GAE λ"
+    clip_range: "Clip range"
+    clip_range_vf: "Value clip range"
+    ent_coef: "Entropy coefficient"
+    vf_coef: "Value-function coefficient"
+    max_grad_norm: "Max gradient norm"
+    normalize_advantage: "Normalize advantage"
+    target_kl: "Target KL"
+    total_timesteps: "Total timesteps"
+    buffer_size: "Buffer size"
+    learning_starts: "Learning starts"
+    tau: "τ"
+    gamma: "γ"
+    target_update_interval: "Target update interval"
+    target_entropy: "Target entropy"
+    train_freq: "Train frequency"
+    gradient_steps: "Gradient steps"
+    use_sde: "State-dependent exploration"
+    policy: "Policy"
+    net_arch: "Network architecture"
+    backend: "Backend"
+    device: "Device"
+
+# Table 1: test return of the best REINFORCE model, 100 test episodes, one run per baseline.
+table1:
+  match:
+    algo.name: reinforce
+    env.name: continuous_cartpole
+    algo.policy.std: 5.0
+    eval.model: best
+  rows:
+    - match: {baseline.name: none}
+      return_mean: 192.17
+    - match: {baseline.name: constant, baseline.value: 20.0}
+      return_mean: 499.81
+    - match: {baseline.name: normalized}
+      return_mean: 275.15
+    # the learned value baseline was discussed (report 2.1) but never run: no number
+
+# Table 2: PPO and SAC, 100 deterministic test episodes; "100000 episodes" in the report are
+# timesteps (original-lab-setup.md).
+table2:
+  match:
+    env.name: continuous_cartpole
+  rows:
+    - match: {algo.name: ppo}
+      return_mean: 500.0
+      return_std: 0.0
+      timesteps: 100000
+      train_time_s: 50.98
+    - match: {algo.name: sac}
+      return_mean: 499.24
+      return_std: 5.34
+      timesteps: 100000
+      train_time_s: 1958.86
+
+# Tables 3 and 4: the hyperparameters the report lists, keyed like SB3's arguments.
+table3:
+  algo: ppo
+  title: "PPO hyperparameters"
+  hyperparameters:
+    learning_rate: 0.0003
+    n_steps: 2048
+    batch_size: 64
+    n_epochs: 10
+    gae_lambda: 0.95
+    clip_range: 0.2
+    total_timesteps: 100000
+table4:
+  algo: sac
+  title: "SAC hyperparameters"
+  hyperparameters:
+    learning_rate: 0.0003
+    batch_size: 64
+    total_timesteps: 100000
+    buffer_size: 1000000
+    learning_starts: 100
+    tau: 0.005
+    gamma: 0.99
+    target_update_interval: 1

@@ -1,0 +1,330 @@
+"""Finding, checking and grouping run directories (all reading goes through ``rllab3.rundir``).
+
+A run is used only if it is completed and every file the report reads is whole; anything else
+becomes a :class:`Skipped` with a reason a person can act on. Runs are grouped by their
+*setting*: every leaf of the resolved config except the keys that cannot change a result (the
+seed, which is what a group averages over, and bookkeeping such as threads or progress). So two
+budgets, two policy stds or two eval sizes are never averaged together; they become separate,
+labelled rows.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from rllab3 import rundir as rd
+
+# Config keys (dotted prefixes) that do not define what a run measures.
+NOT_A_SETTING = (
+    "seed",
+    "threads",
+    "progress",
+    "logger",
+    "checkpoint",
+    "resume",
+    "overwrite",
+    "experiment_name",
+    "algo.log_every",
+    "eval.seed",  # the test env's seed offset: part of the seeding, like `seed`
+)
+
+
+@dataclass
+class Run:
+    """A completed run whose files all read cleanly."""
+
+    rundir: rd.RunDir
+    config: dict[str, Any]
+    summary: dict[str, Any]
+    meta: dict[str, Any] | None
+    rewards: pd.DataFrame
+    losses: pd.DataFrame | None
+    eval: pd.DataFrame
+
+    @property
+    def path(self) -> Path:
+        return self.rundir.path
+
+    @property
+    def algo(self) -> str:
+        return str(self.config.get("algo", {}).get("name", self.summary.get("algo")))
+
+    @property
+    def baseline(self) -> str:
+        return str(self.config.get("baseline", {}).get("name", self.summary.get("baseline")))
+
+    @property
+    def seed(self) -> int:
+        return int(self.config.get("seed", self.summary.get("seed", 0)))
+
+    @property
+    def setting(self) -> tuple[tuple[str, Any], ...]:
+        return setting_key(self.config)
+
+    @property
+    def test_returns(self) -> pd.Series:
+        return self.eval["return"]
+
+    @property
+    def finished_at(self) -> str:
+        return str(self.summary.get("finished_at", ""))
+
+
+@dataclass
+class Skipped:
+    path: Path
+    reason: str
+
+
+@dataclass
+class Group:
+    """Runs of one setting (one per seed). ``label`` is filled in by :func:`label_groups`."""
+
+    setting: dict[str, Any]
+    runs: list[Run] = field(default_factory=list)
+    label: str = ""
+    short_label: str = ""
+
+    @property
+    def algo(self) -> str:
+        return str(self.setting.get("algo.name"))
+
+    @property
+    def baseline(self) -> str:
+        return str(self.setting.get("baseline.name"))
+
+    @property
+    def seeds(self) -> list[int]:
+        return [r.seed for r in self.runs]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.setting.get(key, default)
+
+
+# ----------------------------------------------------------------------------- config helpers
+def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
+    """``{"algo": {"policy": {"std": 5}}}`` -> ``{"algo.policy.std": 5}`` (lists kept whole)."""
+    if isinstance(node, Mapping):
+        out: dict[str, Any] = {}
+        for key, value in node.items():
+            out.update(flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+        return out
+    if isinstance(node, list):
+        return {prefix: tuple(node)}
+    return {prefix: node}
+
+
+def is_setting_key(key: str) -> bool:
+    return not any(key == p or key.startswith(p + ".") for p in NOT_A_SETTING)
+
+
+def setting_key(config: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
+    return tuple(sorted((k, v) for k, v in flatten(config).items() if is_setting_key(k)))
+
+
+def same_value(a: Any, b: Any) -> bool:
+    if isinstance(a, bool) or isinstance(b, bool):
+        return a is b or a == b
+    if isinstance(a, int | float) and isinstance(b, int | float):
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+def matches(setting: Mapping[str, Any], wanted: Mapping[str, Any]) -> bool:
+    """Every dotted key of ``wanted`` is in ``setting`` with an equal value."""
+    return all(k in setting and same_value(setting[k], v) for k, v in wanted.items())
+
+
+# ----------------------------------------------------------------------------- loading
+def load_run(rundir: rd.RunDir) -> Run | Skipped:
+    """Read and check one run directory; a :class:`Skipped` says what is wrong with it."""
+    path = rundir.path
+    try:
+        summary = rundir.read_summary()
+    except (OSError, ValueError) as err:  # json.JSONDecodeError is a ValueError
+        return Skipped(path, f"{rd.SUMMARY} unreadable ({_short(err)})")
+    if summary is None:
+        return Skipped(path, f"incomplete: no {rd.SUMMARY} (still running, or killed)")
+    if not isinstance(summary, dict):
+        return Skipped(path, f"{rd.SUMMARY} is not a JSON object")
+    status = summary.get("status")
+    if status != "completed":
+        if status == "failed":
+            return Skipped(path, f"failed: {summary.get('error', 'no error recorded')}")
+        if status == "interrupted":
+            done = summary.get("train_episodes", summary.get("train_timesteps", "?"))
+            return Skipped(path, f"interrupted after {done} episodes (resume it to finish)")
+        return Skipped(path, f"status {status!r} (only completed runs are reported)")
+    try:
+        config = rundir.read_config()
+    except FileNotFoundError:
+        return Skipped(path, f"no {rd.CONFIG}")
+    except (OSError, ValueError, yaml.YAMLError) as err:
+        return Skipped(path, f"{rd.CONFIG} unreadable ({_short(err)})")
+    if not isinstance(config.get("algo"), dict) or "name" not in config["algo"]:
+        return Skipped(path, f"{rd.CONFIG} has no algo.name")
+
+    frames: dict[str, pd.DataFrame | None] = {}
+    for name in (rd.REWARDS, rd.EVAL, rd.LOSSES):
+        if not rundir.file(name).exists():
+            if name == rd.LOSSES:
+                frames[name] = None
+                continue
+            return Skipped(path, f"no {name}")
+        try:
+            frames[name] = rundir.read_frame(name)
+        except (OSError, ValueError) as err:
+            return Skipped(path, f"{name} unreadable ({_short(err, drop=str(rundir.file(name)))})")
+
+    rewards, evals = frames[rd.REWARDS], frames[rd.EVAL]
+    assert rewards is not None and evals is not None
+    expected = summary.get("train_episodes")
+    if isinstance(expected, int) and len(rewards) != expected:
+        return Skipped(
+            path, f"{rd.REWARDS} truncated: {len(rewards)} rows, the summary says {expected}"
+        )
+    expected = summary.get("eval_episodes")
+    if isinstance(expected, int) and len(evals) != expected:
+        return Skipped(path, f"{rd.EVAL} truncated: {len(evals)} rows, the summary says {expected}")
+    if len(evals) == 0:
+        return Skipped(path, f"{rd.EVAL} holds no test episodes")
+    losses = frames[rd.LOSSES]
+    if (
+        losses is not None
+        and config["algo"]["name"] == "reinforce"
+        and isinstance(summary.get("train_episodes"), int)
+        and len(losses) != summary["train_episodes"]
+    ):
+        return Skipped(
+            path,
+            f"{rd.LOSSES} truncated: {len(losses)} rows, the summary says "
+            f"{summary['train_episodes']} updates",
+        )
+    try:
+        meta = rundir.read_meta()
+    except (OSError, ValueError):
+        meta = None  # only used for the setup section; a run without it still counts
+    return Run(rundir, config, summary, meta, rewards, losses, evals)
+
+
+def _short(err: Exception, drop: str = "") -> str:
+    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    if drop and text.startswith(drop):
+        text = text[len(drop) :].lstrip(": ")
+    return text
+
+
+def load_runs(
+    roots: Iterable[Path], progress: bool | None = None
+) -> tuple[list[Run], list[Skipped]]:
+    """Every run below ``roots``: the usable ones and the skipped ones with their reasons."""
+    from tqdm import tqdm
+
+    found = rd.find_runs(*roots)
+    runs: list[Run] = []
+    skipped: list[Skipped] = []
+    bar = tqdm(
+        found, desc="reading runs", unit="run", disable=None if progress is None else not progress
+    )
+    for rundir in bar:
+        result = load_run(rundir)
+        (runs if isinstance(result, Run) else skipped).append(result)  # type: ignore[arg-type]
+    return runs, skipped
+
+
+# ----------------------------------------------------------------------------- grouping
+def group_runs(runs: list[Run]) -> tuple[list[Group], list[Skipped]]:
+    """One group per setting; a seed run twice in one setting counts once (the newest run)."""
+    by_setting: dict[tuple, list[Run]] = {}
+    for run in runs:
+        by_setting.setdefault(run.setting, []).append(run)
+    groups: list[Group] = []
+    duplicates: list[Skipped] = []
+    for key, members in by_setting.items():
+        by_seed: dict[int, list[Run]] = {}
+        for run in members:
+            by_seed.setdefault(run.seed, []).append(run)
+        kept = []
+        for seed, same in sorted(by_seed.items()):
+            same.sort(key=lambda r: (_timestamp(r.finished_at), str(r.path)))
+            kept.append(same[-1])
+            for older in same[:-1]:
+                duplicates.append(
+                    Skipped(
+                        older.path,
+                        f"duplicate: seed {seed} of the same setting again in {same[-1].path}"
+                        " (the newer run is used)",
+                    )
+                )
+        groups.append(Group(dict(key), kept))
+    label_groups(groups)
+    return groups, duplicates
+
+
+def _timestamp(text: str) -> float:
+    try:
+        return datetime.fromisoformat(text).timestamp()
+    except ValueError:
+        return float("-inf")
+
+
+def method_label(setting: Mapping[str, Any], labels: Mapping[str, Any]) -> str:
+    """``REINFORCE, baseline b = 20`` / ``PPO`` from the reference file's label templates."""
+    algo = str(setting.get("algo.name"))
+    name = labels.get("algos", {}).get(algo, algo)
+    if algo != "reinforce":
+        return name
+    return f"{name}, {baseline_label(setting, labels)}"
+
+
+def baseline_label(setting: Mapping[str, Any], labels: Mapping[str, Any]) -> str:
+    baseline = str(setting.get("baseline.name"))
+    template = labels.get("baselines", {}).get(baseline, baseline)
+    fields = {k.split(".", 1)[1]: v for k, v in setting.items() if k.startswith("baseline.")}
+    try:
+        return template.format(**fields)
+    except (KeyError, ValueError, IndexError):
+        return baseline
+
+
+def label_groups(groups: list[Group], labels: Mapping[str, Any] | None = None) -> None:
+    """Label each group by its method; where methods repeat, add the keys that tell them apart."""
+    if labels is None:
+        from rllab3.report.reference import load_reference
+
+        labels = load_reference()["labels"]
+    by_method: dict[tuple[str, str], list[Group]] = {}
+    for g in groups:
+        method = (method_label(g.setting, labels), baseline_label(g.setting, labels))
+        by_method.setdefault(method, []).append(g)
+    for (method, base), members in by_method.items():
+        differing = differing_keys([g.setting for g in members])
+        for g in members:
+            extra = ", ".join(f"{k}={_fmt(g.setting.get(k))}" for k in differing)
+            g.label = f"{method} ({extra})" if extra else method
+            short = base if g.algo == "reinforce" else method
+            g.short_label = f"{short} ({extra})" if extra else short
+
+
+def differing_keys(settings: list[Mapping[str, Any]]) -> list[str]:
+    keys: list[str] = []
+    for key in sorted(set().union(*settings)) if settings else []:
+        values = [s.get(key, "<absent>") for s in settings]
+        if any(not same_value(values[0], v) for v in values[1:]):
+            keys.append(key)
+    return keys
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return json.dumps(value) if value is None else str(value)

@@ -1,0 +1,567 @@
+"""The report from run directories written through rllab3.rundir, with numbers known in advance."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats as sps
+
+from rllab3 import rundir as rd
+from rllab3.config import to_container, validate
+from rllab3.report import build_report
+from rllab3.report import stats as rstats
+from rllab3.report.reference import load_reference
+from rllab3.report.runs import Group, Run, flatten, group_runs, load_run
+
+# ----------------------------------------------------------------------------- fabrication
+# Per-seed test returns of each fabricated cell (5 test episodes per run): the numbers the
+# tables must reproduce.
+TEST_RETURNS = {
+    "none": [[100, 120, 140, 160, 180], [200] * 5, [90, 110, 100, 100, 100], [300] * 5, [50] * 5],
+    "constant": [[500] * 5, [480, 490, 500, 500, 500], [450] * 5],
+    "normalized": [[275.0, 275.0, 275.0, 275.0, 275.0]],
+}
+TRAIN_TIME = {"none": [10.0, 12.0, 14.0, 16.0, 18.0], "constant": [20.0, 22.0, 30.0]}
+EPISODES = 40
+
+
+def reinforce_config(compose_cfg, baseline: str, seed: int, *overrides: str) -> dict:
+    cfg = to_container(validate(compose_cfg([f"baseline={baseline}", f"seed={seed}", *overrides])))
+    cfg.pop("resume", None)
+    return cfg
+
+
+def sb3_config(algo: str, seed: int, nested: bool, **hyper) -> dict:
+    """A PPO/SAC config.yaml, with the hyperparameters flat in algo or under algo.hyperparams."""
+    defaults = {
+        "ppo": {
+            "learning_rate": 0.0003,
+            "n_steps": 2048,
+            "batch_size": 64,
+            "n_epochs": 10,
+            "gae_lambda": 0.95,
+            "clip_range": 0.2,
+        },
+        "sac": {
+            "learning_rate": 0.0003,
+            "batch_size": 64,
+            "buffer_size": 1000000,
+            "learning_starts": 100,
+            "tau": 0.005,
+            "gamma": 0.99,
+            "target_update_interval": 1,
+            "train_freq": 1,
+            "gradient_steps": -1,
+            "ent_coef": "auto",
+        },
+    }[algo] | hyper
+    node = {"name": algo, "total_timesteps": 100000}
+    node |= {"hyperparams": defaults} if nested else defaults
+    return {
+        "algo": node,
+        "baseline": {"name": "none"},
+        "env": {
+            "name": "continuous_cartpole",
+            "max_episode_steps": 500,
+            "time_limit_terminal": True,
+        },
+        "seed": seed,
+        "threads": 1,
+        "eval": {"episodes": 5, "model": "best", "seed": 1000000},
+        "progress": "off",
+        "experiment_name": None,
+    }
+
+
+def write_run(
+    path: Path,
+    config: dict,
+    test_returns: list[float],
+    train_time: float = 1.0,
+    episodes: int = EPISODES,
+    status: str = "completed",
+    rng_seed: int = 0,
+    finished_at: str | None = None,
+) -> Path:
+    """A run directory through RunDir's writers, as a trainer and the CLI would leave it."""
+    run = rd.RunDir(path)
+    run.ensure_writable()
+    run.write_start(config, ["python", "-m", "rllab3", f"seed={config['seed']}"])
+    rng = np.random.default_rng(rng_seed)
+    lengths = rng.integers(10, 500, size=episodes)
+    with run.csv(rd.REWARDS, rd.REWARD_FIELDS) as log:
+        steps = 0
+        for i, n in enumerate(lengths):
+            steps += int(n)
+            log.write(
+                {
+                    "episode": i,
+                    "timesteps": steps,
+                    "return": float(n),
+                    "length": int(n),
+                    "wall_time_s": 0.01 * i,
+                }
+            )
+    with run.csv(rd.LOSSES, ["update", "timesteps", "loss"]) as log:
+        for i in range(episodes):
+            log.write({"update": i, "timesteps": i, "loss": float(rng.normal())})
+    run.write_eval([float(r) for r in test_returns], [int(r) for r in test_returns])
+    summary = {
+        "status": status,
+        "algo": config["algo"]["name"],
+        "baseline": config["baseline"]["name"],
+        "env": config["env"]["name"],
+        "seed": config["seed"],
+        "train_episodes": episodes,
+        "train_timesteps": int(lengths.sum()),
+        "train_time_s": train_time,
+        "eval_episodes": len(test_returns),
+        "eval_return_mean": float(np.mean(test_returns)),
+        "eval_return_std": float(np.std(test_returns)),
+        "selected_model": "best",
+    }
+    if status == "failed":
+        summary = {"status": "failed", "error": "RuntimeError: loss is NaN at episode 7"}
+    run.write_summary(summary)
+    if finished_at is not None:
+        data = json.loads(run.file(rd.SUMMARY).read_text())
+        data["finished_at"] = finished_at
+        rd.atomic_write_json(run.file(rd.SUMMARY), data)
+    return path
+
+
+@pytest.fixture
+def study(tmp_path, compose_cfg):
+    """A sweep directory with Table 1's REINFORCE cells and Table 2's PPO/SAC cells."""
+    root = tmp_path / "runs"
+    for baseline, per_seed in TEST_RETURNS.items():
+        for seed, returns in enumerate(per_seed):
+            write_run(
+                root / f"baseline={baseline},seed={seed}",
+                reinforce_config(compose_cfg, baseline, seed),
+                returns,
+                train_time=TRAIN_TIME.get(baseline, [5.0] * 5)[seed],
+                rng_seed=seed,
+            )
+    for seed in range(3):
+        write_run(
+            root / f"algo=ppo,seed={seed}",
+            sb3_config("ppo", seed, nested=False),
+            [500.0] * 5,
+            train_time=50.0 + seed,
+            rng_seed=10 + seed,
+        )
+        write_run(
+            root / f"algo=sac,seed={seed}",
+            sb3_config("sac", seed, nested=True),
+            [500.0, 500.0, 490.0, 500.0, 480.0 + seed],
+            train_time=2000.0 + 10 * seed,
+            rng_seed=20 + seed,
+        )
+    return root
+
+
+def csv_table(out: Path, name: str) -> pd.DataFrame:
+    if name in ("table3", "table4"):  # values as written, "differs" as a bool
+        return pd.read_csv(out / f"{name}.csv", dtype=str, keep_default_na=False).assign(
+            differs=lambda t: t["differs"] == "True"
+        )
+    return pd.read_csv(out / f"{name}.csv")
+
+
+# ----------------------------------------------------------------------------- Table 1
+def test_table1_numbers_match_hand_computation(study, tmp_path):
+    out = tmp_path / "report"
+    report = build_report([study], out, progress=False, figures=False)
+    assert not report.skipped
+    t1 = csv_table(out, "table1").set_index("baseline")
+    assert list(t1.index) == ["none", "constant", "normalized"]  # the study's order
+
+    scores = np.array([np.mean(r) for r in TEST_RETURNS["none"]])  # 140, 200, 100, 300, 50
+    row = t1.loc["none"]
+    assert row["seeds"] == 5 and row["seed_list"] == "0 1 2 3 4"
+    assert row["return_mean"] == pytest.approx(158.0)
+    assert row["return_std_across_seeds"] == pytest.approx(np.sqrt(np.sum((scores - 158) ** 2) / 4))
+    assert row["iqm"] == pytest.approx(np.mean([100, 140, 200]))  # middle three of five
+    assert row["iqm"] == pytest.approx(sps.trim_mean(scores, 0.25))
+    ci = sps.bootstrap(
+        (scores,),
+        np.mean,
+        n_resamples=10_000,
+        confidence_level=0.95,
+        method="percentile",
+        rng=np.random.default_rng(0),
+    ).confidence_interval
+    assert (row["ci95_low"], row["ci95_high"]) == pytest.approx((ci.low, ci.high))
+    assert scores.min() <= row["ci95_low"] < 158.0 < row["ci95_high"] <= scores.max()
+    assert row["train_time_mean_s"] == pytest.approx(14.0)
+    assert row["train_time_std_s"] == pytest.approx(np.std(TRAIN_TIME["none"], ddof=1))
+    assert row["report_return_mean"] == pytest.approx(192.17)
+    assert row["train_episodes"] == 10000 and row["eval_episodes"] == 100
+
+    row = t1.loc["constant"]
+    scores = np.array([500.0, 494.0, 450.0])
+    assert row["return_mean"] == pytest.approx(scores.mean())
+    assert row["return_std_across_seeds"] == pytest.approx(scores.std(ddof=1))
+    assert row["iqm"] == pytest.approx(sps.trim_mean(scores, 0.25))  # 3 seeds: nothing cut
+    assert row["report_return_mean"] == pytest.approx(499.81)
+
+    row = t1.loc["normalized"]  # one seed: no spread, no interval
+    assert row["seeds"] == 1 and row["return_mean"] == pytest.approx(275.0)
+    assert np.isnan(row["return_std_across_seeds"]) and np.isnan(row["ci95_low"])
+    assert row["report_return_mean"] == pytest.approx(275.15)
+
+    md = (out / "table1.md").read_text()
+    assert "| REINFORCE, no baseline | 10000 | 100 | 5 | 158.00 |" in md
+    assert "192.17" in md and "499.81" in md and "n/a" in md
+    tex = (out / "table1.tex").read_text()
+    for token in ("\\toprule", "\\midrule", "\\bottomrule", "\\begin{tabular}", "95\\% CI"):
+        assert token in tex
+    assert "$\\pm$" in tex and "±" not in tex
+
+
+def test_constant_baseline_with_another_value_gets_no_report_number(tmp_path, compose_cfg):
+    root = tmp_path / "runs"
+    cfg = reinforce_config(compose_cfg, "constant", 0, "baseline.value=50")
+    write_run(root / "b50", cfg, [100.0] * 5)
+    out = tmp_path / "report"
+    build_report([root], out, progress=False, figures=False)
+    t1 = csv_table(out, "table1")
+    assert t1["method"].tolist() == ["REINFORCE, baseline b = 50"]
+    assert t1["report_return_mean"].isna().all()
+
+
+def test_different_settings_are_never_averaged(tmp_path, compose_cfg):
+    root = tmp_path / "runs"
+    for seed in range(2):
+        write_run(root / f"a{seed}", reinforce_config(compose_cfg, "none", seed), [100.0] * 5)
+        cfg = reinforce_config(compose_cfg, "none", seed, "algo.episodes=500")
+        write_run(root / f"b{seed}", cfg, [300.0] * 5)
+        cfg = reinforce_config(compose_cfg, "none", seed, "algo.policy.std=2.23606797749979")
+        write_run(root / f"c{seed}", cfg, [200.0] * 5)
+    out = tmp_path / "report"
+    report = build_report([root], out, progress=False, figures=False)
+    t1 = csv_table(out, "table1").set_index("method")
+    assert len(t1) == 3 and (t1["seeds"] == 2).all()
+    labels = {m: t1.loc[m, "return_mean"] for m in t1.index}
+    by_value = {v: m for m, v in labels.items()}
+    assert "algo.episodes=500" in by_value[300.0] and "algo.policy.std=5" in by_value[300.0]
+    assert "algo.policy.std=2.23607" in by_value[200.0]
+    assert "algo.episodes=10000" in by_value[100.0]
+    # only the lab's setting (std 5) gets the report's number
+    assert np.isnan(t1.loc[by_value[200.0], "report_return_mean"])
+    assert t1.loc[by_value[100.0], "report_return_mean"] == pytest.approx(192.17)
+    assert len(report.groups) == 3
+
+
+def test_a_seed_run_twice_counts_once_and_the_older_run_is_listed(tmp_path, compose_cfg):
+    root = tmp_path / "runs"
+    cfg = reinforce_config(compose_cfg, "none", 0)
+    write_run(root / "old", cfg, [100.0] * 5, finished_at="2025-01-01T00:00:00+00:00")
+    write_run(root / "new", cfg, [300.0] * 5, finished_at="2025-06-01T00:00:00+00:00")
+    out = tmp_path / "report"
+    report = build_report([root], out, progress=False, figures=False)
+    assert csv_table(out, "table1")["return_mean"].tolist() == [300.0]
+    assert [s.path.name for s in report.skipped] == ["old"]
+    assert "duplicate" in report.skipped[0].reason
+
+
+# ----------------------------------------------------------------------------- Table 2, 3, 4
+def test_table2_ppo_sac_with_report_rows(study, tmp_path):
+    out = tmp_path / "report"
+    build_report([study], out, progress=False, figures=False)
+    t2 = csv_table(out, "table2")
+    assert t2["method"].tolist() == ["PPO", "PPO (lab report)", "SAC", "SAC (lab report)"]
+    ppo, ppo_ref, sac, sac_ref = (t2.iloc[i] for i in range(4))
+    assert ppo["return_mean"] == 500.0 and ppo["return_std_within_run_mean"] == 0.0
+    assert ppo["return_std_across_seeds"] == 0.0 and ppo["ci95_low"] == ppo["ci95_high"] == 500.0
+    assert ppo["train_time_mean_s"] == pytest.approx(51.0)
+    assert ppo["train_time_std_s"] == pytest.approx(1.0)
+    assert ppo["total_timesteps"] == 100000
+    sac_runs = [[500.0, 500.0, 490.0, 500.0, 480.0 + s] for s in range(3)]
+    assert sac["return_mean"] == pytest.approx(np.mean([np.mean(r) for r in sac_runs]))
+    assert sac["return_std_within_run_mean"] == pytest.approx(
+        np.mean([np.std(r) for r in sac_runs])
+    )
+    assert sac["return_std_across_seeds"] == pytest.approx(
+        np.std([np.mean(r) for r in sac_runs], ddof=1)
+    )
+    assert sac["train_time_mean_s"] == pytest.approx(2010.0)
+    assert (ppo_ref["return_mean"], ppo_ref["return_std_within_run_mean"]) == (500.0, 0.0)
+    assert ppo_ref["train_time_mean_s"] == pytest.approx(50.98)
+    assert (sac_ref["return_mean"], sac_ref["return_std_within_run_mean"]) == (499.24, 5.34)
+    assert sac_ref["train_time_mean_s"] == pytest.approx(1958.86)
+    md = (out / "table2.md").read_text()
+    assert "| PPO (lab report) | 1 | 500.00 | 0.00 | n/a | n/a | 100000 | 50.98 |" in md
+    assert "51.00 ± 1.00" in md
+
+
+def test_hyperparameter_tables_read_configs_flat_or_nested(study, tmp_path):
+    out = tmp_path / "report"
+    build_report([study], out, progress=False, figures=False)
+    t3 = csv_table(out, "table3").set_index("key")  # PPO: flat algo.learning_rate
+    assert t3.loc["learning_rate", "hyperparameter"] == "Learning rate"
+    assert t3.loc["gae_lambda", "hyperparameter"] == "GAE λ"
+    assert t3.loc["n_steps", "PPO"] == "2048" and t3.loc["n_steps", "report"] == "2048"
+    assert t3.loc["total_timesteps", "PPO"] == "100000"
+    assert list(t3.index[:7]) == [
+        "learning_rate",
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "gae_lambda",
+        "clip_range",
+        "total_timesteps",
+    ]
+    t4 = csv_table(out, "table4").set_index("key")  # SAC: nested algo.hyperparams.*
+    assert t4.loc["hyperparams.tau", "hyperparameter"] == "τ"
+    assert (
+        t4.loc["hyperparams.tau", "SAC"] == "0.005"
+        and t4.loc["hyperparams.tau", "report"] == "0.005"
+    )
+    assert t4.loc["hyperparams.ent_coef", "SAC"] == "auto"
+    assert t4.loc["hyperparams.buffer_size", "report"] == "1000000"
+    assert not t4["differs"].any()
+    tex = (out / "table4.tex").read_text()
+    assert "$\\tau$" in tex and "$\\gamma$" in tex
+
+
+def test_differing_hyperparameters_become_columns(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root / "a", sb3_config("ppo", 0, nested=True), [500.0] * 5)
+    write_run(root / "b", sb3_config("ppo", 0, nested=True, learning_rate=0.001), [400.0] * 5)
+    out = tmp_path / "report"
+    build_report([root], out, progress=False, figures=False)
+    t3 = csv_table(out, "table3").set_index("key")
+    columns = [c for c in t3.columns if c.startswith("PPO")]
+    assert len(columns) == 2 and all("learning_rate" in c for c in columns)
+    assert sorted(t3.loc["hyperparams.learning_rate", columns]) == ["0.0003", "0.001"]
+    assert t3.loc["hyperparams.learning_rate", "differs"]
+    assert not t3.loc["hyperparams.n_steps", "differs"]
+    assert "Learning rate *" in (out / "table3.md").read_text()
+    assert len(csv_table(out, "table2")) == 3  # two PPO settings, one report row
+
+
+def test_flatten_keeps_full_keys():
+    assert flatten({"a": {"b": {"c": 1}, "d": [1, 2]}, "e": None}) == {
+        "a.b.c": 1,
+        "a.d": (1, 2),
+        "e": None,
+    }
+
+
+# ----------------------------------------------------------------------------- skipped runs
+def test_corrupt_failed_and_incomplete_runs_are_skipped_with_reasons(study, tmp_path, compose_cfg):
+    cfg = reinforce_config(compose_cfg, "value", 0)
+    # truncated CSV: a torn last line and rows missing
+    torn = write_run(study / "torn", cfg, [100.0] * 5)
+    text = (torn / rd.REWARDS).read_text().splitlines(keepends=True)
+    (torn / rd.REWARDS).write_text("".join(text[:-10]) + text[-10][:5])
+    # unreadable config
+    bad_cfg = write_run(study / "badcfg", cfg, [100.0] * 5)
+    (bad_cfg / rd.CONFIG).write_text("algo: [unclosed\n  name: : :\n")
+    # a failed run
+    write_run(study / "failed", cfg, [100.0] * 5, status="failed")
+    # ragged eval.csv (a row with too many fields)
+    ragged = write_run(study / "ragged", cfg, [100.0] * 5)
+    with open(ragged / rd.EVAL, "a") as fh:
+        fh.write("5,100.0,100,extra\n")
+    # text where a number belongs
+    texty = write_run(study / "texty", cfg, [100.0] * 5)
+    (texty / rd.EVAL).write_text((texty / rd.EVAL).read_text().replace("100.0", "oops", 1))
+    # still running: no summary yet
+    running = write_run(study / "running", cfg, [100.0] * 5)
+    (running / rd.SUMMARY).unlink()
+
+    out = tmp_path / "report"
+    report = build_report([study], out, progress=False, figures=False)
+    reasons = {s.path.name: s.reason for s in report.skipped}
+    assert set(reasons) == {"torn", "badcfg", "failed", "ragged", "texty", "running"}
+    assert "rewards.csv truncated" in reasons["torn"] and "the summary says 40" in reasons["torn"]
+    assert "config.yaml unreadable" in reasons["badcfg"]
+    assert reasons["failed"] == "failed: RuntimeError: loss is NaN at episode 7"
+    assert "eval.csv unreadable" in reasons["ragged"]
+    assert "line 2" in reasons["texty"] and "'return'" in reasons["texty"]
+    assert "no summary.json" in reasons["running"]
+    # the report still builds, with every good run in it and every bad one named
+    assert csv_table(out, "table1")["seeds"].tolist() == [5, 3, 1]
+    md = report.report_md.read_text()
+    assert "## Skipped runs" in md
+    for name, reason in reasons.items():
+        assert f"`{study / name}`" in md and reason.split(" (")[0] in md
+    # reading never modifies a run
+    assert not (torn / rd.REWARDS).read_text().endswith("\n")
+
+
+def test_load_run_reports_a_corrupt_summary(tmp_path, compose_cfg):
+    path = write_run(tmp_path / "r", reinforce_config(compose_cfg, "none", 0), [1.0])
+    (path / rd.SUMMARY).write_text('{"status": "compl')
+    result = load_run(rd.RunDir(path))
+    assert not isinstance(result, Run) and "summary.json unreadable" in result.reason
+
+
+def test_read_frame_drops_a_torn_line_and_checks_the_layout(tmp_path):
+    path = tmp_path / rd.EVAL
+    path.write_text("episode,return,length\n0,1.0,1\n1,2.0,2\n2,3.")
+    frame = rd.RunDir(tmp_path).read_frame(rd.EVAL)
+    assert frame["return"].tolist() == [1.0, 2.0]
+    path.write_text("episode,length\n0,1\n")
+    with pytest.raises(ValueError, match="missing column"):
+        rd.RunDir(tmp_path).read_frame(rd.EVAL)
+    path.write_text("")
+    with pytest.raises(ValueError, match="empty file"):
+        rd.RunDir(tmp_path).read_frame(rd.EVAL)
+
+
+# ----------------------------------------------------------------------------- figures, report
+def test_figures_are_written_as_png_and_pdf(study, tmp_path):
+    out = tmp_path / "report"
+    report = build_report([study], out, progress=False)
+    assert set(report.figures) == {"figure1", "figure2", "figure3", "figure4"}
+    for png, pdf in report.figures.values():
+        assert png.stat().st_size > 20_000 and pdf.stat().st_size > 5_000
+        assert pdf.read_bytes().startswith(b"%PDF")
+        height, width = mpimg.imread(png).shape[:2]
+        assert 900 <= width <= 1300, "drawn for a 3.5 in column at 300 dpi"
+        assert height > 300
+    md = report.report_md.read_text()
+    for name in ("fig1_reward_history.png", "fig3_learning_curves.png", "table1.tex"):
+        assert name in md
+    assert "Machine (" in md and "torch" in md and "Seeds" in md
+
+
+def test_the_same_runs_give_the_same_report(study, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    build_report([study], a, progress=False)
+    build_report([study], b, progress=False)
+    for name in ("table1.csv", "table2.md", "table3.tex", "fig1_reward_history.pdf"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_empty_root_still_builds(tmp_path):
+    (tmp_path / "runs").mkdir()
+    report = build_report([tmp_path / "runs"], tmp_path / "out", progress=False)
+    assert not report.runs and not report.figures
+    assert "No completed runs" in report.report_md.read_text()
+    assert (tmp_path / "out" / "table1.tex").exists()
+
+
+def _fake_group(n_seeds: int, episodes: int, baseline: str, rng) -> Group:
+    runs = []
+    for seed in range(n_seeds):
+        lengths = rng.integers(10, 500, size=episodes)
+        rewards = pd.DataFrame(
+            {"episode": np.arange(episodes), "timesteps": np.cumsum(lengths), "return": lengths}
+        )
+        losses = pd.DataFrame({"update": np.arange(episodes), "loss": rng.normal(size=episodes)})
+        evals = pd.DataFrame({"return": rng.integers(10, 500, size=100).astype(float)})
+        runs.append(Run(rd.RunDir("x"), {"seed": seed}, {}, None, rewards, losses, evals))
+    setting = {"algo.name": "reinforce", "baseline.name": baseline, "env.max_episode_steps": 500}
+    return Group(setting, runs, label=f"REINFORCE, {baseline}", short_label=baseline)
+
+
+def test_ten_thousand_episodes_times_seeds_plot_fast(tmp_path):
+    from rllab3.report import figures
+
+    rng = np.random.default_rng(0)
+    groups = [_fake_group(5, 10_000, b, rng) for b in ("none", "constant", "normalized", "value")]
+    colors = figures.colors_for(groups)
+    t0 = time.perf_counter()
+    with figures.paper_style():
+        figures.save(figures.figure1(groups, colors), tmp_path, "f1")
+        figures.save(figures.figure2(groups, colors), tmp_path, "f2")
+    assert time.perf_counter() - t0 < 20  # ~2 s unloaded; generous for a shared 2-core box
+    assert (tmp_path / "f1.pdf").stat().st_size < 2_000_000
+
+
+def test_reference_file_ships_inside_the_package():
+    ref = load_reference()
+    assert [r["return_mean"] for r in ref["table1"]["rows"]] == [192.17, 499.81, 275.15]
+    assert ref["table3"]["algo"] == "ppo" and ref["table4"]["algo"] == "sac"
+    from importlib import resources
+
+    assert resources.files("rllab3.report").joinpath("reference.yaml").is_file()
+    ref["table1"]["rows"].clear()
+    assert load_reference()["table1"]["rows"], "callers get a copy"
+
+
+# ----------------------------------------------------------------------------- stats
+def test_bootstrap_ci_edge_cases():
+    assert all(np.isnan(rstats.bootstrap_ci(np.array([3.0]))))
+    assert rstats.bootstrap_ci(np.array([2.0, 2.0, 2.0])) == (2.0, 2.0)
+    x = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
+    assert rstats.bootstrap_ci(x) == rstats.bootstrap_ci(x.copy())  # fixed seed
+
+
+def test_moving_average_matches_pandas_rolling():
+    x = np.random.default_rng(1).normal(size=(3, 250))
+    ma = rstats.moving_average(x, 100)
+    for row, got in zip(x, ma, strict=True):
+        want = pd.Series(row).rolling(100, min_periods=1).mean().to_numpy()
+        np.testing.assert_allclose(got, want)
+
+
+def test_common_grid_and_decimation():
+    xs = [np.array([0.0, 10.0, 20.0]), np.array([5.0, 15.0, 30.0])]
+    ys = [np.array([0.0, 1.0, 2.0]), np.array([1.0, 1.0, 1.0])]
+    grid, curves = rstats.on_common_grid(xs, ys, points=3)
+    np.testing.assert_allclose(grid, [5.0, 12.5, 20.0])
+    np.testing.assert_allclose(curves[0], [0.5, 1.25, 2.0])
+    y = np.random.default_rng(2).normal(size=10_001)
+    dx, dy = rstats.decimate_minmax(np.arange(y.size, dtype=float), y, 1000)
+    assert len(dy) <= 1000 and dy.max() == y.max() and dy.min() == y.min()
+    assert np.all(np.diff(dx) >= 0)
+
+
+# ----------------------------------------------------------------------------- the CLI
+def test_cli_builds_a_report_and_refuses_a_missing_directory(study, tmp_path):
+    env = {"PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src"), "MPLBACKEND": "Agg"}
+
+    env = {**os.environ, **env}
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rllab3.report",
+            str(study),
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "runs in 5 settings, 0 skipped" in res.stdout
+    assert (tmp_path / "o" / "report.md").is_file()
+    res = subprocess.run(
+        [sys.executable, "-m", "rllab3.report", str(tmp_path / "nope")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert res.returncode == 2 and "no such directory" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_group_runs_orders_seeds(study):
+    runs = [r for r in (load_run(p) for p in rd.find_runs(study)) if isinstance(r, Run)]
+    groups, dups = group_runs(runs)
+    assert not dups
+    for g in groups:
+        assert g.seeds == sorted(g.seeds)
+    none = next(g for g in groups if g.baseline == "none" and g.algo == "reinforce")
+    assert none.label == "REINFORCE, no baseline" and none.short_label == "no baseline"
