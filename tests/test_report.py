@@ -260,6 +260,12 @@ def test_different_settings_are_never_averaged(tmp_path, compose_cfg):
     # only the lab's setting (std 5) gets the report's number
     assert np.isnan(t1.loc[by_value[200.0], "report_return_mean"])
     assert t1.loc[by_value[100.0], "report_return_mean"] == pytest.approx(192.17)
+    # another budget still gets the number, marked
+    assert t1.loc[by_value[300.0], "report_return_mean"] == pytest.approx(192.17)
+    assert t1.loc[by_value[300.0], "report_budget_differs"]
+    assert not t1.loc[by_value[100.0], "report_budget_differs"]
+    md = (out / "table1.md").read_text()
+    assert "192.17† |" in md and "another budget (algo.episodes=10000, eval.episodes=100)" in md
     assert len(report.groups) == 3
 
 
@@ -301,7 +307,8 @@ def test_table2_ppo_sac_with_report_rows(study, tmp_path):
     assert (sac_ref["return_mean"], sac_ref["return_std_within_run_mean"]) == (499.24, 5.34)
     assert sac_ref["train_time_mean_s"] == pytest.approx(1958.86)
     md = (out / "table2.md").read_text()
-    assert "| PPO (lab report) | 1 | 500.00 | 0.00 | n/a | n/a | 100000 | 50.98 |" in md
+    # the fabricated runs test on 5 episodes, the report on 100: its rows are marked
+    assert "| PPO (lab report)† | 1 | 500.00 | 0.00 | n/a | n/a | 100000 | 50.98 |" in md
     assert "51.00 ± 1.00" in md
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -117,13 +116,6 @@ def consistency_notes(runs: list[Run]) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- report.md
-def _rel(path: Path, base: Path) -> str:
-    try:
-        return os.path.relpath(path, base)
-    except ValueError:
-        return str(path)
-
-
 def _distinct(values: Iterable[Any]) -> list[Any]:
     out: list[Any] = []
     for v in values:
@@ -176,7 +168,7 @@ def setup_section(report: Report) -> list[str]:
     lines.append("")
     if groups:
         lines += [
-            "| Setting | Seeds | Budget | Test episodes | Runs |",
+            "| Setting | Seeds | Budget | Test episodes | Found in |",
             "| :--- | :--- | ---: | ---: | :--- |",
         ]
         for g in groups:
@@ -185,7 +177,7 @@ def setup_section(report: Report) -> list[str]:
                 if g.get("algo.episodes") is not None
                 else _budget_text(g)
             )
-            dirs = _distinct(_rel(r.path.parent, report.out) for r in g.runs)
+            dirs = _distinct(str(r.path.parent) for r in g.runs)
             lines.append(
                 f"| {g.label} | {' '.join(map(str, g.seeds))} | {budget} | "
                 f"{g.get('eval.episodes')} | {', '.join(f'`{d}`' for d in dirs)} |"

@@ -3,7 +3,8 @@
 #
 # Every number below is ONE unseeded run of the original lab (original-lab-setup.md). A
 # reference value is shown beside a group of runs only when the group's resolved config matches
-# the `match` keys (dotted config keys); budgets are not matched, the tables show them instead.
+# the `match` keys (dotted config keys). Budgets are not matched: a group trained or tested on
+# another budget than `budget` still gets the number, marked with a dagger and a note.
 
 source: "Lab 3 report (single unseeded runs)"
 
@@ -56,6 +57,9 @@ table1:
     env.name: continuous_cartpole
     algo.policy.std: 5.0
     eval.model: best
+  budget:
+    algo.episodes: 10000
+    eval.episodes: 100
   rows:
     - match: {baseline.name: none}
       return_mean: 192.17
@@ -70,6 +74,9 @@ table1:
 table2:
   match:
     env.name: continuous_cartpole
+  budget:
+    algo.total_timesteps: 100000
+    eval.episodes: 100
   rows:
     - match: {algo.name: ppo}
       return_mean: 500.0

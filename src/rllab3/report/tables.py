@@ -202,6 +202,19 @@ def reference_for(group: Group, spec: Mapping[str, Any]) -> Mapping[str, Any] | 
     return None
 
 
+DAGGER = "†"
+
+
+def budget_differs(group: Group, spec: Mapping[str, Any]) -> bool:
+    """True if the group's budget is not the report's (its reference number gets a dagger)."""
+    return not matches(group.setting, spec.get("budget", {}))
+
+
+def budget_note(spec: Mapping[str, Any]) -> str:
+    budget = ", ".join(f"{k}={fmt_value(v)}" for k, v in spec.get("budget", {}).items())
+    return f"{DAGGER} the report's run had another budget ({budget}) than this row's."
+
+
 def _order(groups: list[Group], key: str, order: list[str]) -> list[Group]:
     def rank(g: Group) -> tuple[int, str]:
         value = str(g.get(key))
@@ -225,6 +238,7 @@ def table1(groups: list[Group], reference: Mapping[str, Any]) -> Table:
         t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
         ref = reference_for(g, spec)
         ref_value = ref.get("return_mean") if ref else None
+        dagger = DAGGER if ref_value is not None and budget_differs(g, spec) else ""
         rows.append(
             {
                 "method": g.label,
@@ -242,6 +256,7 @@ def table1(groups: list[Group], reference: Mapping[str, Any]) -> Table:
                 "train_time_mean_s": t_mean,
                 "train_time_std_s": t_std,
                 "report_return_mean": ref_value,
+                "report_budget_differs": bool(dagger),
             }
         )
         cells.append(
@@ -255,7 +270,7 @@ def table1(groups: list[Group], reference: Mapping[str, Any]) -> Table:
                 fmt_ci(s.ci_low, s.ci_high),
                 fmt_num(s.iqm),
                 fmt_pm(t_mean, t_std, 1),
-                fmt_num(ref_value) if ref_value is not None else "",
+                fmt_num(ref_value) + dagger if ref_value is not None else "",
             ]
         )
     caption = (
@@ -276,7 +291,10 @@ def table1(groups: list[Group], reference: Mapping[str, Any]) -> Table:
         "Train time [s]",
         "Report",
     ]
-    return Table("table1", caption, header, cells, pd.DataFrame(rows, columns=_T1), "lrrrrrcrrr")
+    table = Table("table1", caption, header, cells, pd.DataFrame(rows, columns=_T1), "lrrrrrcrrr")
+    if any(r["report_budget_differs"] for r in rows):
+        table.notes.append(budget_note(spec))
+    return table
 
 
 _T1 = [
@@ -295,6 +313,7 @@ _T1 = [
     "train_time_mean_s",
     "train_time_std_s",
     "report_return_mean",
+    "report_budget_differs",
 ]
 
 
@@ -305,6 +324,7 @@ def table2(groups: list[Group], reference: Mapping[str, Any]) -> Table:
     order = list(reference["labels"]["algos"])
     rows, cells = [], []
     others = _order([g for g in groups if g.algo != "reinforce"], "algo.name", order)
+    daggers = False
     for i, g in enumerate(others):
         s = stats.seed_stats(run_scores(g))
         within = run_within_std(g)
@@ -346,6 +366,9 @@ def table2(groups: list[Group], reference: Mapping[str, Any]) -> Table:
         ref = _reference_row(others, g.algo, spec) if last_of_algo else None
         if ref is not None:
             name = reference["labels"]["algos"].get(g.algo, g.algo)
+            same_algo = [o for o in others if o.algo == g.algo]
+            dagger = DAGGER if any(budget_differs(o, spec) for o in same_algo) else ""
+            daggers = daggers or bool(dagger)
             rows.append(
                 {
                     "method": f"{name} (lab report)",
@@ -360,7 +383,7 @@ def table2(groups: list[Group], reference: Mapping[str, Any]) -> Table:
             )
             cells.append(
                 [
-                    f"{name} (lab report)",
+                    f"{name} (lab report){dagger}",
                     "1",
                     fmt_num(ref.get("return_mean")),
                     fmt_num(ref.get("return_std")),
@@ -387,7 +410,10 @@ def table2(groups: list[Group], reference: Mapping[str, Any]) -> Table:
         "Timesteps",
         "Train time [s]",
     ]
-    return Table("table2", caption, header, cells, pd.DataFrame(rows, columns=_T2), "lrrrrcrr")
+    table = Table("table2", caption, header, cells, pd.DataFrame(rows, columns=_T2), "lrrrrcrr")
+    if daggers:
+        table.notes.append(budget_note(spec))
+    return table
 
 
 _T2 = [
