@@ -1,0 +1,16 @@
+# @package _global_
+# The whole study: Table 1's grid and Table 2's grid, 5 seeds each (30 runs).
+#   python -m rllab3 -m +experiment=study        (or: make reproduce)
+#
+# Hydra's basic sweeper takes the cartesian product of its parameters, and the two grids do not
+# share one (REINFORCE sweeps baselines, SB3 sweeps algorithms and allows no baseline). So the
+# study sweeps over *cells*: conf/cell/<cell>.yaml each select one algo + baseline pair, and the
+# product cells x seeds is exactly the union table1 + table2. Job directories are named
+# cell=<cell>,seed=<seed>; the report groups runs by their resolved config, not by these names.
+experiment_name: study
+
+hydra:
+  sweeper:
+    params:
+      +cell: reinforce_none,reinforce_constant,reinforce_normalized,reinforce_value,ppo,sac
+      seed: 0,1,2,3,4
