@@ -45,5 +45,29 @@ format: setup  ## apply ruff's fixes and formatting
 bench: setup  ## speed benchmarks (ratios against plain references), see benchmarks/
 	$(PY) benchmarks/reinforce_throughput.py $(ARGS)
 
+# ----------------------------------------------------------------------------- the study
+# make reproduce: the study's 30 runs (experiments/study.yaml), then their report;
+# QUICK=1: the same grid on smoke-test budgets (experiments/quick.yaml), a couple of minutes.
+# LAUNCHER=joblib runs the jobs in parallel on the local cores (hydra-joblib-launcher, a dev
+# extra); basic runs them one after another.
+LAUNCHER   ?= basic
+EXPERIMENT := $(if $(QUICK),quick,study)
+ifndef SWEEP_DIR
+SWEEP_DIR  := outputs/multirun/$(EXPERIMENT)/$(shell date +%Y-%m-%d_%H-%M-%S)
+endif
+REPORT_DIR ?= outputs/report/$(EXPERIMENT)
+
+report: setup  ## Tables 1-4, Figures 1-4 and report.md from outputs/ (ARGS="ROOT --out DIR")
+	$(PY) -m rllab3.report $(ARGS)
+
+reproduce: setup  ## the whole study (5 seeds per cell), then its report; QUICK=1: tiny budgets
+	@echo "reproduce: experiment=$(EXPERIMENT) launcher=$(LAUNCHER) -> $(SWEEP_DIR)"
+	@start=$$(date +%s); \
+	$(PY) -m rllab3 -m +experiment=$(EXPERIMENT) hydra/launcher=$(LAUNCHER) \
+		hydra.sweep.dir=$(SWEEP_DIR) $(ARGS) && \
+	$(PY) -m rllab3.report $(SWEEP_DIR) --out $(REPORT_DIR) && \
+	echo "reproduce: $(EXPERIMENT) took $$(( $$(date +%s) - start )) s on $$(nproc) CPUs" \
+		"($(LAUNCHER) launcher); report: $(REPORT_DIR)/report.md"
+
 clean:  ## remove the venv and caches (not outputs/)
 	rm -rf $(VENV) .pytest_cache .ruff_cache build dist src/*.egg-info
