@@ -358,12 +358,10 @@ def test_differing_hyperparameters_become_columns(tmp_path):
     assert len(csv_table(out, "table2")) == 3  # two PPO settings, one report row
 
 
-def test_flatten_keeps_full_keys():
-    assert flatten({"a": {"b": {"c": 1}, "d": [1, 2]}, "e": None}) == {
-        "a.b.c": 1,
-        "a.d": (1, 2),
-        "e": None,
-    }
+def test_flatten_keeps_full_keys_and_makes_values_hashable():
+    flat = flatten({"a": {"b": {"c": 1}, "d": [1, [2, 3]], "f": [{"x": 1}]}, "e": None})
+    assert flat == {"a.b.c": 1, "a.d": (1, (2, 3)), "a.f": ('{"x": 1}',), "e": None}
+    assert hash(tuple(flat.items()))
 
 
 # ----------------------------------------------------------------------------- skipped runs
@@ -572,3 +570,15 @@ def test_group_runs_orders_seeds(study):
         assert g.seeds == sorted(g.seeds)
     none = next(g for g in groups if g.baseline == "none" and g.algo == "reinforce")
     assert none.label == "REINFORCE, no baseline" and none.short_label == "no baseline"
+
+
+def test_a_figure_that_cannot_be_drawn_is_a_note_not_a_crash(tmp_path, compose_cfg):
+    root = tmp_path / "runs"
+    path = write_run(root / "r", reinforce_config(compose_cfg, "none", 0), [100.0] * 5)
+    lines = (path / rd.LOSSES).read_text().splitlines()
+    bad = [lines[0]] + [",".join([*line.split(",")[:2], "not-a-number"]) for line in lines[1:]]
+    (path / rd.LOSSES).write_text("\n".join(bad) + "\n")
+    report = build_report([root], tmp_path / "out", progress=False)
+    assert "figure1" in report.figures and "figure2" not in report.figures
+    assert any(n.startswith("figure2 could not be drawn") for n in report.notes)
+    assert "figure2 could not be drawn" in report.report_md.read_text()

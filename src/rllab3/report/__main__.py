@@ -64,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     for s in report.skipped:
         print(f"  skipped {s.path}: {s.reason}", file=sys.stderr)
+    for note in report.notes:
+        print(f"rllab3.report: note: {note}", file=sys.stderr)
     return 0
 
 

@@ -96,7 +96,7 @@ def build_report(
     if figures:
         from rllab3.report.figures import build_figures  # matplotlib only when drawing
 
-        report.figures = build_figures(groups, out)
+        report.figures = build_figures(groups, out, notes=report.notes)
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
 

@@ -276,20 +276,42 @@ def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
     return fig
 
 
-def build_figures(groups: Sequence[Group], out: Path) -> dict[str, list[Path]]:
-    """Write every figure that has runs to draw; returns {figure name: [png, pdf]}."""
-    reinforce = [g for g in groups if g.algo == "reinforce"]
-    others = [g for g in groups if g.algo != "reinforce"]
-    colors = colors_for(list(groups))
+def build_figures(
+    groups: Sequence[Group], out: Path, notes: list[str] | None = None
+) -> dict[str, list[Path]]:
+    """Write every figure that has runs to draw; returns {figure name: [png, pdf]}.
+
+    A figure that cannot be drawn is left out with a line in ``notes``: the tables and the
+    other figures are still written.
+    """
+    colors = colors_for(list(groups))  # before filtering: one colour per method everywhere
+
+    def has_rows(g: Group, frame: str) -> bool:
+        return all(getattr(r, frame) is not None and len(getattr(r, frame)) > 0 for r in g.runs)
+
+    reinforce = [g for g in groups if g.algo == "reinforce" and has_rows(g, "rewards")]
+    losses = [g for g in reinforce if has_rows(g, "losses") and _has_loss(g)]
+    others = [g for g in groups if g.algo != "reinforce" and has_rows(g, "rewards")]
+    plan = (
+        ("figure1", "fig1_reward_history", figure1, reinforce),
+        ("figure2", "fig2_loss_history", figure2, losses),
+        ("figure3", "fig3_learning_curves", figure3, others),
+        ("figure4", "fig4_test_returns", figure4, list(groups)),
+    )
     written: dict[str, list[Path]] = {}
     with paper_style():
-        if reinforce:
-            written["figure1"] = save(figure1(reinforce, colors), out, "fig1_reward_history")
-            with_losses = [g for g in reinforce if all(r.losses is not None for r in g.runs)]
-            if with_losses:
-                written["figure2"] = save(figure2(with_losses, colors), out, "fig2_loss_history")
-        if others:
-            written["figure3"] = save(figure3(others, colors), out, "fig3_learning_curves")
-        if groups:
-            written["figure4"] = save(figure4(list(groups), colors), out, "fig4_test_returns")
+        for name, stem, draw, members in plan:
+            if not members:
+                continue
+            try:
+                written[name] = save(draw(members, colors), out, stem)
+            except Exception as err:  # one broken figure must not cost the whole report
+                plt.close("all")
+                if notes is None:
+                    raise
+                notes.append(f"{name} could not be drawn: {type(err).__name__}: {err}")
     return written
+
+
+def _has_loss(g: Group) -> bool:
+    return all(r.losses is not None and "loss" in r.losses.columns for r in g.runs)

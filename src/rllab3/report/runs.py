@@ -118,9 +118,17 @@ def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
         for key, value in node.items():
             out.update(flatten(value, f"{prefix}.{key}" if prefix else str(key)))
         return out
-    if isinstance(node, list):
-        return {prefix: tuple(node)}
+    if isinstance(node, list):  # hashable, so a setting can key a dict
+        return {prefix: tuple(_hashable(v) for v in node)}
     return {prefix: node}
+
+
+def _hashable(value: Any) -> Any:
+    if isinstance(value, list):
+        return tuple(_hashable(v) for v in value)
+    if isinstance(value, dict):
+        return json.dumps(value, sort_keys=True, default=str)
+    return value
 
 
 def is_setting_key(key: str) -> bool:
@@ -128,7 +136,8 @@ def is_setting_key(key: str) -> bool:
 
 
 def setting_key(config: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
-    return tuple(sorted((k, v) for k, v in flatten(config).items() if is_setting_key(k)))
+    items = flatten(config).items()
+    return tuple(sorted(((k, v) for k, v in items if is_setting_key(k)), key=lambda kv: kv[0]))
 
 
 def same_value(a: Any, b: Any) -> bool:
@@ -188,13 +197,14 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
     rewards, evals = frames[rd.REWARDS], frames[rd.EVAL]
     assert rewards is not None and evals is not None
     expected = summary.get("train_episodes")
-    if isinstance(expected, int) and len(rewards) != expected:
+    if isinstance(expected, int) and len(rewards) < expected:
         return Skipped(
             path, f"{rd.REWARDS} truncated: {len(rewards)} rows, the summary says {expected}"
         )
     expected = summary.get("eval_episodes")
     if isinstance(expected, int) and len(evals) != expected:
-        return Skipped(path, f"{rd.EVAL} truncated: {len(evals)} rows, the summary says {expected}")
+        what = "truncated" if len(evals) < expected else "does not match the summary"
+        return Skipped(path, f"{rd.EVAL} {what}: {len(evals)} rows, the summary says {expected}")
     if len(evals) == 0:
         return Skipped(path, f"{rd.EVAL} holds no test episodes")
     losses = frames[rd.LOSSES]
@@ -202,7 +212,7 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
         losses is not None
         and config["algo"]["name"] == "reinforce"
         and isinstance(summary.get("train_episodes"), int)
-        and len(losses) != summary["train_episodes"]
+        and len(losses) < summary["train_episodes"]
     ):
         return Skipped(
             path,
