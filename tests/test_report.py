@@ -515,16 +515,15 @@ def test_moving_average_matches_pandas_rolling():
         np.testing.assert_allclose(got, want)
 
 
-def test_common_grid_and_decimation():
+def test_common_grid_and_thinning():
     xs = [np.array([0.0, 10.0, 20.0]), np.array([5.0, 15.0, 30.0])]
     ys = [np.array([0.0, 1.0, 2.0]), np.array([1.0, 1.0, 1.0])]
     grid, curves = rstats.on_common_grid(xs, ys, points=3)
     np.testing.assert_allclose(grid, [5.0, 12.5, 20.0])
     np.testing.assert_allclose(curves[0], [0.5, 1.25, 2.0])
-    y = np.random.default_rng(2).normal(size=10_001)
-    dx, dy = rstats.decimate_minmax(np.arange(y.size, dtype=float), y, 1000)
-    assert len(dy) <= 1000 and dy.max() == y.max() and dy.min() == y.min()
-    assert np.all(np.diff(dx) >= 0)
+    x = np.arange(10_001, dtype=float)
+    tx, ty = rstats.thin(x, x * 2, max_points=1000)
+    assert len(tx) <= 1001 and tx[0] == 0 and tx[-1] == 10_000 and np.all(ty == 2 * tx)
 
 
 # ----------------------------------------------------------------------------- the CLI

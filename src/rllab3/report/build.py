@@ -16,8 +16,8 @@ from rllab3.report.tables import Table, build_tables, fmt_value
 FIGURE_CAPTIONS = {
     "figure1": (
         "REINFORCE reward history per baseline: per-episode training return of each seed "
-        "(faint), its 100-episode moving average (mean over seeds, band: ± 1 std across seeds) "
-        "and the 500-step optimum (dashed)."
+        "(faint dots, an even subsample), its 100-episode moving average (mean over seeds, "
+        "band: ± 1 std across seeds) and the 500-step optimum (dashed)."
     ),
     "figure2": (
         "REINFORCE loss history per baseline (loss of each episode's update; same conventions "

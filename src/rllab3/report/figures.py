@@ -1,10 +1,9 @@
 """Figures 1-4 in a paper's style: PNG (300 dpi) and PDF, readable at a 3.5 in column width.
 
 Conventions shared by every figure: one colour per method (the same in every figure), the mean
-over seeds as a solid line with a band of one sample std across seeds, thin faint lines for the
-raw data under it, the 500-step optimum dashed. Curves are computed on arrays (seeds x
-episodes), and what is drawn is thinned to what a column can show, so 10000 episodes x many
-seeds plot in well under a second.
+over seeds as a solid line with a band of one sample std across seeds, the raw data faint under
+it, the 500-step optimum dashed. Curves are computed on arrays (seeds x episodes), and what is
+drawn is thinned to what a column can show, so 10000 episodes x seeds plot in about a second.
 """
 
 from __future__ import annotations
@@ -29,7 +28,7 @@ from rllab3.report.runs import Group
 
 COLUMN_WIDTH = 3.5  # inches: one column of a two-column paper
 WINDOW = 100  # the lab's 100-episode moving average (and SB3's ep_rew_mean window)
-RAW_POINTS = 1200  # drawn points of a faint raw line (min/max per bin)
+RAW_POINTS = 1500  # drawn per-episode dots per seed
 CURVE_POINTS = 800  # drawn points of a smooth curve
 # Okabe-Ito: distinguishable with every common colour-vision deficiency, and in grey.
 PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000")
@@ -128,17 +127,17 @@ def _history_figure(
         curves = stats.stack_aligned(data)
         x = np.arange(1, curves.shape[1] + 1, dtype=float)
         color = colors[g.label]
-        # every seed's raw curve, fainter the more seeds overlap: the within-run variance the
-        # lab's plots show stays visible under the mean
-        alpha = float(np.clip(0.5 / len(curves), 0.06, 0.3))
+        # every seed's per-episode values as faint dots: the within-run variance the lab's
+        # plots show stays visible under the mean (an even subsample keeps its density honest,
+        # where a line through 10000 noisy points is a solid block)
         for seed_curve in curves:
-            raw_x, raw_y = stats.decimate_minmax(x, seed_curve, RAW_POINTS)
-            ax.plot(raw_x, raw_y, color=color, alpha=alpha, lw=0.3, rasterized=True)
+            raw_x, raw_y = stats.thin(x, seed_curve, max_points=RAW_POINTS)
+            ax.scatter(raw_x, raw_y, s=0.6, color=color, alpha=0.18, lw=0, rasterized=True)
         mean, low, high = stats.band(stats.moving_average(curves, WINDOW))
         tx, tm, tl, th = stats.thin(x, mean, low, high, max_points=CURVE_POINTS)
         if tl is not None:
-            ax.fill_between(tx, tl, th, color=color, alpha=0.25, lw=0)
-        ax.plot(tx, tm, color=color, lw=1.0)
+            ax.fill_between(tx, tl, th, color=_darker(color), alpha=0.3, lw=0)
+        ax.plot(tx, tm, color=_darker(color), lw=1.1)
         optimum = _optimum(g)
         if mark_optimum and optimum is not None:
             ax.axhline(optimum, color="0.3", ls="--", lw=0.7)
@@ -151,7 +150,7 @@ def _history_figure(
     for ax in axes[:, 0]:
         ax.set_ylabel(ylabel)
     handles = [
-        Line2D([], [], color="0.35", alpha=0.4, lw=0.6, label=raw_label),
+        Line2D([], [], marker=".", ls="", color="0.35", alpha=0.5, ms=2, label=raw_label),
         Line2D([], [], color="0.2", lw=1.0, label=f"{WINDOW}-episode moving average"),
         Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
     ]
@@ -160,6 +159,11 @@ def _history_figure(
     _legend(fig, handles)
     fig.tight_layout(h_pad=0.6, w_pad=0.8)
     return fig
+
+
+def _darker(color: str, factor: float = 0.7) -> tuple[float, float, float]:
+    r, g, b = matplotlib.colors.to_rgb(color)
+    return (r * factor, g * factor, b * factor)
 
 
 def _thousands(x: float, _pos: int) -> str:

@@ -121,32 +121,10 @@ def band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray 
     return mean, mean - std, mean + std
 
 
-def decimate_minmax(x: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray, ...]:
-    """Keep each bin's minimum and maximum: a noisy line looks the same with far fewer points.
-
-    Drawing 10000 episodes x seeds point by point is slow and makes heavy PDFs; at column width
-    a few hundred bins are more than the pixels there are.
-    """
-    n = len(y)
-    if n <= max_points:
-        return np.asarray(x), np.asarray(y)
-    size = int(np.ceil(n / max(1, max_points // 2)))
-    bins = int(np.ceil(n / size))
-    pad = bins * size - n  # < size: the last bin holds at least one real point
-    yy = np.concatenate([y, np.full(pad, np.nan)]).reshape(bins, size)
-    xx = np.concatenate([x, np.full(pad, np.nan)]).reshape(bins, size)
-    lo = np.nanargmin(yy, axis=1)
-    hi = np.nanargmax(yy, axis=1)
-    first = np.minimum(lo, hi)
-    second = np.maximum(lo, hi)
-    rows = np.arange(bins)
-    idx_x = np.stack([xx[rows, first], xx[rows, second]], axis=1).ravel()
-    idx_y = np.stack([yy[rows, first], yy[rows, second]], axis=1).ravel()
-    return idx_x, idx_y
-
-
 def thin(x: np.ndarray, *ys: np.ndarray, max_points: int = 1000) -> tuple[np.ndarray, ...]:
-    """Every k-th point of already smooth curves (the moving averages), the last one kept."""
+    """Every k-th point (the last one kept): for smooth curves, and for even subsamples of noisy
+    ones. Drawing 10000 episodes x seeds point by point is slow and makes heavy PDFs; a column
+    has fewer pixels than that anyway."""
     n = len(x)
     if n <= max_points:
         return (x, *ys)
