@@ -51,7 +51,7 @@ bench: setup  ## speed benchmarks (ratios against plain references), see benchma
 # LAUNCHER=joblib runs the jobs in parallel on the local cores (hydra-joblib-launcher, a dev
 # extra); basic runs them one after another.
 LAUNCHER   ?= basic
-EXPERIMENT := $(if $(QUICK),quick,study)
+EXPERIMENT := $(if $(filter 1 yes true,$(QUICK)),quick,study)
 ifndef SWEEP_DIR
 SWEEP_DIR  := outputs/multirun/$(EXPERIMENT)/$(shell date +%Y-%m-%d_%H-%M-%S)
 endif

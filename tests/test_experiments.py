@@ -3,7 +3,11 @@ grids are the study's (study = table1 + table2 through the `cell` group)."""
 
 from __future__ import annotations
 
+import re
+import shutil
+import subprocess
 from functools import cache
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -161,3 +165,22 @@ def test_quick_runs_end_to_end_and_reports(cli, tmp_path):
         t2 = pd.read_csv(tmp_path / "report" / "table2.csv")
         assert t2["method"].tolist() == ["PPO", "PPO (lab report)", "SAC", "SAC (lab report)"]
         assert "figure3" in report.figures
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+@pytest.mark.parametrize(("quick", "experiment"), [("1", "quick"), ("", "study")])
+def test_make_reproduce_runs_the_experiment_then_its_report(quick, experiment):
+    """`make -n` prints the commands without running anything (no venv, no training)."""
+    repo = Path(__file__).resolve().parents[1]
+    res = subprocess.run(
+        ["make", "-n", "-C", str(repo), "reproduce", f"QUICK={quick}", "LAUNCHER=joblib"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert res.returncode == 0, res.stderr
+    out = res.stdout
+    sweep = re.search(rf"hydra\.sweep\.dir=(outputs/multirun/{experiment}/\S+)", out)
+    assert sweep, out
+    assert f"-m rllab3 -m +experiment={experiment} hydra/launcher=joblib" in out
+    assert f"-m rllab3.report {sweep.group(1)} --out outputs/report/{experiment}" in out
