@@ -154,3 +154,33 @@ def test_help_lists_the_groups(cli):
     assert "baseline: constant, none, normalized, value" in res.stdout
     assert "env: cartpole, continuous_cartpole" in res.stdout
     assert "resume=true" in res.stdout
+
+
+def _scalar_tags(logdir):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(logdir))
+    acc.Reload()
+    return set(acc.Tags()["scalars"])
+
+
+def test_tensorboard_uses_the_same_tags_for_reinforce_and_ppo(cli, tmp_path):
+    res = cli("baseline=value", *TINY, "logger.tensorboard=true", "hydra.run.dir=rf")
+    assert res.returncode == 0, res.stderr
+    res = cli(
+        "algo=ppo",
+        "algo.total_timesteps=1024",
+        "algo.n_steps=512",
+        "eval.episodes=2",
+        "progress=off",
+        "logger.tensorboard=true",
+        "hydra.run.dir=ppo",
+    )
+    assert res.returncode == 0, res.stderr
+    reinforce, ppo = (
+        _scalar_tags(tmp_path / "rf" / "tensorboard"),
+        _scalar_tags(tmp_path / "ppo" / "tensorboard"),
+    )
+    shared = {"rollout/ep_rew_mean", "train/loss", "time/fps"}
+    assert shared <= reinforce and shared <= ppo
+    assert "train/value_loss" in reinforce and "train/value_loss" in ppo

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import importlib.util
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -281,6 +282,11 @@ def validate(cfg: DictConfig) -> RunConfig:
             "env",
             f"algo={algo.name} needs continuous actions; "
             f"env={env.name} is discrete (use env=continuous_cartpole)",
+        )
+    if run.logger.tensorboard and importlib.util.find_spec("tensorboard") is None:
+        raise ConfigError(
+            "logger.tensorboard",
+            "true needs the tensorboard package: pip install 'rllab3[tensorboard]'",
         )
     if algo_entry.extra_check is not None:
         algo_entry.extra_check(run)

@@ -218,6 +218,12 @@ class TrainState:
     recent_returns: deque = field(default_factory=lambda: deque(maxlen=100))
 
 
+def _tensorboard_writer(rundir: rd.RunDir) -> Any:
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(log_dir=str(rundir.file("tensorboard")))
+
+
 def _rng_states(rng: np.random.Generator, env: Any) -> dict[str, Any]:
     return {
         "python": random.getstate(),
@@ -295,6 +301,8 @@ def train(
     progress = Progress(
         algo.episodes, "episode", run.progress.value, line_every=algo.log_every, start=state.episode
     )
+    # TensorBoard (logger.tensorboard=true): SB3's tag names, so every algorithm reads alike.
+    tensorboard = _tensorboard_writer(rundir) if run.logger.tensorboard else None
     t_start = time.perf_counter() - state.wall_time_s
     interrupted = False
     try:
@@ -354,12 +362,19 @@ def train(
                 state.best_return, state.best_episode = episode_return, state.episode
                 state.best_state = _clone(policy.state_dict())
             state.episode += 1
-            progress.update(
-                1,
-                env_steps=length,
-                mean_return=float(np.mean(state.recent_returns)),
-                loss=loss_value,
-            )
+            mean_return = float(np.mean(state.recent_returns))
+            progress.update(1, env_steps=length, mean_return=mean_return, loss=loss_value)
+            if tensorboard is not None:
+                scalars = {
+                    "rollout/ep_rew_mean": mean_return,
+                    "rollout/episode_return": episode_return,
+                    "train/loss": loss_value,
+                    "time/fps": state.timesteps / max(wall, 1e-9),
+                }
+                if value_loss is not None:
+                    scalars["train/value_loss"] = value_loss
+                for tag, value in scalars.items():
+                    tensorboard.add_scalar(tag, value, state.timesteps)
 
             if state.episode % every == 0 or (stop_requested and stop_requested()):
                 ckpt.guard_finite_params(policy, f"episode {state.episode - 1}")
@@ -374,6 +389,8 @@ def train(
         progress.close()
         rewards_log.close()
         losses_log.close()
+        if tensorboard is not None:
+            tensorboard.close()
     train_time = time.perf_counter() - t_start
     if interrupted:
         return {
