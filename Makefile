@@ -42,8 +42,8 @@ format: setup  ## apply ruff's fixes and formatting
 	$(VENV)/bin/ruff check --fix src tests benchmarks
 	$(VENV)/bin/ruff format src tests benchmarks
 
-bench: setup  ## speed benchmarks (ratios against plain references), see benchmarks/
-	$(PY) benchmarks/reinforce_throughput.py $(ARGS)
+bench: setup  ## speed ratios against plain references -> benchmarks/results.md (ARGS=--quick)
+	$(PY) benchmarks/run_all.py $(ARGS)
 
 # ----------------------------------------------------------------------------- the study
 # make reproduce: the study's 30 runs (experiments/study.yaml), then their report;

@@ -78,3 +78,20 @@ def evaluate_policy(
     if env_cfg.name == "continuous_cartpole":
         return evaluate_batched_cartpole(act, int(env_cfg.max_episode_steps), episodes, seed)
     return evaluate_sequential(act, env_cfg, episodes, seed)
+
+
+def test_summary(
+    results: dict[str, tuple[np.ndarray, np.ndarray]], selected: str
+) -> dict[str, Any]:
+    """The summary.json fields of a run's test: the selected model's, and every model's."""
+    returns = results[selected][0]
+    return {
+        "selected_model": selected,
+        "eval_episodes": len(returns),
+        "eval_return_mean": float(np.mean(returns)),
+        "eval_return_std": float(np.std(returns)),
+        "eval_by_model": {
+            k: {"return_mean": float(np.mean(r)), "return_std": float(np.std(r))}
+            for k, (r, _) in results.items()
+        },
+    }

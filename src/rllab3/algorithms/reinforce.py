@@ -37,7 +37,7 @@ from torch.distributions import Categorical, Normal
 from rllab3 import rundir as rd
 from rllab3.baselines import ValueBaseline, baseline_weights
 from rllab3.envs import is_discrete, make_env
-from rllab3.evaluation import evaluate_policy
+from rllab3.evaluation import evaluate_policy, test_summary
 from rllab3.progress import Progress
 
 MODEL_FORMAT = "rllab3-reinforce-policy/1"
@@ -423,8 +423,7 @@ def train(
         )
     eval_time = time.perf_counter() - t_eval
     selected = run.eval.model.value
-    returns_sel, lengths_sel = results[selected]
-    rundir.write_eval(returns_sel, lengths_sel)
+    rundir.write_eval(*results[selected])
     return {
         "status": "completed",
         "train_episodes": state.episode,
@@ -433,13 +432,6 @@ def train(
         "steps_per_s": state.timesteps / max(train_time, 1e-9),
         "best_episode": state.best_episode,
         "best_train_return": state.best_return,
-        "selected_model": selected,
-        "eval_episodes": len(returns_sel),
-        "eval_return_mean": float(np.mean(returns_sel)),
-        "eval_return_std": float(np.std(returns_sel)),
         "eval_time_s": eval_time,
-        "eval_by_model": {
-            k: {"return_mean": float(np.mean(r)), "return_std": float(np.std(r))}
-            for k, (r, _) in results.items()
-        },
+        **test_summary(results, selected),
     }

@@ -62,7 +62,7 @@ from stable_baselines3.common.monitor import Monitor
 from rllab3 import rundir as rd
 from rllab3.algorithms.sb3_config import sb3_class, sb3_kwargs
 from rllab3.envs import make_env
-from rllab3.evaluation import evaluate_policy
+from rllab3.evaluation import evaluate_policy, test_summary
 from rllab3.progress import Progress
 
 SELECTION_SEED = 2_000_000
@@ -492,8 +492,7 @@ def train(
     }
     eval_time = time.perf_counter() - t_eval
     selected = run.eval.model.value
-    returns, lengths = results[selected]
-    rundir.write_eval(returns, lengths)
+    rundir.write_eval(*results[selected])
     return {
         "status": "completed",
         **counts,
@@ -503,13 +502,6 @@ def train(
         "selection_evaluations": state.evaluations,
         "best_timesteps": state.best_timesteps,
         "best_selection_return": (state.best_return if math.isfinite(state.best_return) else None),
-        "selected_model": selected,
-        "eval_episodes": len(returns),
-        "eval_return_mean": float(np.mean(returns)),
-        "eval_return_std": float(np.std(returns)),
         "eval_time_s": eval_time,
-        "eval_by_model": {
-            k: {"return_mean": float(np.mean(r)), "return_std": float(np.std(r))}
-            for k, (r, _) in results.items()
-        },
+        **test_summary(results, selected),
     }

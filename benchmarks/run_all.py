@@ -1,0 +1,227 @@
+"""``make bench``: every speed ratio side by side, printed and written to benchmarks/results.md.
+
+Each ratio compares rllab3 against a plain reference measured in the same run of this script,
+one after the other on the same machine (nothing here asserts a time):
+
+1. REINFORCE trainer vs a naive per-step-autograd REINFORCE (``reinforce_throughput.py``).
+2. ``python -m rllab3 algo=ppo`` / ``algo=sac`` vs ``plain_sb3.py`` with identical
+   hyperparameters, seed and threads: wall time of ``learn`` (lab's EvalCallback included on
+   both sides). Target <= 1.05x.
+3. The test phase (100 deterministic episodes of a trained PPO policy): rllab3's batched
+   evaluation vs SB3's ``evaluate_policy``. Target >= 10x; the returns must be equal.
+4. SAC backends: SB3 and, if the optional ``sbx-rl`` package is installed, sbx (steps/s).
+
+    python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results.md"
+
+
+def _run(cmd: list[str], cwd: Path) -> str:
+    out = subprocess.run(
+        cmd,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    return out.stdout + out.stderr
+
+
+def reinforce_ratio(episodes: int, rounds: int) -> dict:
+    sys.path.insert(0, str(HERE))
+    import reinforce_throughput
+
+    r = reinforce_throughput.main(["--episodes", str(episodes), "--rounds", str(rounds)])
+    return {
+        "name": f"REINFORCE trainer vs naive per-step autograd ({episodes} episodes)",
+        "ours": f"{r['rllab3_steps_per_s']:,.0f} steps/s",
+        "reference": f"{r['naive_steps_per_s']:,.0f} steps/s",
+        "ratio": r["ratio"],
+        "target": ">= 20x faster",
+    }
+
+
+def sb3_overhead(algo: str, steps: int, work: Path) -> dict:
+    """rllab3's ``learn_time_s`` vs plain SB3's ``learn`` (both with the lab's EvalCallback)."""
+    run_dir = work / f"{algo}_rllab3"
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "rllab3",
+            f"algo={algo}",
+            f"algo.total_timesteps={steps}",
+            "seed=0",
+            "threads=1",
+            "progress=off",
+            f"hydra.run.dir={run_dir}",
+        ],
+        work,
+    )
+    ours = json.loads((run_dir / "summary.json").read_text())["learn_time_s"]
+    text = _run(
+        [
+            sys.executable,
+            str(HERE / "plain_sb3.py"),
+            "--algo",
+            algo,
+            "--timesteps",
+            str(steps),
+            "--seed",
+            "0",
+            "--threads",
+            "1",
+            "--eval-freq",
+            "10000",
+        ],
+        work,
+    )
+    plain = float(re.search(r"learn ([0-9.]+) s", text).group(1))
+    return {
+        "name": f"`python -m rllab3 algo={algo}` vs plain SB3 ({steps} steps, wall time)",
+        "ours": f"{ours:.2f} s",
+        "reference": f"{plain:.2f} s",
+        "ratio": ours / plain,
+        "target": "<= 1.05x (time ratio)",
+        "steps_per_s": steps / plain,
+    }
+
+
+def test_phase(train_steps: int) -> dict:
+    """100 test episodes of one trained PPO policy: batched vs SB3's evaluate_policy."""
+    import gymnasium as gym
+    import numpy as np
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy as sb3_evaluate
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import rllab3  # noqa: F401  (registers the env)
+    from rllab3.evaluation import evaluate_policy
+
+    torch.set_num_threads(1)
+    model = PPO(
+        "MlpPolicy",
+        gym.make("rllab3:ContinuousCartPole-v0"),
+        seed=0,
+        device="cpu",
+        n_steps=2048,
+        batch_size=64,
+    )
+    model.learn(train_steps)
+    env_cfg = type(
+        "Env",
+        (),
+        {"name": "continuous_cartpole", "max_episode_steps": 500, "time_limit_terminal": True},
+    )()
+    t = time.perf_counter()
+    ours, _ = evaluate_policy(
+        lambda o: model.predict(o, deterministic=True)[0], env_cfg, 100, seed=123
+    )
+    t_ours = time.perf_counter() - t
+    # SB3's way: one seeded reset, then the auto-resetting env continues the same stream.
+    env = DummyVecEnv([lambda: Monitor(gym.make("rllab3:ContinuousCartPole-v0"))])
+    env.seed(123)
+    t = time.perf_counter()
+    theirs, _ = sb3_evaluate(
+        model, env, n_eval_episodes=100, deterministic=True, return_episode_rewards=True
+    )
+    t_sb3 = time.perf_counter() - t
+    equal = bool(np.array_equal(np.asarray(ours), np.asarray(theirs, dtype=float)))
+    return {
+        "name": f"test phase, 100 episodes (PPO after {train_steps} steps, mean return "
+        f"{np.mean(ours):.1f}); returns equal: {equal}",
+        "ours": f"{t_ours:.2f} s",
+        "reference": f"{t_sb3:.2f} s",
+        "ratio": t_sb3 / t_ours,
+        "target": ">= 10x faster",
+    }
+
+
+def sac_backends(sb3_row: dict) -> dict:
+    if importlib.util.find_spec("sbx") is None:
+        return {
+            "name": "SAC backends: SB3 vs sbx (JAX)",
+            "ours": f"SB3 {sb3_row['steps_per_s']:.0f} steps/s",
+            "reference": "sbx not installed (optional); not measured",
+            "ratio": float("nan"),
+            "target": ">= 2x at equal returns to offer it",
+        }
+    raise NotImplementedError("the sbx backend is not integrated yet")
+
+
+def results_markdown(rows: list[dict], seconds: float) -> str:
+    from rllab3.rundir import machine_info, package_versions
+
+    m = machine_info()
+    lines = [
+        "# rllab3 benchmarks",
+        "",
+        f"Written by `python benchmarks/run_all.py` on {datetime.now(UTC):%Y-%m-%d %H:%M} "
+        f"UTC in {seconds:.0f} s; machine: {m['machine']}, {m['cpu_count']} logical CPUs, "
+        f"{m['platform']}, Python {m['python']}; packages: "
+        + ", ".join(f"{k} {v}" for k, v in package_versions().items())
+        + ".",
+        "",
+        "Every ratio compares rllab3 with a plain reference measured in the same run, one after "
+        "the other, one torch thread each. Ratios > 1 mean rllab3 is faster, except the SB3 "
+        "overhead rows, which are time ratios (rllab3 / plain; <= 1.05 means the framework "
+        "costs at most 5%).",
+        "",
+        "| measurement | rllab3 | reference | ratio | target |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        ratio = "n/a" if r["ratio"] != r["ratio"] else f"{r['ratio']:.2f}x"
+        lines.append(f"| {r['name']} | {r['ours']} | {r['reference']} | {ratio} | {r['target']} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ppo-steps", type=int, default=100_000)
+    parser.add_argument("--sac-steps", type=int, default=10_000)
+    parser.add_argument("--reinforce-episodes", type=int, default=2000)
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="tiny budgets, a smoke test (prints; results.md is kept)",
+    )
+    args = parser.parse_args()
+    if args.quick:
+        args.ppo_steps, args.sac_steps, args.reinforce_episodes = 4096, 500, 100
+    t0 = time.perf_counter()
+    rows = [reinforce_ratio(args.reinforce_episodes, rounds=2)]
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        rows.append(sb3_overhead("ppo", args.ppo_steps, work))
+        sac = sb3_overhead("sac", args.sac_steps, work)
+        rows.append(sac)
+    rows.append(test_phase(min(args.ppo_steps, 30_720)))
+    rows.append(sac_backends(sac))
+    text = results_markdown(rows, time.perf_counter() - t0)
+    if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
+        RESULTS.write_text(text, encoding="utf-8")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
