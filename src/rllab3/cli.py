@@ -144,9 +144,8 @@ def prevalidate(argv: list[str]) -> None:
         jobs, controller = planned
         composed = []
         sweeping = controller is not None  # the jobs' hydra node names their directories
-        out_key = (
-            "hydra.sweep.dir" if any(a in ("-m", "--multirun") for a in argv) else ("hydra.run.dir")
-        )
+        multirun = any(a in ("-m", "--multirun") for a in argv)
+        out_key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
         with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
             for overrides in jobs:
                 cfg = compose("config", overrides=overrides, return_hydra_config=True)
