@@ -7,7 +7,7 @@ forward with autograd for every env step, the log-probs collected one by one, th
 ``stack(log_probs)`` for the update. rllab3's trainer acts in numpy without autograd and
 computes the episode's log-probs in one batched forward.
 
-    python benchmarks/reinforce_throughput.py [--episodes 200] [--rounds 3]
+    python benchmarks/reinforce_throughput.py [--episodes 200] [--rounds 3] [--warmup 3000]
 
 Prints env steps/s of each and the ratio (median over rounds).
 """
@@ -31,11 +31,13 @@ from rllab3.envs.cartpole import ContinuousCartPoleEnv
 from rllab3.rundir import RunDir
 
 
-def naive_reinforce(episodes: int, seed: int) -> tuple[int, float]:
-    """The per-step-autograd reference. Returns (env steps, seconds)."""
+def naive_reinforce(episodes: int, seed: int, weights: dict | None = None) -> tuple[int, float]:
+    """The per-step-autograd reference (from ``weights`` if given). Returns (steps, seconds)."""
     torch.manual_seed(seed)
     env = ContinuousCartPoleEnv()
     policy = Policy(4, None, hidden_size=64, init="normal", std=5.0)
+    if weights is not None:
+        policy.load_state_dict(weights)
     optimizer = torch.optim.Adam(policy.parameters(), lr=5e-3)
     env.reset(seed=seed)
     steps = 0
@@ -61,8 +63,7 @@ def naive_reinforce(episodes: int, seed: int) -> tuple[int, float]:
     return steps, time.perf_counter() - t0
 
 
-def rllab3_reinforce(episodes: int, seed: int) -> tuple[int, float]:
-    """The real trainer (CSV logging included), evaluation excluded."""
+def _run_config(episodes: int, seed: int, checkpoint_every: int) -> object:
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="bench"):
@@ -73,29 +74,57 @@ def rllab3_reinforce(episodes: int, seed: int) -> tuple[int, float]:
                 f"seed={seed}",
                 "eval.episodes=1",
                 "progress=off",
+                f"checkpoint.every_episodes={checkpoint_every}",
             ],
         )
-    run = validate(cfg)
+    return validate(cfg)
+
+
+def rllab3_reinforce(episodes: int, seed: int, warmup: int = 0) -> tuple[int, float, dict]:
+    """The real trainer (CSV logging and checkpoints included, evaluation excluded).
+
+    With ``warmup``, first trains ``warmup`` episodes, then times ``episodes`` more (resumed
+    from the warm-up's checkpoint): the long episodes of later training. Returns (steps,
+    seconds, the policy weights the timed part started from).
+    """
+    from rllab3.checkpoint import load_reinforce_checkpoint
+
     with tempfile.TemporaryDirectory() as tmp:
-        summary = train(run, RunDir(Path(tmp)))
-    return summary["train_timesteps"], summary["train_time_s"]
+        rundir = RunDir(Path(tmp))
+        steps0, time0, start_weights = 0, 0.0, None
+        if warmup:
+            warm = train(_run_config(warmup, seed, checkpoint_every=warmup), rundir)
+            steps0, time0 = warm["train_timesteps"], warm["train_time_s"]
+            start_weights = load_reinforce_checkpoint(rundir)["policy"]
+        run = _run_config(warmup + episodes, seed, checkpoint_every=500)
+        summary = train(run, rundir, resume=bool(warmup))
+    return summary["train_timesteps"] - steps0, summary["train_time_s"] - time0, start_weights
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=200, help="timed episodes per round")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--warmup",
+        type=int,
+        default=0,
+        help="first train this many episodes (untimed), then time both from "
+        "the same weights: the long episodes of later training",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
 
     ours, naive = [], []
     for r in range(args.rounds):
-        s, t = rllab3_reinforce(args.episodes, seed=r)
-        ours.append(s / t)
-        s, t = naive_reinforce(args.episodes, seed=r)
-        naive.append(s / t)
+        steps, seconds, weights = rllab3_reinforce(args.episodes, seed=r, warmup=args.warmup)
+        ours.append(steps / seconds)
+        steps_naive, seconds = naive_reinforce(args.episodes, seed=r, weights=weights)
+        naive.append(steps_naive / seconds)
         print(
-            f"round {r}: rllab3 {ours[-1]:,.0f} steps/s, naive {naive[-1]:,.0f} steps/s",
+            f"round {r}: rllab3 {ours[-1]:,.0f} steps/s ({steps / args.episodes:.0f} steps/"
+            f"episode), naive {naive[-1]:,.0f} steps/s ({steps_naive / args.episodes:.0f} "
+            "steps/episode)",
             file=sys.stderr,
         )
     result = {
@@ -103,10 +132,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         "naive_steps_per_s": statistics.median(naive),
     }
     result["ratio"] = result["rllab3_steps_per_s"] / result["naive_steps_per_s"]
+    regime = f"after {args.warmup} warm-up episodes" if args.warmup else "from scratch"
     print(
-        f"REINFORCE throughput ({args.episodes} episodes x {args.rounds} rounds, 1 thread): "
-        f"rllab3 {result['rllab3_steps_per_s']:,.0f} env steps/s, naive per-step autograd "
-        f"{result['naive_steps_per_s']:,.0f} env steps/s, ratio {result['ratio']:.1f}x"
+        f"REINFORCE throughput ({args.episodes} episodes {regime} x {args.rounds} rounds, "
+        f"1 thread): rllab3 {result['rllab3_steps_per_s']:,.0f} env steps/s, naive per-step "
+        f"autograd {result['naive_steps_per_s']:,.0f} env steps/s, ratio {result['ratio']:.1f}x"
     )
     return result
 
