@@ -3,7 +3,8 @@
 Each ratio compares rllab3 against a plain reference measured in the same run of this script,
 one after the other on the same machine (nothing here asserts a time):
 
-1. REINFORCE trainer vs a naive per-step-autograd REINFORCE (``reinforce_throughput.py``).
+1. REINFORCE trainer vs a naive per-step-autograd REINFORCE (``reinforce_throughput.py``), from
+   scratch (short early episodes) and after a warm-up (the long episodes of later training).
 2. ``python -m rllab3 algo=ppo`` / ``algo=sac`` vs ``plain_sb3.py`` with identical
    hyperparameters, seed and threads: wall time of ``learn`` (lab's EvalCallback included on
    both sides). Target <= 1.05x.
@@ -44,13 +45,16 @@ def _run(cmd: list[str], cwd: Path) -> str:
     return out.stdout + out.stderr
 
 
-def reinforce_ratio(episodes: int, rounds: int) -> dict:
+def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0) -> dict:
     sys.path.insert(0, str(HERE))
     import reinforce_throughput
 
-    r = reinforce_throughput.main(["--episodes", str(episodes), "--rounds", str(rounds)])
+    r = reinforce_throughput.main(
+        ["--episodes", str(episodes), "--rounds", str(rounds), "--warmup", str(warmup)]
+    )
+    regime = f"{episodes} episodes after {warmup} warm-up" if warmup else f"first {episodes}"
     return {
-        "name": f"REINFORCE trainer vs naive per-step autograd ({episodes} episodes)",
+        "name": f"REINFORCE trainer vs naive per-step autograd ({regime} episodes)",
         "ours": f"{r['rllab3_steps_per_s']:,.0f} steps/s",
         "reference": f"{r['naive_steps_per_s']:,.0f} steps/s",
         "ratio": r["ratio"],
@@ -209,7 +213,14 @@ def main() -> None:
     if args.quick:
         args.ppo_steps, args.sac_steps, args.reinforce_episodes = 4096, 500, 100
     t0 = time.perf_counter()
-    rows = [reinforce_ratio(args.reinforce_episodes, rounds=2)]
+    rows = [
+        reinforce_ratio(args.reinforce_episodes, rounds=2),
+        reinforce_ratio(
+            max(args.reinforce_episodes // 10, 10),
+            rounds=2,
+            warmup=3 * args.reinforce_episodes // 2,
+        ),
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         rows.append(sb3_overhead("ppo", args.ppo_steps, work))
