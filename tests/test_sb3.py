@@ -545,3 +545,27 @@ def test_csv_rows_write_numpy_floats_as_plain_numbers(tmp_path):
         log.write({"a": np.float64(0.1), "b": np.float32(0.5)})
     assert (tmp_path / "x.csv").read_text() == "a,b\n0.1,0.5\n"
     assert read_csv_rows(tmp_path / "x.csv") == [{"a": "0.1", "b": "0.5"}]
+
+
+# ----------------------------------------------------------------------------- backends
+def test_sbx_backend_without_the_jax_extra_is_a_one_line_error(compose_cfg, monkeypatch):
+    from rllab3.algorithms import sb3_config
+
+    monkeypatch.setattr(sb3_config, "sbx_available", lambda: False)
+    with pytest.raises(ConfigError) as err:
+        validate(compose_cfg(["algo=sac", "algo.backend=sbx"]))
+    assert err.value.key == "algo.backend"
+    assert "pip install -e '.[jax]'" in str(err.value) and "\n" not in str(err.value)
+    assert validate(compose_cfg(["algo=sac"])).algo.backend == "sb3"  # the default
+
+
+def test_report_labels_the_sbx_backend():
+    from rllab3.report.runs import Group, label_groups, setting_key
+
+    old = {"algo": {"name": "sac"}, "baseline": {"name": "none"}}  # a run from before backends
+    sb3 = {"algo": {"name": "sac", "backend": "sb3"}, "baseline": {"name": "none"}}
+    sbx = {"algo": {"name": "sac", "backend": "sbx"}, "baseline": {"name": "none"}}
+    assert setting_key(old) == setting_key(sb3) != setting_key(sbx)
+    groups = [Group(dict(setting_key(c))) for c in (sb3, sbx)]
+    label_groups(groups)
+    assert [g.label for g in groups] == ["SAC", "SAC (sbx)"]

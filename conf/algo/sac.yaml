@@ -13,6 +13,16 @@ defaults:
   - _self_
 
 name: sac
+# sb3 (default): stable_baselines3.SAC (torch). sbx: sbx.SAC, the SB3 authors' JAX port (package
+# sbx-rl; install with pip install -e '.[jax]'), same run directory, same hyperparameters:
+# Table 4 is honoured exactly (sbx soft-updates the target after every gradient step, i.e.
+# target_update_interval 1; ent_coef auto is the same learned temperature, initial value 1).
+# With sbx: target_update_interval must stay 1, optimize_memory_usage false, use_sde false
+# (sbx has no such argument / no gSDE: other values are refused); activation_fn and
+# optimizer_class name flax.linen / optax functions (ReLU -> relu, AdamW -> adamw); policy_kwargs
+# take sbx's SACPolicy arguments (e.g. layer_norm, dropout_rate). Different library, different
+# random streams: the same seed does not give SB3's episodes.
+backend: sb3
 total_timesteps: 100000   # Table 4
 eval_freq: 10000          # model selection (the lab's EvalCallback): evaluate every N env steps,
 eval_episodes: 5          # N deterministic episodes; a strictly better mean -> best_model.zip

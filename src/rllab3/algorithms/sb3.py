@@ -60,7 +60,15 @@ from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputF
 from stable_baselines3.common.monitor import Monitor
 
 from rllab3 import rundir as rd
-from rllab3.algorithms.sb3_config import sb3_class, sb3_kwargs
+from rllab3.algorithms.sb3_config import (
+    Backend,
+    algo_class,
+    backend_of,
+    confine_to_cpus,
+    sb3_class,
+    sb3_kwargs,
+)
+from rllab3.config import ConfigError
 from rllab3.envs import make_env
 from rllab3.evaluation import evaluate_policy, test_summary
 from rllab3.progress import Progress
@@ -79,7 +87,7 @@ def make_train_env(env_cfg: Any) -> Monitor:
 
 def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
     """``PPO`` / ``SAC`` from the validated config (also used by validation, on a spare env)."""
-    cls = sb3_class(run.algo.name)
+    cls = algo_class(run.algo, run.threads)
     return cls(run.algo.policy, env, seed=seed, device="cpu", verbose=0, **sb3_kwargs(run.algo))
 
 
@@ -95,9 +103,13 @@ def load_actor(rundir: rd.RunDir, which: str) -> Callable[[np.ndarray], np.ndarr
     path = rundir.model_path(which, ".zip")
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
-    name = rundir.read_config()["algo"]["name"]
+    algo = rundir.read_config()["algo"]
     try:
-        model = sb3_class(name).load(path, device="cpu")
+        cls = sb3_class(algo["name"], backend_of(algo))  # sbx.SAC for algo.backend=sbx
+    except ConfigError as err:
+        raise CheckpointError(f"{path}: {err}") from None
+    try:
+        model = cls.load(path, device="cpu")
     except Exception as err:  # SB3 raises many types for a bad zip; name the file
         raise CheckpointError(
             f"{path}: not a readable SB3 model ({type(err).__name__}: "
@@ -373,7 +385,7 @@ def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorith
             raise ValueError(f"format {data.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
         state = TrainState(**data["state"])
         folder = rundir.checkpoint_dir / data["folder"]
-        model = sb3_class(run.algo.name).load(folder / "model.zip", env=env, device="cpu")
+        model = algo_class(run.algo).load(folder / "model.zip", env=env, device="cpu")
         if (folder / "replay_buffer.pkl").exists():
             model.load_replay_buffer(folder / "replay_buffer.pkl")
         best = rundir.model_path("best", ".zip")
@@ -393,6 +405,8 @@ def train(
 ) -> dict[str, Any]:
     """Train ``algo=ppo|sac`` for ``algo.total_timesteps`` into ``rundir``; return the summary."""
     algo = run.algo
+    if backend_of(algo) is Backend.sbx:  # JAX's thread pool on the job's cores
+        confine_to_cpus(run.threads)
     env = make_train_env(run.env)
     state = TrainState()
     if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
@@ -483,7 +497,7 @@ def train(
         with rd.atomic_path(best_path) as tmp:
             shutil.copyfile(final_path, tmp)
     t_eval = time.perf_counter()
-    models = {"best": sb3_class(algo.name).load(best_path, device="cpu"), "final": model}
+    models = {"best": algo_class(algo).load(best_path, device="cpu"), "final": model}
     results = {
         which: evaluate_policy(
             deterministic_actor(m), run.env, run.eval.episodes, seed=run.seed + run.eval.seed
@@ -496,6 +510,7 @@ def train(
     return {
         "status": "completed",
         **counts,
+        "backend": backend_of(algo).value,
         "steps_per_s": model.num_timesteps / max(state.train_time_s, 1e-9),
         "learn_time_s": state.learn_time_s,
         "selection_time_s": state.selection_time_s,

@@ -22,16 +22,30 @@ itself (``env``, ``seed``, ``device``, ``verbose``, ``tensorboard_log``) are not
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import enum
+import importlib.util
 import inspect
+import os
 import re
+import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from rllab3.config import ConfigError, check, in_unit_interval, non_negative, positive
 
 # Keys of the algo section that are rllab3's, not SB3 constructor arguments.
-RLLAB3_KEYS = ("name", "total_timesteps", "eval_freq", "eval_episodes", "log_interval", "policy")
+RLLAB3_KEYS = (
+    "name",
+    "total_timesteps",
+    "eval_freq",
+    "eval_episodes",
+    "log_interval",
+    "policy",
+    "backend",
+)
 # Constructor arguments rllab3 sets itself or that cannot come from a YAML value.
 NOT_FROM_CONFIG = {
     "self",
@@ -55,6 +69,16 @@ POLICY_NOT_FROM_CONFIG = {
     "features_extractor_class",
 }
 CLASS_BY_NAME_KWARGS = {"activation_fn": "torch.nn", "optimizer_class": "torch.optim"}
+# algo.backend=sbx: the same names resolve to flax.linen / optax functions (ReLU -> nn.relu).
+SBX_FUNCTION_BY_NAME_KWARGS = {"activation_fn": "flax.linen", "optimizer_class": "optax"}
+SBX_MISSING = "algo.backend=sbx needs the optional jax extra: pip install -e '.[jax]'"
+
+
+class Backend(enum.StrEnum):
+    """Which library trains ``algo=sac``: Stable-Baselines3 (torch) or sbx (its JAX port)."""
+
+    sb3 = "sb3"
+    sbx = "sbx"
 
 
 def _optional_positive() -> dict[str, Any]:
@@ -123,6 +147,7 @@ class SACConfig:
     """``algo=sac``: SB3's SAC as the lab ran it (Table 4; every other argument SB3's default)."""
 
     name: str = "sac"
+    backend: Backend = Backend.sb3
     total_timesteps: int = field(default=100_000, metadata=positive("integer"))
     eval_freq: int = field(default=10_000, metadata=positive("integer"))
     eval_episodes: int = field(default=5, metadata=positive("integer"))
@@ -163,10 +188,105 @@ class SACConfig:
 
 
 # ----------------------------------------------------------------------------- SB3 arguments
-def sb3_class(name: str) -> type:
+def backend_of(algo: Any) -> Backend:
+    """``algo.backend`` (PPO has none: SB3); also takes a config mapping (``config.yaml``)."""
+    value = algo.get("backend") if isinstance(algo, dict) else getattr(algo, "backend", None)
+    return Backend(value or Backend.sb3)
+
+
+def pin_jax_threads(threads: int) -> None:
+    """JAX on the CPU with ``threads`` threads: the environment jax reads at its first import.
+
+    ``JAX_PLATFORMS=cpu`` and ``XLA_FLAGS`` (multi-threaded Eigen off for one thread; values
+    already in the environment win). These alone do not hold XLA to one core: it sizes its
+    intra-op pool by the CPUs the process may run on; the trainer confines the job with
+    :func:`confine_to_cpus`.
+    """
+    if "jax" in sys.modules:
+        return  # too late to change anything; the first caller's setting holds
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")
+    os.environ.setdefault(
+        "XLA_FLAGS",
+        f"--xla_cpu_multi_thread_eigen={str(threads > 1).lower()}"
+        f" intra_op_parallelism_threads={threads}",
+    )
+
+
+def confine_to_cpus(threads: int) -> list[int] | None:
+    """Run this process (all its threads, XLA's pool included) on ``threads`` of its CPUs.
+
+    Called by the job itself (never by a sweep's launcher, whose workers would inherit it).
+    Each CPU is claimed with a lock file that concurrent rllab3 jobs on the machine skip,
+    released when the process ends; with all claimed, jobs share, spread by process id.
+    Nothing happens when the process may use no more than ``threads`` CPUs already (e.g. under
+    ``taskset`` or a scheduler's binding) or with ``RLLAB3_JAX_AFFINITY=0``. Returns the CPUs.
+    """
+    if os.environ.get("RLLAB3_JAX_AFFINITY", "1") == "0" or not hasattr(os, "sched_setaffinity"):
+        return None
+    allowed = sorted(os.sched_getaffinity(0))
+    if threads >= len(allowed):
+        return None
+    cpus = _claim_cpus(allowed, threads)
+    for task in Path("/proc/self/task").iterdir():  # sched_setaffinity(0) is one thread's
+        with contextlib.suppress(OSError, ValueError):
+            os.sched_setaffinity(int(task.name), cpus)
+    os.sched_setaffinity(0, cpus)
+    return cpus
+
+
+_CPU_LOCKS: list[Any] = []  # held open for the life of the process
+
+
+def _claim_cpus(allowed: list[int], n: int) -> list[int]:
+    """``n`` of ``allowed``: those no other rllab3 process has claimed first (by lock file)."""
+    import fcntl
+    import tempfile
+
+    claimed: list[int] = []
+    for cpu in allowed:
+        if len(claimed) == n:
+            break
+        try:
+            fh = open(Path(tempfile.gettempdir()) / f"rllab3-cpu{cpu}.lock", "a")  # noqa: SIM115
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        _CPU_LOCKS.append(fh)
+        claimed.append(cpu)
+    rest = [c for c in allowed if c not in claimed]  # all taken: share, spread by process id
+    start = os.getpid() % len(rest) if rest else 0
+    claimed += (rest[start:] + rest[:start])[: n - len(claimed)]
+    return claimed
+
+
+def sbx_available() -> bool:
+    return importlib.util.find_spec("sbx") is not None
+
+
+def sb3_class(name: str, backend: Backend | str = Backend.sb3, threads: int | None = None) -> type:
+    """``stable_baselines3.PPO`` / ``.SAC``, or ``sbx.SAC`` for ``backend=sbx``."""
+    if Backend(backend) is Backend.sbx:
+        if not sbx_available():
+            raise ConfigError("algo.backend", SBX_MISSING)
+        pin_jax_threads(threads or int(os.environ.get("OMP_NUM_THREADS", "1")))
+        try:
+            import sbx
+        except ImportError as err:  # installed but broken (e.g. a jaxlib that does not load)
+            raise ConfigError("algo.backend", f"{SBX_MISSING} ({err})") from None
+
+        return {"sac": sbx.SAC}[name]
     import stable_baselines3
 
     return {"ppo": stable_baselines3.PPO, "sac": stable_baselines3.SAC}[name]
+
+
+def algo_class(algo: Any, threads: int | None = None) -> type:
+    """The class that trains this ``algo`` section (by name and backend)."""
+    return sb3_class(algo.name, backend_of(algo), threads)
 
 
 def _constructor_params(cls: type) -> dict[str, inspect.Parameter]:
@@ -192,6 +312,28 @@ def _class_by_name(kwarg: str, value: Any) -> type:
             f"(e.g. {examples})",
         )
     return classes[value.lower()]
+
+
+def _sbx_function_by_name(kwarg: str, value: Any) -> Any:
+    """``"ReLU"`` -> ``flax.linen.relu``, ``"AdamW"`` -> ``optax.adamw`` (case-insensitive;
+    SB3's torch class names read the same, ``LeakyReLU`` -> ``leaky_relu``)."""
+    import importlib
+
+    module = importlib.import_module(SBX_FUNCTION_BY_NAME_KWARGS[kwarg])
+    functions = {
+        n.lower().replace("_", ""): f
+        for n, f in vars(module).items()
+        if callable(f) and not isinstance(f, type) and not n.startswith("_")
+    }
+    key = value.lower().replace("_", "") if isinstance(value, str) else None
+    if key not in functions:
+        examples = "ReLU, Tanh, ELU, LeakyReLU" if kwarg == "activation_fn" else "Adam, AdamW"
+        raise ConfigError(
+            f"algo.policy_kwargs.{kwarg}",
+            f"got {value!r}, expected the name of a {SBX_FUNCTION_BY_NAME_KWARGS[kwarg]} "
+            f"function with algo.backend=sbx (e.g. {examples})",
+        )
+    return functions[key]
 
 
 def _check_net_arch(value: Any, algo: str) -> None:
@@ -227,7 +369,8 @@ def _check_scalar_type(key: str, value: Any, annotation: Any) -> None:
 
 def policy_kwargs(algo: Any) -> dict[str, Any]:
     """``algo.policy_kwargs`` for SB3: names checked, class names resolved to classes."""
-    cls = sb3_class(algo.name)
+    cls = algo_class(algo)
+    sbx = backend_of(algo) is Backend.sbx
     if algo.policy not in cls.policy_aliases:
         raise ConfigError(
             "algo.policy",
@@ -253,13 +396,21 @@ def policy_kwargs(algo: Any) -> dict[str, Any]:
         if key == "net_arch":
             _check_net_arch(value, algo.name)
         _check_scalar_type(f"algo.policy_kwargs.{key}", value, params[key].annotation)
-        out[key] = _class_by_name(key, value) if key in CLASS_BY_NAME_KWARGS else value
+        if key in CLASS_BY_NAME_KWARGS:
+            value = _sbx_function_by_name(key, value) if sbx else _class_by_name(key, value)
+        out[key] = value
     return out
 
 
 def sb3_kwargs(algo: Any) -> dict[str, Any]:
-    """The keyword arguments of ``PPO(...)`` / ``SAC(...)`` besides policy, env and seed."""
-    params = _constructor_params(sb3_class(algo.name))
+    """The keyword arguments of ``PPO(...)`` / ``SAC(...)`` besides policy, env and seed.
+
+    With ``algo.backend=sbx``, ``sbx.SAC``'s: an SB3 argument sbx's SAC does not have is
+    dropped while it keeps the value that means SB3's behaviour that sbx has built in
+    (``target_update_interval: 1``, ``optimize_memory_usage: false``) and refused otherwise.
+    """
+    sbx = backend_of(algo) is Backend.sbx
+    params = _constructor_params(algo_class(algo))
     out: dict[str, Any] = {}
     for f in dataclasses.fields(algo):
         name, value = f.name, getattr(algo, f.name)
@@ -268,6 +419,12 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
         if name not in params:
             # An older SB3 without this argument: fine while it keeps the schema's default.
             default = f.default_factory() if callable(f.default_factory) else f.default
+            if value != default and sbx:
+                raise ConfigError(
+                    f"algo.{name}",
+                    f"got {value!r}, but sbx's SAC has no {name}: algo.backend=sbx runs only "
+                    f"{default!r} (use algo.backend=sb3 to set it)",
+                )
             if value != default:
                 raise ConfigError(
                     f"algo.{name}",
@@ -276,6 +433,15 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
                 )
             continue
         out[name] = value
+    if sbx:
+        if out.get("use_sde"):
+            raise ConfigError(
+                "algo.use_sde",
+                "got true, but sbx's SAC has no gSDE exploration: algo.backend=sbx runs only "
+                "false (use algo.backend=sb3 for gSDE)",
+            )
+        if isinstance(out.get("ent_coef"), int | float):  # sbx asserts a float
+            out["ent_coef"] = float(out["ent_coef"])
     if isinstance(out.get("train_freq"), list):  # SB3 wants (n, "step"|"episode") as a tuple
         out["train_freq"] = tuple(out["train_freq"])
     if "replay_buffer_kwargs" in out:
@@ -288,6 +454,7 @@ def check_sb3(run: Any) -> None:
     """The registry's ``extra_check`` for PPO and SAC (see the module docstring)."""
     from rllab3.algorithms.sb3 import build_model, make_train_env
 
+    algo_class(run.algo, run.threads)  # sbx: installed? JAX pinned before its first import
     sb3_kwargs(run.algo)  # names and class names, with the precise key in the message
     env = make_train_env(run.env)
     try:
@@ -296,9 +463,10 @@ def check_sb3(run: Any) -> None:
         raise
     except (AssertionError, ValueError, TypeError, KeyError, RuntimeError) as err:
         first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        library = "sbx" if backend_of(run.algo) is Backend.sbx else "stable-baselines3"
         raise ConfigError(
             "algo",
-            f"stable-baselines3 refused these {run.algo.name.upper()} arguments: {first}",
+            f"{library} refused these {run.algo.name.upper()} arguments: {first}",
         ) from None
     finally:
         env.close()

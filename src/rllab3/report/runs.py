@@ -135,8 +135,16 @@ def is_setting_key(key: str) -> bool:
     return not any(key == p or key.startswith(p + ".") for p in NOT_A_SETTING)
 
 
+# Keys added after runs were made, with the value that older runs (without the key) ran.
+IMPLIED_WHEN_ABSENT = {("sac", "algo.backend"): "sb3"}
+
+
 def setting_key(config: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
-    items = flatten(config).items()
+    flat = flatten(config)
+    for (algo, key), value in IMPLIED_WHEN_ABSENT.items():
+        if flat.get("algo.name") == algo:
+            flat.setdefault(key, value)
+    items = flat.items()
     return tuple(sorted(((k, v) for k, v in items if is_setting_key(k)), key=lambda kv: kv[0]))
 
 
@@ -291,6 +299,9 @@ def method_label(setting: Mapping[str, Any], labels: Mapping[str, Any]) -> str:
     """``REINFORCE, baseline b = 20`` / ``PPO`` from the reference file's label templates."""
     algo = str(setting.get("algo.name"))
     name = labels.get("algos", {}).get(algo, algo)
+    backend = setting.get("algo.backend")
+    if backend not in (None, "sb3"):  # SB3 is the default: only another backend is named
+        name = f"{name} ({backend})"
     if algo != "reinforce":
         return name
     return f"{name}, {baseline_label(setting, labels)}"
