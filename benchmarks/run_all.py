@@ -156,16 +156,46 @@ def test_phase(train_steps: int) -> dict:
     }
 
 
-def sac_backends(sb3_row: dict) -> dict:
+def sac_backends(steps: int, work: Path) -> dict:
+    """``algo=sac`` with ``algo.backend=sb3`` vs ``sbx``: steps/s of learning (summary.json's
+    ``steps_per_s``, JAX's compile time included), same seed, one thread each, back to back."""
+
+    def steps_per_s(backend: str) -> float:
+        run_dir = work / f"sac_{backend}"
+        _run(
+            [
+                sys.executable,
+                "-m",
+                "rllab3",
+                "algo=sac",
+                f"algo.backend={backend}",
+                f"algo.total_timesteps={steps}",
+                "seed=0",
+                "threads=1",
+                "progress=off",
+                f"hydra.run.dir={run_dir}",
+            ],
+            work,
+        )
+        return json.loads((run_dir / "summary.json").read_text())["steps_per_s"]
+
+    sb3 = steps_per_s("sb3")
     if importlib.util.find_spec("sbx") is None:
         return {
-            "name": "SAC backends: SB3 vs sbx (JAX)",
-            "ours": f"SB3 {sb3_row['steps_per_s']:.0f} steps/s",
-            "reference": "sbx not installed (optional); not measured",
+            "name": f"SAC backends: SB3 vs sbx (JAX), {steps} steps",
+            "ours": "sbx not installed (optional: pip install -e '.[jax]'); not measured",
+            "reference": f"SB3 {sb3:.0f} steps/s",
             "ratio": float("nan"),
             "target": ">= 2x at equal returns to offer it",
         }
-    raise NotImplementedError("the sbx backend is not integrated yet")
+    sbx = steps_per_s("sbx")
+    return {
+        "name": f"SAC backends: `algo.backend=sbx` vs `sb3` ({steps} steps, steps/s)",
+        "ours": f"sbx {sbx:.0f} steps/s",
+        "reference": f"SB3 {sb3:.0f} steps/s",
+        "ratio": sbx / sb3,
+        "target": ">= 2x at equal returns to offer it",
+    }
 
 
 def results_markdown(rows: list[dict], seconds: float) -> str:
@@ -213,10 +243,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         rows.append(sb3_overhead("ppo", args.ppo_steps, work))
-        sac = sb3_overhead("sac", args.sac_steps, work)
-        rows.append(sac)
+        rows.append(sb3_overhead("sac", args.sac_steps, work))
+        backends = sac_backends(args.sac_steps, work)
     rows.append(test_phase(min(args.ppo_steps, 30_720)))
-    rows.append(sac_backends(sac))
+    rows.append(backends)
     text = results_markdown(rows, time.perf_counter() - t0)
     if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
         RESULTS.write_text(text, encoding="utf-8")
