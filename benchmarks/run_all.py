@@ -45,6 +45,24 @@ def _run(cmd: list[str], cwd: Path) -> str:
     return out.stdout + out.stderr
 
 
+def _rllab3_summary(work: Path, run_dir: Path, *overrides: str) -> dict:
+    """``python -m rllab3 <overrides>`` at seed 0 on one thread; its summary.json."""
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "rllab3",
+            *overrides,
+            "seed=0",
+            "threads=1",
+            "progress=off",
+            f"hydra.run.dir={run_dir}",
+        ],
+        work,
+    )
+    return json.loads((run_dir / "summary.json").read_text())
+
+
 def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0) -> dict:
     sys.path.insert(0, str(HERE))
     import reinforce_throughput
@@ -65,21 +83,9 @@ def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0) -> dict:
 def sb3_overhead(algo: str, steps: int, work: Path) -> dict:
     """rllab3's ``learn_time_s`` vs plain SB3's ``learn`` (both with the lab's EvalCallback)."""
     run_dir = work / f"{algo}_rllab3"
-    _run(
-        [
-            sys.executable,
-            "-m",
-            "rllab3",
-            f"algo={algo}",
-            f"algo.total_timesteps={steps}",
-            "seed=0",
-            "threads=1",
-            "progress=off",
-            f"hydra.run.dir={run_dir}",
-        ],
-        work,
-    )
-    ours = json.loads((run_dir / "summary.json").read_text())["learn_time_s"]
+    ours = _rllab3_summary(work, run_dir, f"algo={algo}", f"algo.total_timesteps={steps}")[
+        "learn_time_s"
+    ]
     text = _run(
         [
             sys.executable,
@@ -166,22 +172,9 @@ def sac_backends(steps: int, work: Path) -> dict:
 
     def steps_per_s(backend: str) -> float:
         run_dir = work / f"sac_{backend}"
-        _run(
-            [
-                sys.executable,
-                "-m",
-                "rllab3",
-                "algo=sac",
-                f"algo.backend={backend}",
-                f"algo.total_timesteps={steps}",
-                "seed=0",
-                "threads=1",
-                "progress=off",
-                f"hydra.run.dir={run_dir}",
-            ],
-            work,
-        )
-        return json.loads((run_dir / "summary.json").read_text())["steps_per_s"]
+        return _rllab3_summary(
+            work, run_dir, "algo=sac", f"algo.backend={backend}", f"algo.total_timesteps={steps}"
+        )["steps_per_s"]
 
     sb3 = steps_per_s("sb3")
     if importlib.util.find_spec("sbx") is None:
