@@ -50,8 +50,15 @@ bench: setup  ## speed ratios against plain references -> benchmarks/results.md 
 # QUICK=1: the same grid on smoke-test budgets (experiments/quick.yaml), a couple of minutes.
 # LAUNCHER=joblib (the default) runs the jobs in parallel on the local cores (hydra-joblib-launcher,
 # in the dev and cluster extras); LAUNCHER=basic runs them one after another.
-LAUNCHER   ?= joblib
-EXPERIMENT := $(if $(filter 1 yes true,$(QUICK)),quick,study)
+# SAC_BACKEND=sbx (the default) runs the SAC cell through sbx (JAX, about 2x SB3's steps/s, the
+# same returns; experiments/study.yaml); SAC_BACKEND=sb3 through Stable-Baselines3 as the lab did
+# (experiments/study_sb3.yaml, about twice the wall time). QUICK=1 always uses the study's grid.
+LAUNCHER    ?= joblib
+SAC_BACKEND ?= sbx
+ifeq ($(filter $(SAC_BACKEND),sbx sb3),)
+$(error SAC_BACKEND: got '$(SAC_BACKEND)', expected sbx or sb3)
+endif
+EXPERIMENT := $(if $(filter 1 yes true,$(QUICK)),quick,$(if $(filter sb3,$(SAC_BACKEND)),study_sb3,study))
 ifndef SWEEP_DIR
 SWEEP_DIR  := outputs/multirun/$(EXPERIMENT)/$(shell date +%Y-%m-%d_%H-%M-%S)
 endif

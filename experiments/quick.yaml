@@ -14,5 +14,5 @@ eval:
 hydra:
   sweeper:
     params:
-      +cell: quick/reinforce_none,quick/reinforce_constant,quick/reinforce_normalized,quick/reinforce_value,quick/ppo,quick/sac
+      +cell: quick/reinforce_none,quick/reinforce_constant,quick/reinforce_normalized,quick/reinforce_value,quick/ppo,quick/sac_sbx
       seed: 0,1,2,3,4

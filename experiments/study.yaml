@@ -1,6 +1,10 @@
 # @package _global_
-# The whole study: Table 1's grid and Table 2's grid, 5 seeds each (30 runs).
+# The whole study: Table 1's grid and Table 2's grid, 5 seeds each (30 runs), with SAC through
+# sbx (the cell sac_sbx: Table 4's SAC on the JAX port, about 2x SB3's steps/s, the same returns
+# over 5 seeds; benchmarks/results.md). About 25 minutes on 2 cores.
 #   python -m rllab3 -m +experiment=study        (or: make reproduce)
+# experiments/study_sb3.yaml is the same grid with SAC through Stable-Baselines3 as the lab ran
+# it (about 55 minutes on 2 cores; make reproduce SAC_BACKEND=sb3).
 #
 # Hydra's basic sweeper takes the cartesian product of its parameters, and the two grids do not
 # share one (REINFORCE sweeps baselines, SB3 sweeps algorithms and allows no baseline). So the
@@ -13,5 +17,5 @@ hydra:
   sweeper:
     params:
       # SAC first: the longest jobs start first, so parallel jobs finish together.
-      +cell: sac,ppo,reinforce_none,reinforce_constant,reinforce_normalized,reinforce_value
+      +cell: sac_sbx,ppo,reinforce_none,reinforce_constant,reinforce_normalized,reinforce_value
       seed: 0,1,2,3,4

@@ -21,10 +21,12 @@ from rllab3.config import validate
 from rllab3.report import build_report
 from rllab3.rundir import find_runs
 
-EXPERIMENTS = ("table1", "table2", "study", "quick")
+EXPERIMENTS = ("table1", "table2", "study", "study_sb3", "quick")
 SEEDS = {0, 1, 2, 3, 4}
 BASELINES = ("none", "constant", "normalized", "value")
-CELLS = [f"reinforce_{b}" for b in BASELINES] + ["ppo", "sac"]
+# The study runs SAC through sbx (cell sac_sbx); study_sb3 is the same grid with SB3's SAC.
+CELLS = [f"reinforce_{b}" for b in BASELINES] + ["ppo", "sac_sbx"]
+CELLS_SB3 = [*CELLS[:-1], "sac"]
 SB3 = ("ppo", "sac")
 needs_sb3 = pytest.mark.skipif(
     not all(a in ALGORITHMS for a in SB3), reason="PPO/SAC are not registered on this branch yet"
@@ -99,6 +101,7 @@ def test_table1_is_reinforce_baselines_times_five_seeds():
 def test_study_and_quick_sweep_the_same_cells_times_five_seeds():
     study, quick = _jobs("study"), _jobs("quick")
     assert sorted(_cells(study)) == sorted((c, s) for c in CELLS for s in SEEDS)
+    assert sorted(_cells(_jobs("study_sb3"))) == sorted((c, s) for c in CELLS_SB3 for s in SEEDS)
     assert sorted(_cells(quick)) == sorted((f"quick/{c}", s) for c in CELLS for s in SEEDS)
 
 
@@ -133,6 +136,12 @@ def test_study_is_the_union_of_table1_and_table2():
         return sorted((r.algo.name, r.baseline.name, r.seed) for _, r in _composed(name))
 
     assert settings("study") == sorted(settings("table1") + settings("table2"))
+    assert settings("study_sb3") == settings("study")
+    backends = {
+        name: {r.algo.backend.value for _, r in _composed(name) if r.algo.name == "sac"}
+        for name in ("table2", "study", "study_sb3")
+    }
+    assert backends == {"table2": {"sb3"}, "study": {"sbx"}, "study_sb3": {"sb3"}}
     assert {(a, b) for a, b, _ in settings("table2")} == {("ppo", "none"), ("sac", "none")}
 
 
@@ -163,17 +172,34 @@ def test_quick_runs_end_to_end_and_reports(cli, tmp_path):
     assert {"figure1", "figure2", "figure4"} <= set(report.figures)
     if all(a in ALGORITHMS for a in SB3):
         t2 = pd.read_csv(tmp_path / "report" / "table2.csv")
-        assert t2["method"].tolist() == ["PPO", "PPO (lab report)", "SAC", "SAC (lab report)"]
+        assert t2["method"].tolist() == [
+            "PPO",
+            "PPO (lab report)",
+            "SAC (sbx)",
+            "SAC (lab report)",
+        ]
         assert "figure3" in report.figures
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
-@pytest.mark.parametrize(("quick", "experiment"), [("1", "quick"), ("", "study")])
-def test_make_reproduce_runs_the_experiment_then_its_report(quick, experiment):
+@pytest.mark.parametrize(
+    ("quick", "backend", "experiment"),
+    [("1", "sbx", "quick"), ("", "sbx", "study"), ("", "sb3", "study_sb3")],
+)
+def test_make_reproduce_runs_the_experiment_then_its_report(quick, backend, experiment):
     """`make -n` prints the commands without running anything (no venv, no training)."""
     repo = Path(__file__).resolve().parents[1]
     res = subprocess.run(
-        ["make", "-n", "-C", str(repo), "reproduce", f"QUICK={quick}", "LAUNCHER=joblib"],
+        [
+            "make",
+            "-n",
+            "-C",
+            str(repo),
+            "reproduce",
+            f"QUICK={quick}",
+            "LAUNCHER=joblib",
+            f"SAC_BACKEND={backend}",
+        ],
         capture_output=True,
         text=True,
         timeout=60,
