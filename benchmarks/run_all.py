@@ -30,7 +30,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "results.md"
+sys.path.insert(0, str(HERE))
+from sections import write_section  # noqa: E402
 
 
 def _run(cmd: list[str], cwd: Path) -> str:
@@ -64,7 +65,6 @@ def _rllab3_summary(work: Path, run_dir: Path, *overrides: str) -> dict:
 
 
 def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0) -> dict:
-    sys.path.insert(0, str(HERE))
     import reinforce_throughput
 
     r = reinforce_throughput.main(
@@ -200,10 +200,11 @@ def results_markdown(rows: list[dict], seconds: float) -> str:
 
     m = machine_info()
     lines = [
-        "# rllab3 benchmarks",
+        "## Speed ratios (`make bench`)",
         "",
-        f"Written by `python benchmarks/run_all.py` on {datetime.now(UTC):%Y-%m-%d %H:%M} "
-        f"UTC in {seconds:.0f} s; machine: {m['machine']}, {m['cpu_count']} logical CPUs, "
+        "Written by `python benchmarks/run_all.py` (`make bench`) on "
+        f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC in {seconds:.0f} s; machine: {m['machine']}, "
+        f"{m['cpu_count']} logical CPUs, "
         f"{m['platform']}, Python {m['python']}; packages: "
         + ", ".join(f"{k} {v}" for k, v in package_versions().items())
         + ".",
@@ -230,7 +231,7 @@ def main() -> None:
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="tiny budgets, a smoke test (prints; results.md is kept)",
+        help="tiny budgets, a smoke test (prints; results.md keeps the measured numbers)",
     )
     args = parser.parse_args()
     if args.quick:
@@ -253,7 +254,7 @@ def main() -> None:
     rows.append(backends)
     text = results_markdown(rows, time.perf_counter() - t0)
     if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
-        RESULTS.write_text(text, encoding="utf-8")
+        write_section("ratios", text)
     print(text)
 
 

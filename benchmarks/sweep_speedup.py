@@ -27,18 +27,25 @@ GRID = ["baseline=none,constant,normalized,value", "seed=0,1"]
 JOBS = 8
 
 
-def run_sweep(workdir: Path, name: str, budget: list[str], launcher: list[str]) -> float:
-    """Run the sweep into ``workdir/name``; return its wall time in seconds."""
-    cmd = [sys.executable, "-m", "rllab3", "-m", *GRID, *budget, *launcher]
+def run_sweep(
+    workdir: Path,
+    name: str,
+    budget: list[str],
+    launcher: list[str],
+    grid: list[str] = GRID,
+    jobs: int = JOBS,
+) -> float:
+    """Run the sweep ``grid`` (``jobs`` jobs) into ``workdir/name``; return its wall time [s]."""
+    cmd = [sys.executable, "-m", "rllab3", "-m", *grid, *budget, *launcher]
     cmd.append(f"hydra.sweep.dir={name}")
     t0 = time.perf_counter()
     res = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     runs = find_runs(workdir / name)
     done = sum(r.is_completed() for r in runs)
-    if res.returncode != 0 or done != JOBS:
+    if res.returncode != 0 or done != jobs:
         sys.exit(
-            f"sweep_speedup: the {name} sweep failed (exit {res.returncode}, {done}/{JOBS} "
+            f"sweep_speedup: the {name} sweep failed (exit {res.returncode}, {done}/{jobs} "
             f"completed):\n{res.stderr[-2000:]}"
         )
     return wall

@@ -93,7 +93,35 @@ def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
 
 def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
     """``act(obs_batch)`` for ``rllab3.evaluation``: SB3's deterministic ``predict``."""
-    return lambda obs: model.predict(obs, deterministic=True)[0]
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        return model.predict(obs, deterministic=True)[0]
+
+    if type(model).__module__.split(".")[0] == "sbx":
+        return fixed_batch_shapes(act)
+    return act
+
+
+def fixed_batch_shapes(act: Callable[[np.ndarray], np.ndarray]) -> Callable:
+    """``act`` called only with batches of a power-of-two size (rows padded, then dropped).
+
+    JAX compiles a jitted function once per input shape, and the batched test phase passes the
+    shrinking batch of live episodes: up to one compilation per episode that ends (12 s of a
+    100-episode test). Padding to the next power of two caps it at log2(n) + 1 shapes. Each row's
+    action depends on that row alone (an MLP); XLA's kernels differ per batch shape, so actions
+    can differ in the last float bits, as between any two batch sizes (the returns of the study's
+    ten sbx models are the same with and without the padding: 100 test episodes each).
+    """
+
+    def padded(obs: np.ndarray) -> np.ndarray:
+        n = len(obs)
+        size = 1 << max(n - 1, 0).bit_length()
+        if size == n:
+            return act(obs)
+        fill = np.repeat(obs[-1:], size - n, axis=0)
+        return np.asarray(act(np.concatenate([obs, fill])))[:n]
+
+    return padded
 
 
 def load_actor(rundir: rd.RunDir, which: str) -> Callable[[np.ndarray], np.ndarray]:
