@@ -12,7 +12,8 @@ one after the other on the same machine (nothing here asserts a time):
    evaluation vs SB3's ``evaluate_policy``. Target >= 10x; the returns must be equal.
 4. SAC backends: SB3 and, if the optional ``sbx-rl`` package is installed, sbx (steps/s).
 
-    python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--quick]
+    python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--backend-steps 20000]
+        [--quick]
 """
 
 from __future__ import annotations
@@ -227,6 +228,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ppo-steps", type=int, default=100_000)
     parser.add_argument("--sac-steps", type=int, default=10_000)
+    parser.add_argument(
+        "--backend-steps",
+        type=int,
+        default=20_000,
+        help="SAC backends row: steps per run (sbx's steps/s still grows at 10k: JAX compiles)",
+    )
     parser.add_argument("--reinforce-episodes", type=int, default=2000)
     parser.add_argument(
         "--quick",
@@ -236,6 +243,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.quick:
         args.ppo_steps, args.sac_steps, args.reinforce_episodes = 4096, 500, 100
+        args.backend_steps = 500
     t0 = time.perf_counter()
     rows = [
         reinforce_ratio(args.reinforce_episodes, rounds=2),
@@ -249,7 +257,7 @@ def main() -> None:
         work = Path(tmp)
         rows.append(sb3_overhead("ppo", args.ppo_steps, work))
         rows.append(sb3_overhead("sac", args.sac_steps, work))
-        backends = sac_backends(args.sac_steps, work)
+        backends = sac_backends(args.backend_steps, work)
     rows.append(test_phase(min(args.ppo_steps, 30_720)))
     rows.append(backends)
     text = results_markdown(rows, time.perf_counter() - t0)

@@ -20,12 +20,14 @@ and the figure benchmarks/scaling.png/.pdf. Run it on an idle machine: it times 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import sys
 import tempfile
 import time
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +83,7 @@ ALGOS = (
         (200, 400),
     ),
 )
+DATA = HERE / "sections" / "scaling.json"  # both parts' rows, for --only
 SWEEP_JOBS = (1, 2, 4, 8)
 LAUNCHERS = (
     ("basic (1 core)", []),
@@ -205,15 +208,19 @@ def figure(budget_rows, sweep_rows, curves, path: Path) -> None:
     plt.close(fig)
 
 
-def section(budget_rows, sweep_rows, args, figure_path: Path, seconds: float) -> str:
+def section(parts: dict, args, figure_path: Path) -> str:
+    budget_rows, sweep_rows = parts["budget"]["rows"], parts["sweeps"]["rows"]
     cmd = "python benchmarks/scaling.py" + (f" --study {args.study}" if args.study else "")
     lines = [
         "## How cost grows",
         "",
-        f"`{cmd}` ({seconds:.0f} s, {os.cpu_count()} CPUs, one run at a time, one thread, "
-        "seed 0, 100 test episodes per run).",
+        f"`{cmd}` on {os.cpu_count()} CPUs (`--only budget` / `--only sweeps` re-measure one "
+        "part; the numbers of both are in benchmarks/sections/scaling.json).",
         "",
         "### Training time against budget",
+        "",
+        f"Measured {parts['budget']['at']} in {parts['budget']['seconds']:.0f} s: one run at a "
+        "time, one thread, seed 0, 100 test episodes per run.",
         "",
         "| algorithm | budget | process wall [s] | training [s] | steps/s "
         "| rest of the process [s] |",
@@ -229,7 +236,12 @@ def section(budget_rows, sweep_rows, args, figure_path: Path, seconds: float) ->
         "The smallest budget of each algorithm is its fixed cost (start-up, validation, model "
         "building, JAX compilation for sbx, the 100 test episodes, model selection for SB3).",
         "",
-        f"### Sweep time against jobs and cores (REINFORCE, {args.sweep_episodes} episodes a job)",
+        "### Sweep time against jobs and cores",
+        "",
+        f"Measured {parts['sweeps']['at']} in {parts['sweeps']['seconds']:.0f} s: a J-job "
+        f"REINFORCE sweep (constant baseline, {parts['sweeps']['episodes']} episodes and 100 "
+        "test episodes a job, seeds 0..J-1, threads=1), the whole `python -m rllab3 -m` "
+        "command timed.",
         "",
         "| jobs | "
         + " | ".join(label for label, _ in LAUNCHERS)
@@ -248,28 +260,51 @@ def section(budget_rows, sweep_rows, args, figure_path: Path, seconds: float) ->
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--study", type=Path, help="a make reproduce sweep dir to draw beside")
-    parser.add_argument("--sweep-episodes", type=int, default=1000)
+    parser.add_argument("--sweep-episodes", type=int, default=5000)
+    parser.add_argument(
+        "--only",
+        choices=("budget", "sweeps"),
+        help="measure one part; the other's last numbers come from benchmarks/sections/"
+        "scaling.json",
+    )
     parser.add_argument("--quick", action="store_true", help="tiny budgets; writes nothing")
     args = parser.parse_args()
     algos = [a for a in ALGOS if "sbx" not in a.label or sbx_installed()]
-    t0 = time.perf_counter()
+    parts = json.loads(DATA.read_text()) if args.only and DATA.is_file() else {}
+    if args.only and not args.quick and not parts:
+        sys.exit(f"scaling: --only {args.only} needs {DATA} from an earlier full run")
     with tempfile.TemporaryDirectory(prefix="rllab3-scaling-") as tmp:
         work = Path(tmp)
-        print("training time against budget:", flush=True)
-        budget_rows = measure_budgets(algos, work, args.quick)
-        print("sweep time against jobs and cores:", flush=True)
-        episodes = 20 if args.quick else args.sweep_episodes
-        sweep_rows = measure_sweeps(episodes, work, (1, 2) if args.quick else SWEEP_JOBS)
-    seconds = time.perf_counter() - t0
+        if args.only != "sweeps":
+            print("training time against budget:", flush=True)
+            t0 = time.perf_counter()
+            rows = measure_budgets(algos, work, args.quick)
+            parts["budget"] = {"rows": rows, "seconds": time.perf_counter() - t0, "at": now()}
+        if args.only != "budget":
+            print("sweep time against jobs and cores:", flush=True)
+            episodes = 20 if args.quick else args.sweep_episodes
+            t0 = time.perf_counter()
+            rows = measure_sweeps(episodes, work, (1, 2) if args.quick else SWEEP_JOBS)
+            parts["sweeps"] = {
+                "rows": rows,
+                "episodes": episodes,
+                "seconds": time.perf_counter() - t0,
+                "at": now(),
+            }
     curves = study_curves(args.study) if args.study else {}
     path = HERE / "scaling.png"
     if args.quick:
         path = Path(tempfile.gettempdir()) / "rllab3-scaling-quick.png"
-    figure(budget_rows, sweep_rows, curves, path)
-    text = section(budget_rows, sweep_rows, args, HERE / "scaling.png", seconds)
+    figure(parts["budget"]["rows"], parts["sweeps"]["rows"], curves, path)
+    text = section(parts, args, HERE / "scaling.png")
     if not args.quick:
+        DATA.write_text(json.dumps(parts, indent=1) + "\n", encoding="utf-8")
         write_section("scaling", text)
     print(text)
+
+
+def now() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
 
 
 if __name__ == "__main__":
