@@ -176,7 +176,9 @@ def figure(budget_rows, sweep_rows, curves, path: Path) -> None:
                 continue
             b = [r["budget"] for r in rows]
             c = colours[label]
-            ax.plot(b, [r["train"] for r in rows], "o-", color=c, label=f"{label}: training")
+            trained = [r for r in rows if r["train"] > 0]  # a log axis has no 0 (1 episode)
+            ax.plot([r["budget"] for r in trained], [r["train"] for r in trained], "o-",
+                    color=c, label=f"{label}: training")  # fmt: skip
             ax.plot(b, [r["wall"] for r in rows], "s--", color=c, alpha=0.6, ms=4,
                     label=f"{label}: whole process")  # fmt: skip
             if label in curves:
@@ -189,7 +191,7 @@ def figure(budget_rows, sweep_rows, curves, path: Path) -> None:
         ax.set_xlabel(f"budget [{unit}]")
         ax.set_ylabel("time [s]")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=6.5)
+        ax.legend(fontsize=6, loc="upper left")
     axes[0].set_title("(a) REINFORCE: time against episodes", fontsize=9)
     axes[1].set_title("(b) SB3 / sbx: time against timesteps", fontsize=9)
     ax = axes[2]
@@ -263,24 +265,29 @@ def main() -> None:
     parser.add_argument("--sweep-episodes", type=int, default=5000)
     parser.add_argument(
         "--only",
-        choices=("budget", "sweeps"),
+        choices=("budget", "sweeps"),  # (and "replot", set by --replot)
         help="measure one part; the other's last numbers come from benchmarks/sections/"
         "scaling.json",
     )
     parser.add_argument("--quick", action="store_true", help="tiny budgets; writes nothing")
+    parser.add_argument(
+        "--replot", action="store_true", help="measure nothing: redraw from scaling.json"
+    )
     args = parser.parse_args()
+    if args.replot:
+        args.only = "replot"
     algos = [a for a in ALGOS if "sbx" not in a.label or sbx_installed()]
     parts = json.loads(DATA.read_text()) if args.only and DATA.is_file() else {}
     if args.only and not args.quick and not parts:
         sys.exit(f"scaling: --only {args.only} needs {DATA} from an earlier full run")
     with tempfile.TemporaryDirectory(prefix="rllab3-scaling-") as tmp:
         work = Path(tmp)
-        if args.only != "sweeps":
+        if args.only not in ("sweeps", "replot"):
             print("training time against budget:", flush=True)
             t0 = time.perf_counter()
             rows = measure_budgets(algos, work, args.quick)
             parts["budget"] = {"rows": rows, "seconds": time.perf_counter() - t0, "at": now()}
-        if args.only != "budget":
+        if args.only not in ("budget", "replot"):
             print("sweep time against jobs and cores:", flush=True)
             episodes = 20 if args.quick else args.sweep_episodes
             t0 = time.perf_counter()
