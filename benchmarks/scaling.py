@@ -83,7 +83,8 @@ ALGOS = (
         (200, 400),
     ),
 )
-DATA = HERE / "sections" / "scaling.json"  # both parts' rows, for --only
+DATA = HERE / "sections" / "scaling.json"  # both parts' rows, for --only / --replot
+PARTS = ("budget", "sweeps")
 SWEEP_JOBS = (1, 2, 4, 8)
 LAUNCHERS = (
     ("basic (1 core)", []),
@@ -137,8 +138,9 @@ def measure_sweeps(episodes: int, work: Path, jobs_list) -> list[dict]:
     return rows
 
 
-def study_curves(root: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """Per algorithm label: x grid, mean, min and max over seeds of cumulative training time."""
+def study_curves(root: Path) -> dict[str, tuple]:
+    """Per algorithm label: x grid, mean, min, max over seeds of cumulative training time, and
+    the number of seeds."""
     from rllab3.rundir import find_runs
     from study_time import cell_of
 
@@ -265,7 +267,7 @@ def main() -> None:
     parser.add_argument("--sweep-episodes", type=int, default=5000)
     parser.add_argument(
         "--only",
-        choices=("budget", "sweeps"),  # (and "replot", set by --replot)
+        choices=PARTS,
         help="measure one part; the other's last numbers come from benchmarks/sections/"
         "scaling.json",
     )
@@ -274,20 +276,20 @@ def main() -> None:
         "--replot", action="store_true", help="measure nothing: redraw from scaling.json"
     )
     args = parser.parse_args()
-    if args.replot:
-        args.only = "replot"
+    measure = set() if args.replot else {args.only} if args.only else set(PARTS)
     algos = [a for a in ALGOS if "sbx" not in a.label or sbx_installed()]
-    parts = json.loads(DATA.read_text()) if args.only and DATA.is_file() else {}
-    if args.only and not args.quick and not parts:
-        sys.exit(f"scaling: --only {args.only} needs {DATA} from an earlier full run")
+    reuse = measure != set(PARTS)
+    parts = json.loads(DATA.read_text()) if reuse and DATA.is_file() else {}
+    if reuse and not args.quick and not parts:
+        sys.exit(f"scaling: --only / --replot need {DATA} from an earlier full run")
     with tempfile.TemporaryDirectory(prefix="rllab3-scaling-") as tmp:
         work = Path(tmp)
-        if args.only not in ("sweeps", "replot"):
+        if "budget" in measure:
             print("training time against budget:", flush=True)
             t0 = time.perf_counter()
             rows = measure_budgets(algos, work, args.quick)
             parts["budget"] = {"rows": rows, "seconds": time.perf_counter() - t0, "at": now()}
-        if args.only not in ("budget", "replot"):
+        if "sweeps" in measure:
             print("sweep time against jobs and cores:", flush=True)
             episodes = 20 if args.quick else args.sweep_episodes
             t0 = time.perf_counter()

@@ -25,7 +25,7 @@ from datetime import datetime
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from rllab3.rundir import RunDir, find_runs
+from rllab3.rundir import find_runs
 from sections import HERE, write_section
 
 ORDER = ["SAC (sbx)", "SAC", "PPO"]  # then REINFORCE's cells
@@ -47,7 +47,8 @@ def load(root: Path) -> list[dict]:
         summary = run.read_summary() or {}
         if summary.get("status") != "completed":
             sys.exit(f"study_time: {run.path} is not a completed run ({summary.get('status')})")
-        start = datetime.fromisoformat(run.read_meta()["started_at"]).timestamp()
+        meta = run.read_meta()
+        start = datetime.fromisoformat(meta["started_at"]).timestamp()
         finish = datetime.fromisoformat(summary["finished_at"]).timestamp()
         train = float(summary["train_time_s"])
         selection = float(summary.get("selection_time_s", 0.0))
@@ -56,7 +57,7 @@ def load(root: Path) -> list[dict]:
         runs.append(
             {
                 "cell": cell_of(run.read_config()),
-                "name": RunDir(run.path).path.name,
+                "name": run.path.name,
                 "start": start,
                 "finish": finish,
                 "wall": wall,
@@ -64,7 +65,7 @@ def load(root: Path) -> list[dict]:
                 "selection": selection,
                 "test": test,
                 "rest": max(wall - train - selection - test, 0.0),
-                "commit": run.read_meta().get("git", {}).get("commit", "?")[:7],
+                "commit": meta.get("git", {}).get("commit", "?")[:7],
             }
         )
     if not runs:

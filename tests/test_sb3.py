@@ -569,3 +569,20 @@ def test_report_labels_the_sbx_backend():
     groups = [Group(dict(setting_key(c))) for c in (sb3, sbx)]
     label_groups(groups)
     assert [g.label for g in groups] == ["SAC", "SAC (sbx)"]
+
+
+def test_fixed_batch_shapes_pads_to_powers_of_two_and_returns_only_the_real_rows():
+    """sbx's actor: JAX compiles once per shape, so the shrinking test batch is padded."""
+    from rllab3.algorithms.sb3 import fixed_batch_shapes
+
+    seen = []
+
+    def act(obs):
+        seen.append(len(obs))
+        return obs[:, :1] * 2.0  # one action per row, from that row alone
+
+    padded = fixed_batch_shapes(act)
+    for n in (100, 64, 37, 5, 1):
+        obs = np.arange(n * 4, dtype=np.float32).reshape(n, 4)
+        np.testing.assert_array_equal(padded(obs), obs[:, :1] * 2.0)
+    assert seen == [128, 64, 64, 8, 1]
