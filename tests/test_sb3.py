@@ -25,6 +25,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from conftest import run_cli
+from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, make_train_env
 from rllab3.algorithms.sb3_config import (
     NOT_FROM_CONFIG,
@@ -502,7 +503,7 @@ def test_interrupt_checkpoints_and_resume_completes(tmp_path, algo, args, rows, 
     saved = cls.load(folder / "model.zip", device="cpu")
     assert saved.num_timesteps == pointer["timesteps"]
     if algo == "sac":
-        saved.load_replay_buffer(folder / "replay_buffer.pkl")
+        sb3_io.load_replay_buffer(saved, folder)  # replay_buffer.npz + .json, no pickle
         # The transition of the step that saw the stop flag is not stored yet.
         assert saved.replay_buffer.size() in (pointer["timesteps"] - 1, pointer["timesteps"])
     episodes_at_stop = summary["train_episodes"]

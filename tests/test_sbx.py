@@ -22,6 +22,7 @@ pytest.importorskip(
 
 from conftest import run_cli
 from rllab3.algorithms import ALGORITHMS
+from rllab3.cli import load_run_config
 from rllab3.config import ConfigError, validate
 from rllab3.rundir import RunDir
 from test_sb3 import COMMON, SB3_FILES, _interrupt_after_rows, _start, _without_wall_time
@@ -87,7 +88,7 @@ def test_models_load_with_sbx_and_carry_table_4(sbx_runs):
         assert model.policy.net_arch_pi == model.policy.net_arch_qf == [256, 256]
     assert SAC.load(run / "final_model.zip").num_timesteps == 300
     # The registry's loader (python -m rllab3.evaluate) picks sbx's class from config.yaml.
-    act = ALGORITHMS["sac"].load_actor(RunDir(run), "best")
+    act = ALGORITHMS["sac"].load_actor(load_run_config(run), RunDir(run), "best")
     actions = np.asarray(act(np.zeros((3, 4), dtype=np.float32)))
     assert actions.shape == (3, 1) and np.all(np.abs(actions) <= 1)
 

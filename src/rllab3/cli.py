@@ -310,12 +310,15 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if rundir.is_completed():
             print(f"rllab3: {out} is already completed; nothing to resume", file=sys.stderr)
             return rundir.read_summary() or {}
-        progress = run_cfg.progress
+        progress, trust = (
+            run_cfg.progress,
+            run_cfg.trust_pickles,
+        )  # the command line's, not the file's
         try:
             run_cfg = load_run_config(out)
         except (ConfigError, OSError, ValueError) as err:
             error_exit(f"resume=true: cannot read {out / rd.CONFIG}: {err}")
-        run_cfg.resume, run_cfg.progress = True, progress
+        run_cfg.resume, run_cfg.progress, run_cfg.trust_pickles = True, progress, trust
     elif rundir.is_completed() and not run_cfg.overwrite:
         error_exit(
             f"{out} already holds a completed run; choose another hydra.run.dir, or pass "
@@ -337,6 +340,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     rundir.file(sweep.ERROR_LOG).unlink(missing_ok=True)  # a previous attempt's
     config = to_container(run_cfg)
     config.pop("resume", None)
+    config.pop("trust_pickles", None)  # trust is given per command, never read from a run dir
     if not run_cfg.resume:
         rundir.write_start(config, _command(out, in_sweep))
 

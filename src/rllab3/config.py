@@ -170,6 +170,7 @@ class RunConfig:
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
     resume: bool = False  # continue the run in hydra.run.dir from its last checkpoint
     overwrite: bool = False  # allow starting into a directory that holds a completed run
+    trust_pickles: bool = False  # load SB3 zips / replay buffers with SB3's own unpickling
     experiment_name: str | None = None
 
 

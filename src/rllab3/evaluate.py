@@ -27,11 +27,11 @@ from rllab3.evaluation import evaluate_policy
 Actor = Callable[[np.ndarray], np.ndarray]
 
 
-def load_actor(run: RunConfig, rundir: rd.RunDir, which: str) -> Actor:
+def load_actor(run: RunConfig, rundir: rd.RunDir, which: str, trust: bool = False) -> Actor:
     """The deterministic test-time policy ``obs_batch -> actions`` of a saved model."""
     from rllab3.algorithms import ALGORITHMS
 
-    return ALGORITHMS[run.algo.name].load_actor(rundir, which)
+    return ALGORITHMS[run.algo.name].load_actor(run, rundir, which, trust=trust)
 
 
 def rollout_frames(
@@ -105,6 +105,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--write", action="store_true", help="overwrite the run's eval.csv with this evaluation"
     )
+    parser.add_argument(
+        "--trust",
+        action="store_true",
+        help="load an SB3 zip with SB3's own loader, which runs any code pickled in it "
+        "(default: rebuild its pickled entries from config.yaml; refuse what cannot be)",
+    )
     args = parser.parse_args(argv)
     if args.episodes is not None and args.episodes < 1:
         parser.error("--episodes must be a positive integer")
@@ -127,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     episodes = args.episodes or run.eval.episodes
     seed = run.seed + run.eval.seed if args.seed is None else args.seed
     try:
-        act = load_actor(run, rundir, which)
+        act = load_actor(run, rundir, which, trust=args.trust)
     except CheckpointError as err:
         print(f"rllab3.evaluate: error: {err}", file=sys.stderr)
         return 2

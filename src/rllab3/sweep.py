@@ -40,7 +40,7 @@ from omegaconf import DictConfig
 
 from rllab3 import rundir as rd
 
-NOT_COMPARED = ("resume", "overwrite", "progress")
+NOT_COMPARED = ("resume", "overwrite", "progress", "trust_pickles")
 ERROR_LOG = "error.log"
 EXIT_NOT_ALL_COMPLETED = 1
 _MAX_NAMED = 5  # failed runs named on the final line; the rest are counted

@@ -22,7 +22,7 @@ from rllab3.config import ReinforceConfig
 class Algorithm:
     schema: type
     trainer: str  # "module:function", imported lazily so `algo=reinforce` never imports SB3
-    actor_loader: str  # "module:function": (rundir, "best"|"final") -> obs_batch -> actions
+    actor_loader: str  # "module:function": (run, rundir, "best"|"final", trust) -> actor
     uses_baseline: bool
     discrete_actions: bool
     extra_check: Callable[[Any], None] | None = None
@@ -30,9 +30,12 @@ class Algorithm:
     def load_trainer(self) -> Callable[..., dict[str, Any]]:
         return _resolve(self.trainer)
 
-    def load_actor(self, rundir: Any, which: str) -> Callable[[Any], Any]:
-        """The deterministic test-time policy of a run's saved ``which`` model."""
-        return _resolve(self.actor_loader)(rundir, which)
+    def load_actor(
+        self, run: Any, rundir: Any, which: str, trust: bool = False
+    ) -> Callable[[Any], Any]:
+        """The deterministic test-time policy of a run's saved ``which`` model (``run``: its
+        validated config; ``trust``: allow the pickles of SB3's own loading)."""
+        return _resolve(self.actor_loader)(run, rundir, which, trust=trust)
 
 
 def _resolve(target: str) -> Any:

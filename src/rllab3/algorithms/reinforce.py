@@ -199,8 +199,13 @@ def _clone(state_dict: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone() for k, v in state_dict.items()}
 
 
-def load_actor(rundir: rd.RunDir, which: str) -> Callable[[np.ndarray], np.ndarray]:
-    """The test-time policy (mean / argmax action) of a run's ``best`` or ``final`` model."""
+def load_actor(
+    run: Any, rundir: rd.RunDir, which: str, trust: bool = False
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The test-time policy (mean / argmax action) of a run's ``best`` or ``final`` model.
+
+    The ``.pt`` file is read with ``weights_only=True`` whatever ``trust`` says.
+    """
     return load_policy(rundir.model_path(which, ".pt")).deterministic_action
 
 

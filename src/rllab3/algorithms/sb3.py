@@ -60,15 +60,15 @@ from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputF
 from stable_baselines3.common.monitor import Monitor
 
 from rllab3 import rundir as rd
+from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3_config import (
     Backend,
     algo_class,
     backend_of,
     confine_to_cpus,
-    sb3_class,
     sb3_kwargs,
 )
-from rllab3.config import ConfigError
+from rllab3.checkpoint import CheckpointError
 from rllab3.envs import make_env
 from rllab3.evaluation import evaluate_policy, test_summary
 from rllab3.progress import Progress
@@ -124,26 +124,34 @@ def fixed_batch_shapes(act: Callable[[np.ndarray], np.ndarray]) -> Callable:
     return padded
 
 
-def load_actor(rundir: rd.RunDir, which: str) -> Callable[[np.ndarray], np.ndarray]:
-    """The deterministic policy of a run's ``best`` / ``final`` model zip (plain SB3 load)."""
-    from rllab3.checkpoint import CheckpointError
+def reference_model(run: Any) -> BaseAlgorithm:
+    """A model built from the validated config on a spare env: what a loaded zip's
+    config-dependent entries are rebuilt from (``sb3_io``), instead of unpickling them."""
+    env = make_train_env(run.env)
+    try:
+        return build_model(run, env, seed=None)
+    finally:
+        env.close()
 
+
+def load_model(run: Any, path: Path, env: Any = None) -> BaseAlgorithm:
+    """A model zip of this run, loaded without unpickling (SB3's loader with trust_pickles)."""
+    return sb3_io.load_model(
+        algo_class(run.algo, run.threads),
+        path,
+        lambda: reference_model(run),
+        env=env,
+        trust=run.trust_pickles,
+    )
+
+
+def load_actor(
+    run: Any, rundir: rd.RunDir, which: str, trust: bool = False
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The deterministic policy of a run's ``best`` / ``final`` model zip."""
     path = rundir.model_path(which, ".zip")
-    if not path.is_file():
-        raise CheckpointError(f"{path}: no such file")
-    algo = rundir.read_config()["algo"]
-    try:
-        cls = sb3_class(algo["name"], backend_of(algo))  # sbx.SAC for algo.backend=sbx
-    except ConfigError as err:
-        raise CheckpointError(f"{path}: {err}") from None
-    try:
-        model = cls.load(path, device="cpu")
-    except Exception as err:  # SB3 raises many types for a bad zip; name the file
-        raise CheckpointError(
-            f"{path}: not a readable SB3 model ({type(err).__name__}: "
-            f"{str(err).splitlines()[0] if str(err) else ''})"
-        ) from None
-    return deterministic_actor(model)
+    trusted = dataclasses.replace(run, trust_pickles=trust)
+    return deterministic_actor(load_model(trusted, path))
 
 
 # ----------------------------------------------------------------------------- bookkeeping
@@ -317,7 +325,7 @@ class ModelSelection(BaseCallback):
             if best:
                 self.state.best_return, self.state.best_timesteps = mean, self.num_timesteps
                 with rd.atomic_path(self.rundir.model_path("best", ".zip")) as tmp:
-                    self.model.save(tmp)
+                    sb3_io.save_model(self.model, tmp)
             self.log.write(
                 {
                     "evaluation": self.state.evaluations,
@@ -377,10 +385,9 @@ def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) 
     folder = root / f"sb3_{model.num_timesteps}"
     folder.mkdir(parents=True, exist_ok=True)
     with rd.atomic_path(folder / "model.zip") as tmp:
-        model.save(tmp)
+        sb3_io.save_model(model, tmp)
     if getattr(model, "replay_buffer", None) is not None:
-        with rd.atomic_path(folder / "replay_buffer.pkl") as tmp:
-            model.save_replay_buffer(tmp)
+        sb3_io.save_replay_buffer(model.replay_buffer, folder)
     best = rundir.model_path("best", ".zip")
     if best.exists():
         with rd.atomic_path(folder / best.name) as tmp:
@@ -403,7 +410,10 @@ def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) 
 
 
 def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorithm, TrainState]:
-    """The model and counters of the last checkpoint (``ValueError`` naming what is wrong)."""
+    """The model and counters of the last checkpoint (``CheckpointError`` naming what is wrong).
+
+    The checkpoint's best model is checked before training continues (it is loaded after).
+    """
     import json
 
     pointer = rundir.checkpoint_dir / CHECKPOINT_STATE
@@ -413,17 +423,21 @@ def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorith
             raise ValueError(f"format {data.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
         state = TrainState(**data["state"])
         folder = rundir.checkpoint_dir / data["folder"]
-        model = algo_class(run.algo).load(folder / "model.zip", env=env, device="cpu")
-        if (folder / "replay_buffer.pkl").exists():
-            model.load_replay_buffer(folder / "replay_buffer.pkl")
+        model = load_model(run, folder / "model.zip", env=env)
+        if getattr(model, "replay_buffer", None) is not None:
+            sb3_io.load_replay_buffer(model, folder, trust=run.trust_pickles)
         best = rundir.model_path("best", ".zip")
         if (folder / best.name).exists():
+            if not run.trust_pickles:
+                sb3_io.custom_objects(folder / best.name, reference_model(run))
             with rd.atomic_path(best) as tmp:
                 shutil.copyfile(folder / best.name, tmp)
         else:  # a best model saved after the checkpoint belongs to the lost part of the run
             best.unlink(missing_ok=True)
+    except CheckpointError:
+        raise
     except (OSError, KeyError, TypeError, ValueError) as err:
-        raise ValueError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
+        raise CheckpointError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
     return model, state
 
 
@@ -520,12 +534,12 @@ def train(
     final_path = rundir.model_path("final", ".zip")
     best_path = rundir.model_path("best", ".zip")
     with rd.atomic_path(final_path) as tmp:
-        model.save(tmp)
+        sb3_io.save_model(model, tmp)
     if not best_path.exists():  # no selection evaluation ran (budget < eval_freq)
         with rd.atomic_path(best_path) as tmp:
             shutil.copyfile(final_path, tmp)
     t_eval = time.perf_counter()
-    models = {"best": algo_class(algo).load(best_path, device="cpu"), "final": model}
+    models = {"best": load_model(run, best_path), "final": model}
     results = {
         which: evaluate_policy(
             deterministic_actor(m), run.env, run.eval.episodes, seed=run.seed + run.eval.seed
