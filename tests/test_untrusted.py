@@ -1,0 +1,332 @@
+"""Nothing from a run directory is unpickled unless the user trusts it (issue 12, section 1).
+
+Each poisoned artifact carries a pickle that creates a marker file when it is unpickled: a
+model zip whose ``data`` JSON holds a cloudpickle payload, and an SB3 ``replay_buffer.pkl``.
+``python -m rllab3.evaluate``, ``resume=true`` and a sweep continuation must rebuild or refuse
+it without running it, and with trust run it (after the warning).
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import json
+import pickle
+import shutil
+import zipfile
+from pathlib import Path
+
+import cloudpickle
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common import save_util
+
+from conftest import run_cli
+from rllab3.algorithms import sb3_io
+from rllab3.algorithms.sb3 import build_model, load_model, make_train_env
+from rllab3.algorithms.sb3_config import algo_class
+from rllab3.checkpoint import CheckpointError
+from rllab3.cli import load_run_config
+from rllab3.config import validate
+from rllab3.evaluate import main as evaluate_main
+
+SCHEDULE = (  # what SB3 pickles as lr_schedule, for the trusted loads
+    "(lambda u: u.FloatSchedule(u.ConstantSchedule(0.0003)))"
+    "(__import__('stable_baselines3.common.utils', fromlist=['_']))"
+)
+TINY_PPO = ["algo=ppo", "algo.n_steps=64", "algo.batch_size=32", "algo.n_epochs=1"]
+TINY_SAC = ["algo=sac", "algo.learning_starts=16", "algo.batch_size=16", "algo.buffer_size=1000"]
+CLI_PPO = [*TINY_PPO, "algo.total_timesteps=256", "algo.eval_freq=128"]
+CLI_SAC = [*TINY_SAC, "algo.total_timesteps=64", "algo.eval_freq=64"]
+# A sweep over one seed: the job's directory is named by the swept key alone (seed=3).
+CLI_COMMON = ["eval.episodes=3", "progress=off", "seed=choice(3)"]
+
+
+class RunsCode:
+    """Unpickling this creates ``marker``, then evaluates to ``then`` (so a trusted load works)."""
+
+    def __init__(self, marker: Path, then: str = "None") -> None:
+        self.marker, self.then = str(marker), then
+
+    def __reduce__(self):
+        return (eval, (f"__import__('pathlib').Path({self.marker!r}).touch() or ({self.then})",))
+
+
+def poison_zip(path: Path, key: str, marker: Path, then: str = "None") -> None:
+    """Put a cloudpickle payload into ``key`` of the zip's ``data`` JSON (SB3's own encoding)."""
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(members["data"])
+    encoded = base64.b64encode(cloudpickle.dumps(RunsCode(marker, then))).decode()
+    data[key] = {":type:": "<class 'object'>", ":serialized:": encoded}
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+
+
+def poison_replay_buffer(run_dir: Path, marker: Path) -> None:
+    """Replace a checkpoint's replay buffer by SB3's pickle of it, with a payload inside."""
+    run, folder = load_run_config(run_dir), _checkpoint(run_dir)
+    model = build_model(run, make_train_env(run.env), seed=0)
+    sb3_io.load_replay_buffer(model, folder)
+    real = pickle.dumps(model.replay_buffer)
+    (folder / sb3_io.REPLAY_PICKLE).write_bytes(
+        pickle.dumps(RunsCode(marker, f"__import__('pickle').loads({real!r})"))
+    )
+    (folder / sb3_io.REPLAY_ARRAYS).unlink()
+    (folder / sb3_io.REPLAY_STATE).unlink()
+
+
+def _run(overrides: list[str]):
+    from hydra import compose, initialize_config_dir
+
+    from rllab3.cli import conf_dir
+
+    with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="test"):
+        return validate(compose("config", overrides=overrides))
+
+
+def _trained(overrides: list[str], steps: int):
+    run = _run(overrides)
+    model = build_model(run, make_train_env(run.env), seed=0)
+    model.learn(steps)
+    return run, model
+
+
+def _equal(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, torch.Tensor):
+        return torch.equal(a, b)
+    return a == b
+
+
+OBS = np.random.default_rng(0).normal(size=(9, 4)).astype(np.float32)
+
+
+# ----------------------------------------------------------------------------- model zips
+@pytest.mark.parametrize("overrides", [TINY_PPO, TINY_SAC])
+def test_safe_load_equals_plain_sb3_load(tmp_path, overrides):
+    run, model = _trained(overrides, 64)
+    path = tmp_path / "model.zip"
+    sb3_io.save_model(model, path)
+    plain = algo_class(run.algo).load(path, device="cpu")  # SB3's own format still loads
+    safe = load_model(run, path)
+    assert set(sb3_io.serialised_keys(path)) >= {"lr_schedule", "policy_kwargs", "_last_obs"}
+    assert _equal(plain.get_parameters(), safe.get_parameters())  # policy and optimisers
+    assert np.array_equal(
+        plain.predict(OBS, deterministic=True)[0], safe.predict(OBS, deterministic=True)[0]
+    )
+    assert safe.policy_kwargs == plain.policy_kwargs and safe.lr_schedule(1) == plain.lr_schedule(1)
+    assert list(safe.ep_info_buffer) == list(plain.ep_info_buffer) != []
+    assert np.array_equal(safe._last_obs, plain._last_obs)
+    assert sorted(vars(safe)) == sorted(vars(plain))
+
+
+def test_sbx_safe_load_restores_the_jax_state(tmp_path):
+    pytest.importorskip("sbx")
+    import jax
+
+    # No gradient step (learning_starts > steps): no train compile; a freshly built reference
+    # has other random weights, so equal predictions show the saved state was restored.
+    run, model = _trained(["algo=sac", "algo.backend=sbx", "algo.learning_starts=1000"], 16)
+    path = tmp_path / "model.zip"
+    sb3_io.save_model(model, path)
+    assert {"policy", "ent_coef_state", "key"} <= set(sb3_io.serialised_keys(path))
+    plain = algo_class(run.algo).load(path, device="cpu")
+    safe = load_model(run, path)
+    leaves = [jax.tree_util.tree_leaves(sb3_io._jax_tree(m)) for m in (plain, safe)]
+    assert len(leaves[0]) == len(leaves[1]) > 0
+    assert all(np.array_equal(a, b) for a, b in zip(*leaves, strict=True))
+    assert np.array_equal(
+        plain.predict(OBS, deterministic=True)[0], safe.predict(OBS, deterministic=True)[0]
+    )
+
+    with zipfile.ZipFile(path) as archive:  # an sbx zip from elsewhere: the policy is a pickle
+        members = {n: archive.read(n) for n in archive.namelist() if n != sb3_io.JAX_MEMBER}
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    with pytest.raises(CheckpointError, match=r"model\.zip: data entry 'policy' is a pickle"):
+        load_model(run, path)
+
+
+def test_poisoned_zip_entries_are_rebuilt_or_refused_never_run(tmp_path, capsys):
+    run, model = _trained(TINY_PPO, 64)
+    path, marker = tmp_path / "model.zip", tmp_path / "ran"
+    sb3_io.save_model(model, path)
+    poison_zip(path, "lr_schedule", marker, SCHEDULE)
+    assert load_model(run, path).lr_schedule(1) == pytest.approx(3e-4)  # from the config
+    assert not marker.exists()
+
+    poison_zip(path, "action_noise", marker)  # nothing rllab3 could rebuild it from
+    with pytest.raises(CheckpointError) as err:
+        load_model(run, path)
+    assert str(err.value).startswith(f"{path}: data entry 'action_noise' is a pickle")
+    assert "--trust" in str(err.value) and "\n" not in str(err.value)
+    assert not marker.exists()
+
+    trusted = load_model(dataclasses.replace(run, trust_pickles=True), path)
+    assert marker.exists() and trusted.action_noise is None
+    assert "rllab3: warning: trusting" in capsys.readouterr().err
+
+
+def test_sb3_reads_the_zips_tensors_weights_only(tmp_path, monkeypatch):
+    run, model = _trained(TINY_PPO, 64)
+    path = tmp_path / "model.zip"
+    sb3_io.save_model(model, path)
+    calls = []
+    real_load = torch.load
+
+    def recording_load(*args, **kwargs):
+        calls.append(kwargs.get("weights_only"))
+        return real_load(*args, **kwargs)
+
+    monkeypatch.setattr(save_util.th, "load", recording_load)
+    load_model(run, path)
+    with zipfile.ZipFile(path) as archive:
+        pth = [n for n in archive.namelist() if n.endswith(".pth")]
+    assert len(calls) == len(pth) == 3 and all(w is True for w in calls)
+
+
+# ----------------------------------------------------------------------------- replay buffers
+@pytest.mark.parametrize("buffer_size", [1000, 20])  # partly filled; wrapped around (full)
+def test_replay_buffer_round_trips_array_for_array(tmp_path, buffer_size):
+    overrides = [*TINY_SAC, f"algo.buffer_size={buffer_size}"]
+    run, model = _trained(overrides, 40)
+    buffer = model.replay_buffer
+    assert buffer.full is (buffer_size == 20)
+    sb3_io.save_replay_buffer(buffer, tmp_path)
+    model.save_replay_buffer(tmp_path / "sb3.pkl")  # SB3's own format, for comparison
+
+    ours, sb3s = (build_model(run, make_train_env(run.env), seed=1) for _ in range(2))
+    sb3_io.load_replay_buffer(ours, tmp_path)
+    sb3s.load_replay_buffer(tmp_path / "sb3.pkl")
+    arrays = {k for k, v in vars(buffer).items() if isinstance(v, np.ndarray)}
+    assert {"observations", "actions", "rewards", "dones", "timeouts"} <= arrays
+    for restored in (ours.replay_buffer, sb3s.replay_buffer):
+        assert (restored.pos, restored.full) == (buffer.pos, buffer.full)
+        for name in arrays:
+            a, b = getattr(buffer, name), getattr(restored, name)
+            assert a.dtype == b.dtype and np.array_equal(a, b), name
+    assert np.load(tmp_path / sb3_io.REPLAY_ARRAYS, allow_pickle=False)["rewards"].shape[0] == (
+        20 if buffer_size == 20 else 41
+    )
+
+
+def test_replay_buffer_that_does_not_fit_the_config_is_refused(tmp_path):
+    _, model = _trained([*TINY_SAC, "algo.buffer_size=20"], 40)
+    sb3_io.save_replay_buffer(model.replay_buffer, tmp_path)
+    other = _run([*TINY_SAC, "algo.buffer_size=30"])
+    fresh = build_model(other, make_train_env(other.env), seed=1)
+    with pytest.raises(CheckpointError, match=r"replay_buffer\.npz: not a replay buffer of this"):
+        sb3_io.load_replay_buffer(fresh, tmp_path)
+
+
+# ----------------------------------------------------------------------------- the commands
+def _sweep(args: list[str], sweep_dir: Path, cwd: Path):
+    return run_cli(["-m", *args, *CLI_COMMON, f"hydra.sweep.dir={sweep_dir}"], cwd)
+
+
+def _job(sweep_dir: Path) -> Path:
+    (config,) = sweep_dir.glob("*/config.yaml")
+    return config.parent
+
+
+def _interrupted_copy(job: Path, to: Path) -> Path:
+    """The finished job as if stopped at its last checkpoint (the pointer is at the end)."""
+    shutil.copytree(job, to)
+    (to / "summary.json").write_text(json.dumps({"status": "interrupted"}))
+    return to
+
+
+def _checkpoint(run: Path) -> Path:
+    pointer = json.loads((run / "checkpoints" / "sb3_latest.json").read_text())
+    return run / "checkpoints" / pointer["folder"]
+
+
+@pytest.fixture(scope="module")
+def ppo_sweep(tmp_path_factory):
+    """A one-job PPO sweep (checkpoints at steps 128 and 256)."""
+    root = tmp_path_factory.mktemp("ppo")
+    res = _sweep([*CLI_PPO, "checkpoint.every_steps=128"], root / "sweep", root)
+    assert res.returncode == 0, res.stderr
+    return root / "sweep"
+
+
+@pytest.fixture(scope="module")
+def sac_sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sac")
+    res = _sweep([*CLI_SAC, "checkpoint.every_steps=32"], root / "sweep", root)
+    assert res.returncode == 0, res.stderr
+    return root / "sweep"
+
+
+def test_evaluate_rebuilds_or_refuses_a_poisoned_best_model(ppo_sweep, tmp_path, capsys):
+    run, marker = shutil.copytree(_job(ppo_sweep), tmp_path / "run"), tmp_path / "ran"
+    best = run / "best_model.zip"
+    poison_zip(best, "lr_schedule", marker, SCHEDULE)
+    assert evaluate_main([str(run)]) == 0
+    assert not marker.exists()
+
+    poison_zip(best, "action_noise", marker)
+    capsys.readouterr()
+    assert evaluate_main([str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rllab3.evaluate: error: {best}: data entry 'action_noise' is a pickle")
+    assert len(err.strip().splitlines()) == 1 and not marker.exists()
+
+    assert evaluate_main([str(run), "--trust"]) == 0
+    assert marker.exists() and "rllab3: warning: trusting" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("trust", [False, True])
+def test_resume_rebuilds_a_poisoned_checkpoint(ppo_sweep, tmp_path, trust):
+    run, marker = _interrupted_copy(_job(ppo_sweep), tmp_path / "run"), tmp_path / "ran"
+    for name in ("model.zip", "best_model.zip"):  # the model and the best model it restores
+        poison_zip(_checkpoint(run) / name, "lr_schedule", marker, SCHEDULE)
+    args = ["resume=true", f"hydra.run.dir={run}", "progress=off"]
+    res = run_cli([*args, *(["trust_pickles=true"] if trust else [])], tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert json.loads((run / "summary.json").read_text())["status"] == "completed"
+    assert marker.exists() is trust
+    assert ("rllab3: warning: trusting" in res.stderr) is trust
+    assert "trust_pickles" not in (run / "config.yaml").read_text()
+
+
+def test_sweep_continuation_refuses_a_pickle_it_cannot_rebuild(ppo_sweep, tmp_path):
+    sweep, marker = tmp_path / "sweep", tmp_path / "ran"
+    shutil.copytree(ppo_sweep, sweep)
+    job = _job(sweep)
+    (job / "summary.json").write_text(json.dumps({"status": "interrupted"}))
+    poison_zip(_checkpoint(job) / "model.zip", "action_noise", marker)
+    res = _sweep([*CLI_PPO, "checkpoint.every_steps=128"], sweep, tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert "data entry 'action_noise' is a pickle" in res.stderr and "Traceback" not in res.stderr
+    assert not marker.exists()
+
+
+def test_a_pickled_replay_buffer_is_refused_on_resume(sac_sweep, tmp_path):
+    run, marker = _interrupted_copy(_job(sac_sweep), tmp_path / "run"), tmp_path / "ran"
+    poison_replay_buffer(run, marker)
+    res = run_cli(["resume=true", f"hydra.run.dir={run}", "progress=off"], tmp_path)
+    assert res.returncode == 2, res.stderr
+    line = f"rllab3: error: {_checkpoint(run) / 'replay_buffer.pkl'}: a pickled replay buffer"
+    assert res.stderr.startswith(line) and len(res.stderr.strip().splitlines()) == 1
+    assert not marker.exists()
+
+
+def test_trusted_sweep_continuation_loads_a_pickled_replay_buffer(sac_sweep, tmp_path):
+    sweep, marker = tmp_path / "sweep", tmp_path / "ran"
+    shutil.copytree(sac_sweep, sweep)
+    job = _job(sweep)
+    (job / "summary.json").write_text(json.dumps({"status": "interrupted"}))
+    poison_replay_buffer(job, marker)
+    res = _sweep([*CLI_SAC, "checkpoint.every_steps=32", "trust_pickles=true"], sweep, tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert marker.exists() and "rllab3: warning: trusting" in res.stderr
+    assert json.loads((job / "summary.json").read_text())["status"] == "completed"
