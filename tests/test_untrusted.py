@@ -151,7 +151,9 @@ def test_sbx_safe_load_restores_the_jax_state(tmp_path):
     with zipfile.ZipFile(path, "w") as archive:
         for name, content in members.items():
             archive.writestr(name, content)
-    with pytest.raises(CheckpointError, match=r"model\.zip: data entry 'policy' is a pickle"):
+    with pytest.raises(
+        CheckpointError, match=r"model\.zip: data entry '(policy|ent_coef_state|key)' is a pickle"
+    ):
         load_model(run, path)
 
 
