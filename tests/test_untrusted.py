@@ -246,6 +246,12 @@ def _interrupted_copy(job: Path, to: Path) -> Path:
     return to
 
 
+def _trust_itself(run: Path) -> None:
+    """A run directory cannot trust itself: trust comes from the command only."""
+    with open(run / "config.yaml", "a", encoding="utf-8") as fh:
+        fh.write("trust_pickles: true\n")
+
+
 def _checkpoint(run: Path) -> Path:
     pointer = json.loads((run / "checkpoints" / "sb3_latest.json").read_text())
     return run / "checkpoints" / pointer["folder"]
@@ -257,6 +263,7 @@ def ppo_sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("ppo")
     res = _sweep([*CLI_PPO, "checkpoint.every_steps=128"], root / "sweep", root)
     assert res.returncode == 0, res.stderr
+    assert "trust_pickles" not in (_job(root / "sweep") / "config.yaml").read_text()
     return root / "sweep"
 
 
@@ -276,6 +283,7 @@ def test_evaluate_rebuilds_or_refuses_a_poisoned_best_model(ppo_sweep, tmp_path,
     assert not marker.exists()
 
     poison_zip(best, "action_noise", marker)
+    _trust_itself(run)
     capsys.readouterr()
     assert evaluate_main([str(run)]) == 2
     err = capsys.readouterr().err
@@ -291,13 +299,14 @@ def test_resume_rebuilds_a_poisoned_checkpoint(ppo_sweep, tmp_path, trust):
     run, marker = _interrupted_copy(_job(ppo_sweep), tmp_path / "run"), tmp_path / "ran"
     for name in ("model.zip", "best_model.zip"):  # the model and the best model it restores
         poison_zip(_checkpoint(run) / name, "lr_schedule", marker, SCHEDULE)
+    if not trust:
+        _trust_itself(run)
     args = ["resume=true", f"hydra.run.dir={run}", "progress=off"]
     res = run_cli([*args, *(["trust_pickles=true"] if trust else [])], tmp_path)
     assert res.returncode == 0, res.stderr
     assert json.loads((run / "summary.json").read_text())["status"] == "completed"
     assert marker.exists() is trust
     assert ("rllab3: warning: trusting" in res.stderr) is trust
-    assert "trust_pickles" not in (run / "config.yaml").read_text()
 
 
 def test_sweep_continuation_refuses_a_pickle_it_cannot_rebuild(ppo_sweep, tmp_path):
