@@ -9,6 +9,7 @@ it without running it, and with trust run it (after the warning).
 from __future__ import annotations
 
 import base64
+import contextlib
 import dataclasses
 import json
 import pickle
@@ -341,3 +342,30 @@ def test_trusted_sweep_continuation_loads_a_pickled_replay_buffer(sac_sweep, tmp
     assert res.returncode == 0, res.stderr
     assert marker.exists() and "rllab3: warning: trusting" in res.stderr
     assert json.loads((job / "summary.json").read_text())["status"] == "completed"
+
+
+# ----------------------------------------------------------------------------- everything else
+@pytest.fixture(scope="module")
+def reinforce_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reinforce")
+    res = run_cli(["algo.episodes=5", "eval.episodes=2", "progress=off", "hydra.run.dir=r"], root)
+    assert res.returncode == 0, res.stderr
+    return root / "r"
+
+
+def test_a_reinforce_model_with_a_pickle_is_refused(reinforce_run, tmp_path, capsys):
+    run, marker = shutil.copytree(reinforce_run, tmp_path / "run"), tmp_path / "ran"
+    model = torch.load(run / "best_model.pt", weights_only=True)
+    torch.save({**model, "info": RunsCode(marker)}, run / "best_model.pt")
+    assert evaluate_main([str(run), "--trust"]) == 2  # weights_only, trusted or not
+    assert "best_model.pt: not a readable rllab3 file" in capsys.readouterr().err
+    assert not marker.exists()
+
+
+def test_a_python_tag_in_config_yaml_never_runs(reinforce_run, tmp_path):
+    run, marker = shutil.copytree(reinforce_run, tmp_path / "run"), tmp_path / "ran"
+    with open(run / "config.yaml", "a", encoding="utf-8") as fh:
+        fh.write(f"extra: !!python/object/apply:os.system ['touch {marker}']\n")
+    with contextlib.suppress(Exception):  # how it is reported is issue 12's section 5
+        evaluate_main([str(run)])
+    assert not marker.exists()

@@ -310,10 +310,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if rundir.is_completed():
             print(f"rllab3: {out} is already completed; nothing to resume", file=sys.stderr)
             return rundir.read_summary() or {}
-        progress, trust = (
-            run_cfg.progress,
-            run_cfg.trust_pickles,
-        )  # the command line's, not the file's
+        # Progress and trust are the command line's: a run directory cannot trust itself.
+        progress, trust = run_cfg.progress, run_cfg.trust_pickles
         try:
             run_cfg = load_run_config(out)
         except (ConfigError, OSError, ValueError) as err:

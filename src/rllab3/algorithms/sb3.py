@@ -150,8 +150,8 @@ def load_actor(
 ) -> Callable[[np.ndarray], np.ndarray]:
     """The deterministic policy of a run's ``best`` / ``final`` model zip."""
     path = rundir.model_path(which, ".zip")
-    trusted = dataclasses.replace(run, trust_pickles=trust)
-    return deterministic_actor(load_model(trusted, path))
+    # The command's --trust, never the trust_pickles of the run's own config.yaml.
+    return deterministic_actor(load_model(dataclasses.replace(run, trust_pickles=trust), path))
 
 
 # ----------------------------------------------------------------------------- bookkeeping
