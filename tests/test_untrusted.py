@@ -25,12 +25,13 @@ from stable_baselines3.common import save_util
 
 from conftest import run_cli
 from rllab3.algorithms import sb3_io
-from rllab3.algorithms.sb3 import build_model, load_model, make_train_env
+from rllab3.algorithms.sb3 import build_model, load_checkpoint, load_model, make_train_env
 from rllab3.algorithms.sb3_config import algo_class
 from rllab3.checkpoint import CheckpointError
 from rllab3.cli import load_run_config
 from rllab3.config import validate
 from rllab3.evaluate import main as evaluate_main
+from rllab3.rundir import RunDir
 
 SCHEDULE = (  # what SB3 pickles as lr_schedule, for the trusted loads
     "(lambda u: u.FloatSchedule(u.ConstantSchedule(0.0003)))"
@@ -323,12 +324,14 @@ def test_sweep_continuation_refuses_a_pickle_it_cannot_rebuild(ppo_sweep, tmp_pa
 
 
 def test_a_pickled_replay_buffer_is_refused_on_resume(sac_sweep, tmp_path):
+    # load_checkpoint is what resume=true and a sweep continuation call (the CLI: below)
     run, marker = _interrupted_copy(_job(sac_sweep), tmp_path / "run"), tmp_path / "ran"
     poison_replay_buffer(run, marker)
-    res = run_cli(["resume=true", f"hydra.run.dir={run}", "progress=off"], tmp_path)
-    assert res.returncode == 2, res.stderr
-    line = f"rllab3: error: {_checkpoint(run) / 'replay_buffer.pkl'}: a pickled replay buffer"
-    assert res.stderr.startswith(line) and len(res.stderr.strip().splitlines()) == 1
+    config = load_run_config(run)
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(config, RunDir(run), make_train_env(config.env))
+    pkl = _checkpoint(run) / "replay_buffer.pkl"
+    assert str(err.value).startswith(f"{pkl}: a pickled replay buffer (SB3's format) runs any")
     assert not marker.exists()
 
 

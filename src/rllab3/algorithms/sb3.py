@@ -37,6 +37,10 @@ Resuming restores the model, SAC's replay buffer, the best model and the counter
 the CSV rows written after the checkpoint. It continues SB3's training but is not bit-identical
 to an uninterrupted run (SB3 checkpoints hold no env or RNG state, PPO's partial rollout is
 lost): the resumed part is reseeded with ``seed + timesteps``.
+
+Every model zip and replay buffer is read without unpickling anything (:mod:`.sb3_io`):
+pickled entries are rebuilt from the run's validated config; ``trust_pickles=true`` (or
+``python -m rllab3.evaluate --trust``) uses SB3's own loading instead.
 """
 
 from __future__ import annotations
