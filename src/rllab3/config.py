@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import importlib.util
+import math
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,9 +30,20 @@ class ConfigError(ValueError):
         self.key = key
 
 
-def check(predicate: Callable[[Any], bool], allowed: str) -> dict[str, Any]:
-    """Field metadata: ``predicate(value)`` must hold; ``allowed`` says what is allowed."""
-    return {"check": (predicate, allowed)}
+# numpy's legacy global seeding (np.random.seed, SB3's set_random_seed) takes 32-bit seeds only.
+MAX_SEED = 2**32 - 1
+# The test holds every episode in memory at once (the batched CartPole) or runs them one by one
+# (other envs): 1000 times the study's 100 takes seconds to minutes, more is a typo.
+MAX_TEST_EPISODES = 100_000
+
+
+def check(predicate: Callable[[Any], bool], allowed: str, finite: bool = True) -> dict[str, Any]:
+    """Field metadata: ``predicate(value)`` must hold; ``allowed`` says what is allowed.
+
+    Every number in a field (nested ones too) must be finite unless ``finite=False``; the
+    predicate then sees inf and nan itself.
+    """
+    return {"check": (predicate, allowed), "finite": finite}
 
 
 def positive(kind: str = "number") -> dict[str, Any]:
@@ -40,6 +52,14 @@ def positive(kind: str = "number") -> dict[str, Any]:
 
 def non_negative(kind: str = "integer") -> dict[str, Any]:
     return check(lambda v: v >= 0, f"a non-negative {kind}")
+
+
+def seed_range() -> dict[str, Any]:
+    return check(lambda v: 0 <= v <= MAX_SEED, "an integer in [0, 2**32 - 1] (numpy's seeds)")
+
+
+def episode_count() -> dict[str, Any]:
+    return check(lambda v: 0 < v <= MAX_TEST_EPISODES, f"an integer from 1 to {MAX_TEST_EPISODES}")
 
 
 def in_unit_interval(closed_right: bool = True) -> dict[str, Any]:
@@ -139,7 +159,7 @@ DISCRETE_ENVS = ("cartpole",)
 # ----------------------------------------------------------------------------- top level
 @dataclass
 class EvalConfig:
-    episodes: int = field(default=100, metadata=positive("integer"))
+    episodes: int = field(default=100, metadata=episode_count())
     model: ModelChoice = ModelChoice.best
     seed: int = field(default=1_000_000, metadata=non_negative())
 
@@ -162,7 +182,7 @@ class RunConfig:
     algo: Any
     baseline: Any
     env: EnvConfig
-    seed: int = field(default=0, metadata=non_negative())
+    seed: int = field(default=0, metadata=seed_range())
     threads: int = field(default=1, metadata=positive("integer"))
     eval: EvalConfig = field(default_factory=EvalConfig)
     progress: Progress = Progress.auto
@@ -200,6 +220,7 @@ def _field_type(schema: type, dotted: str) -> Any:
 def _merge(schema: type, node: Any, prefix: str) -> Any:
     """Merge ``node`` into ``schema``; return the dataclass instance or raise ConfigError."""
     try:
+        _check_raw(schema, node, prefix)
         merged = OmegaConf.merge(OmegaConf.structured(schema), node)
         obj = OmegaConf.to_object(merged)
     except ConfigKeyError as err:
@@ -231,13 +252,59 @@ def _value_repr(err: ValidationError) -> str:
     return "an invalid value"
 
 
+def _check_raw(schema: type, node: Any, prefix: str) -> None:
+    """What OmegaConf would coerce: ``2`` or ``yes`` read as true, a scalar for a section."""
+    if not isinstance(node, DictConfig | dict):
+        return
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        if f.name not in node:
+            continue
+        value, tp = node[f.name], hints[f.name]
+        key = f"{prefix}.{f.name}".strip(".")
+        if dataclasses.is_dataclass(tp):
+            if not isinstance(value, DictConfig | dict):
+                names = [g.name for g in dataclasses.fields(tp)]
+                raise ConfigError(
+                    key,
+                    f"got {value!r}, expected a mapping of {', '.join(names)} "
+                    f"(set one key, e.g. {key}.{names[0]}=...)",
+                )
+            _check_raw(tp, value, key)
+        elif tp is bool and not isinstance(value, bool):
+            raise ConfigError(key, f"got {value!r}, expected true or false")
+
+
+def _non_finite(value: Any, key: str) -> tuple[str, float] | None:
+    """The first inf or nan in ``value`` (a number, or one inside lists and mappings)."""
+    if isinstance(value, float):
+        return None if math.isfinite(value) else (key, value)
+    items: Any = ()
+    if isinstance(value, dict):
+        items = ((f"{key}.{k}", v) for k, v in value.items())
+    elif isinstance(value, list | tuple):
+        items = ((f"{key}[{i}]", v) for i, v in enumerate(value))
+    for sub_key, sub in items:
+        found = _non_finite(sub, sub_key)
+        if found:
+            return found
+    return None
+
+
 def _check_ranges(obj: Any, prefix: str) -> None:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         key = f"{prefix}.{f.name}".strip(".")
         if dataclasses.is_dataclass(value):
             _check_ranges(value, key)
-        elif "check" in f.metadata and value is not None:
+            continue
+        _, allowed = f.metadata.get("check", (None, ""))
+        found = _non_finite(value, key) if f.metadata.get("finite", True) else None
+        if found:
+            where, bad = found
+            what = allowed if allowed and where == key else "a finite number"
+            raise ConfigError(where, f"got {bad!r}, expected {what}; inf and nan are not allowed")
+        if "check" in f.metadata and value is not None:
             predicate, allowed = f.metadata["check"]
             if not predicate(value):
                 raise ConfigError(key, f"got {value!r}, expected {allowed}")
@@ -254,6 +321,11 @@ def validate(cfg: DictConfig) -> RunConfig:
     """Check a composed config (without its ``hydra`` node) and return the typed run config."""
     from rllab3.algorithms import ALGORITHMS  # the registry owns the algo schemas
 
+    for section in ("algo", "baseline", "env"):
+        if not isinstance(cfg.get(section), DictConfig):
+            raise ConfigError(
+                section, f"got {cfg.get(section)!r}, expected a mapping (choose {section}=<option>)"
+            )
     algo_entry = ALGORITHMS.get(cfg.algo.get("name")) if "algo" in cfg else None
     if algo_entry is None:
         raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")

@@ -68,7 +68,7 @@ from rllab3.algorithms.sb3_config import (
     sb3_class,
     sb3_kwargs,
 )
-from rllab3.config import ConfigError
+from rllab3.config import MAX_SEED, ConfigError
 from rllab3.envs import make_env
 from rllab3.evaluation import evaluate_policy, test_summary
 from rllab3.progress import Progress
@@ -439,7 +439,8 @@ def train(
     state = TrainState()
     if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
         model, state = load_checkpoint(run, rundir, env)
-        model.set_random_seed(run.seed + model.num_timesteps)
+        # Wrapped into numpy's seed range (identical for every sum below 2**32).
+        model.set_random_seed((run.seed + model.num_timesteps) % (MAX_SEED + 1))
         rd.truncate_csv(rundir.file(rd.REWARDS), state.episodes)
         rd.truncate_csv(rundir.file(rd.LOSSES), state.loss_rows)
         rd.truncate_csv(rundir.file(rd.EVALUATIONS), state.evaluations)

@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rllab3.config import ConfigError, check, in_unit_interval, non_negative, positive
+from rllab3.config import (
+    ConfigError,
+    check,
+    episode_count,
+    in_unit_interval,
+    non_negative,
+    positive,
+)
 
 # Keys of the algo section that are rllab3's, not SB3 constructor arguments.
 RLLAB3_KEYS = (
@@ -97,7 +104,7 @@ class PPOConfig:
     name: str = "ppo"
     total_timesteps: int = field(default=100_000, metadata=positive("integer"))
     eval_freq: int = field(default=10_000, metadata=positive("integer"))
-    eval_episodes: int = field(default=5, metadata=positive("integer"))
+    eval_episodes: int = field(default=5, metadata=episode_count())
     log_interval: int = field(default=1, metadata=positive("integer"))
     policy: str = "MlpPolicy"
     learning_rate: float = field(default=3e-4, metadata=positive())
@@ -111,7 +118,10 @@ class PPOConfig:
     normalize_advantage: bool = True
     ent_coef: float = field(default=0.0, metadata=non_negative("number"))
     vf_coef: float = field(default=0.5, metadata=non_negative("number"))
-    max_grad_norm: float = field(default=0.5, metadata=positive())
+    # inf is torch's way to turn gradient clipping off (clip_grad_norm_ then scales by 1).
+    max_grad_norm: float = field(
+        default=0.5, metadata=check(lambda v: v > 0, "a positive number or inf", finite=False)
+    )
     use_sde: bool = False
     sde_sample_freq: int = field(default=-1, metadata=_minus_one_or_positive())
     target_kl: float | None = field(default=None, metadata=_optional_positive())
@@ -150,7 +160,7 @@ class SACConfig:
     backend: Backend = Backend.sb3
     total_timesteps: int = field(default=100_000, metadata=positive("integer"))
     eval_freq: int = field(default=10_000, metadata=positive("integer"))
-    eval_episodes: int = field(default=5, metadata=positive("integer"))
+    eval_episodes: int = field(default=5, metadata=episode_count())
     log_interval: int = field(default=4, metadata=positive("integer"))
     policy: str = "MlpPolicy"
     learning_rate: float = field(default=3e-4, metadata=positive())
