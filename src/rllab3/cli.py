@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shlex
 import shutil
 import signal
 import sys
@@ -106,7 +107,7 @@ def job_overrides(argv: list[str]) -> list[list[str]] | None:
 
 def _plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None] | None:
     """Every job's overrides, and (sweeps) the config the launching process composes."""
-    from hydra import compose, initialize_config_dir
+    from hydra import initialize_config_dir
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
@@ -120,7 +121,7 @@ def _plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None] | N
         parser = OverridesParser.create()
         parsed = parser.parse_overrides(overrides)
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
-        base = compose("config", overrides=fixed, return_hydra_config=True)
+        base = compose_job(fixed)
         params = OmegaConf.select(base, "hydra.sweeper.params") or {}
         # As Hydra's BasicSweeper: the config's sweeper.params first, the command line after.
         from_config = [f"{k}={v}" for k, v in params.items()]
@@ -133,7 +134,7 @@ def _plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None] | N
 
 def prevalidate(argv: list[str]) -> None:
     """Compose and validate every job; raise ConfigError on the first bad one."""
-    from hydra import compose, initialize_config_dir
+    from hydra import initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -148,15 +149,74 @@ def prevalidate(argv: list[str]) -> None:
         out_key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
         with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
             for overrides in jobs:
-                cfg = compose("config", overrides=overrides, return_hydra_config=True)
+                cfg = compose_job(overrides)
                 composed.append((cfg, validate(cfg)))
                 out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
                 if out is not None:
                     check_writable(Path(str(out)), out_key)
-    except (HydraException, OmegaConfBaseException):
-        return  # Hydra reports its own composition errors (with the choices) when it runs
+    except (HydraException, OmegaConfBaseException, ValueError) as err:
+        if isinstance(err, ConfigError):
+            raise
+        raise ConfigError("", _one_line(err)) from None
     if sweeping:
         _check_sweep(controller, composed)
+
+
+def compose_job(overrides: list[str]) -> DictConfig:
+    """Hydra's compose (inside an initialised Hydra), its errors as one :class:`ConfigError`."""
+    from hydra import compose
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        return compose("config", overrides=overrides, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException, ValueError) as err:
+        raise _composition_error(err, overrides) from None
+
+
+def _composition_error(err: Exception, overrides: list[str]) -> ConfigError:
+    """Hydra's multi-line composition error as one line naming the key and what is allowed."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import MissingConfigException
+    from omegaconf.errors import ConfigAttributeError, ConfigKeyError
+
+    if isinstance(err, MissingConfigException) and err.missing_cfg_file:
+        group, _, option = err.missing_cfg_file.rpartition("/")
+        options = err.options or GlobalHydra.instance().config_loader().get_group_options(group)
+        return ConfigError(group, f"no option {option!r}; choose one of: {', '.join(options)}")
+    cause = err.__cause__
+    if isinstance(cause, ConfigAttributeError | ConfigKeyError) and cause.full_key:
+        return _unknown_key_error(str(cause.full_key), overrides) or ConfigError("", _one_line(err))
+    return ConfigError("", _one_line(err))
+
+
+def _unknown_key_error(key: str, overrides: list[str]) -> ConfigError | None:
+    """``algo.foo=1`` for a key the config lacks: what ``+algo.foo=1`` would say (the section's
+    keys, from the schemas), or how to add it where the schema accepts it (e.g. policy_kwargs)."""
+    from hydra import compose
+    from hydra.errors import HydraException
+
+    line = next((o for o in overrides if o.split("=", 1)[0] == key), None)
+    if line is None:
+        return None
+    added = [f"+{o}" if o is line else o for o in overrides]
+    try:
+        validate(compose("config", overrides=added, return_hydra_config=True))
+    except ConfigError as err:
+        return err
+    except HydraException:
+        return None
+    return ConfigError(key, f"not in the config yet; add it with +{line}")
+
+
+def _one_line(err: Exception) -> str:
+    """Hydra's message on one line, without its config search path listing."""
+    text = str(err).split("\nConfig search path:")[0]
+    lines = [part.strip() for part in text.splitlines() if part.strip()]
+    sentences = [line if line[-1] in ".?!:" else f"{line}." for line in lines]
+    override = getattr(err, "override", None)  # OverrideParseException: name what failed
+    prefix = [f"cannot parse {override!r}:"] if isinstance(override, str) else []
+    return " ".join(prefix + sentences) or type(err).__name__
 
 
 def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]]) -> None:
@@ -203,8 +263,12 @@ def check_writable(path: Path, key: str) -> None:
         probe = probe.parent
     if not probe.is_dir():
         raise ConfigError(key, f"cannot create {path}: {probe} is not a directory")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise ConfigError(key, f"cannot create {path}: {probe} is not writable")
+    try:
+        rd.probe_writable(probe)
+    except OSError as err:
+        raise ConfigError(
+            key, f"cannot create {path}: {probe} is not writable ({err.strerror})"
+        ) from None
 
 
 def main() -> None:
@@ -386,7 +450,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     rundir.write_summary(summary)
     if summary["status"] == "interrupted":
         sig = stop.signum or signal.SIGINT
-        how = f"python -m rllab3 resume=true hydra.run.dir={out}"
+        how = f"python -m rllab3 resume=true {shlex.quote(f'hydra.run.dir={out}')}"
         if in_sweep:
             how = f"the same sweep command with hydra.sweep.dir={HydraConfig.get().sweep.dir}"
         print(

@@ -119,8 +119,25 @@ def atomic_path(path: Path) -> Iterator[Path]:
         yield tmp
         os.replace(tmp, path)
     finally:
-        with contextlib.suppress(FileNotFoundError):
+        # OSError, not only FileNotFoundError: on a read-only or full filesystem the clean-up
+        # fails as well, and its error must not replace the one that says why.
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
+
+
+def probe_writable(path: Path) -> None:
+    """Raise the OSError that creating a directory or file below ``path`` would raise.
+
+    Tried on the nearest existing ancestor with a temporary directory, removed at once: unlike
+    ``os.access``, this sees read-only mounts, ``/proc`` and files in place of directories.
+    """
+    probe = Path(path).absolute()
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".rllab3-probe.", dir=probe))
+    except OSError as err:
+        raise type(err)(err.errno, err.strerror, str(probe)) from None
 
 
 # ----------------------------------------------------------------------------- CSV logs
@@ -368,15 +385,26 @@ class RunDir:
         return self.file(CONFIG).exists() or self.file(SUMMARY).exists()
 
     def read_summary(self) -> dict[str, Any] | None:
+        """The summary (None: none yet); ``ValueError`` if it is not a JSON object."""
         try:
-            return json.loads(self.file(SUMMARY).read_text(encoding="utf-8"))
+            data = json.loads(self.file(SUMMARY).read_text(encoding="utf-8"))
         except FileNotFoundError:
             return None
+        if not isinstance(data, dict):
+            raise ValueError(f"{self.file(SUMMARY)}: not a JSON object ({type(data).__name__})")
+        return data
 
     def read_config(self) -> dict[str, Any]:
-        data = yaml.safe_load(self.file(CONFIG).read_text(encoding="utf-8"))
+        """The run's config; ``ValueError`` (one line) if it is not a plain YAML mapping."""
+        try:
+            data = yaml.safe_load(self.file(CONFIG).read_text(encoding="utf-8"))
+        except yaml.YAMLError as err:  # a syntax error, or a tag such as !!python/object
+            mark = getattr(err, "problem_mark", None)
+            where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+            problem = getattr(err, "problem", None) or type(err).__name__
+            raise ValueError(f"not plain YAML: {problem}{where}") from None
         if not isinstance(data, dict):
-            raise ValueError(f"{self.file(CONFIG)} is not a mapping")
+            raise ValueError(f"not a mapping ({type(data).__name__})")
         return data
 
     def read_meta(self) -> dict[str, Any]:
