@@ -423,24 +423,21 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     except CheckpointError as err:  # bad input from outside: not a failure of the run itself
         error_exit(str(err))
     except Exception as err:  # record the failure in the run directory, then report it
-        log = rundir.file(sweep.ERROR_LOG)
-        log.write_text(traceback.format_exc(), encoding="utf-8")
         failed = {
             "status": "failed",
             **identity,
             "error": f"{type(err).__name__}: {err}",
             "wall_time_s": time.perf_counter() - t0,
         }
-        rundir.write_summary(failed)
+        where = _record_failure(rundir, failed)
         if in_sweep:  # one line, and the sweep goes on; its last line counts the failures
             print(
-                f"rllab3: job failed: {out}: {sweep.first_line(failed['error'])} "
-                f"(traceback in {log})",
+                f"rllab3: job failed: {out}: {sweep.first_line(failed['error'])} ({where})",
                 file=sys.stderr,
                 flush=True,
             )
             return failed
-        error_exit(f"run failed: {err} (traceback in {log})", EXIT_FAILED)
+        error_exit(f"run failed: {sweep.first_line(failed['error'])} ({where})", EXIT_FAILED)
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
@@ -464,6 +461,22 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         sys.exit(128 + int(sig))
     _print_result(summary, out)
     return summary
+
+
+def _record_failure(rundir: rd.RunDir, failed: dict[str, Any]) -> str:
+    """The traceback into error.log, ``failed`` into summary.json, each as far as the disk
+    allows (a full disk is one way to fail); says where the traceback is, for the message."""
+    log = rundir.file(sweep.ERROR_LOG)
+    where = f"traceback in {log}"
+    try:
+        log.write_text(traceback.format_exc(), encoding="utf-8")
+    except OSError as err:
+        where = f"no {sweep.ERROR_LOG} written: {err.strerror or err}"
+    try:
+        rundir.write_summary(failed)
+    except OSError as err:
+        where += f"; no {rd.SUMMARY} written: {err.strerror or err}"
+    return where
 
 
 def _command(out: Path, in_sweep: bool) -> list[str]:

@@ -14,17 +14,19 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
-from rllab3.config import ConfigError, RunConfig
+from rllab3.config import MAX_TEST_EPISODES, ConfigError, RunConfig
 from rllab3.envs import make_env
 from rllab3.envs.render import render_cartpole
 from rllab3.evaluation import evaluate_policy
 
 Actor = Callable[[np.ndarray], np.ndarray]
+PROG = "rllab3.evaluate"
 
 
 def load_actor(run: RunConfig, rundir: rd.RunDir, which: str) -> Actor:
@@ -78,8 +80,27 @@ def save_gif(frames: list[np.ndarray], path: Path, fps: int = 50, every: int = 2
         )
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line (no usage block) like every rllab3 error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{PROG}: error: {message} (see --help)\n")
+
+
+def _count(text: str, low: int, high: int | None) -> int:
+    """An argparse type: an integer in [low, high]."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"got {text!r}, expected an integer") from None
+    if value < low or (high is not None and value > high):
+        allowed = f"from {low} to {high}" if high is not None else f">= {low}"
+        raise argparse.ArgumentTypeError(f"got {value}, expected an integer {allowed}")
+    return value
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = _Parser(
         prog="python -m rllab3.evaluate", description="Re-run the test of a saved rllab3 model."
     )
     parser.add_argument("run_dir", type=Path, help="a run directory (holds config.yaml)")
@@ -91,46 +112,91 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--episodes",
-        type=int,
+        type=lambda t: _count(t, 1, MAX_TEST_EPISODES),
         default=None,
-        help="test episodes (default: the run's eval.episodes)",
+        help=f"test episodes, at most {MAX_TEST_EPISODES} (default: the run's eval.episodes)",
     )
     parser.add_argument(
         "--seed",
-        type=int,
+        type=lambda t: _count(t, 0, None),
         default=None,
-        help="test seed (default: the run's seed + eval.seed, as in training)",
+        help="test seed >= 0 (default: the run's seed + eval.seed, as in training)",
     )
     parser.add_argument("--gif", type=Path, default=None, help="also write a rollout GIF here")
     parser.add_argument(
         "--write", action="store_true", help="overwrite the run's eval.csv with this evaluation"
     )
-    args = parser.parse_args(argv)
-    if args.episodes is not None and args.episodes < 1:
-        parser.error("--episodes must be a positive integer")
+    return parser.parse_args(argv)
 
+
+class _Refused(Exception):
+    """One line for the user; ``main`` prints it and exits with status 2."""
+
+
+def _load(run_dir: Path) -> RunConfig:
     from rllab3.cli import load_run_config
 
-    rundir = rd.RunDir(args.run_dir)
     try:
-        run = load_run_config(args.run_dir)
+        return load_run_config(run_dir)
     except FileNotFoundError:
-        print(
-            f"rllab3.evaluate: error: {args.run_dir} is not a run directory (no config.yaml)",
-            file=sys.stderr,
-        )
-        return 2
+        raise _Refused(f"{run_dir} is not a run directory (no {rd.CONFIG})") from None
     except (ConfigError, ValueError, OSError) as err:
-        print(f"rllab3.evaluate: error: {args.run_dir / rd.CONFIG}: {err}", file=sys.stderr)
+        raise _Refused(f"{run_dir / rd.CONFIG}: {err}") from None
+
+
+def _check_fits(act: Actor, run: RunConfig, which: str, run_dir: Path) -> None:
+    """The model takes the run's env's observations (a model from another env does not)."""
+    env = make_env(run.env)
+    obs, _ = env.reset(seed=0)
+    env.close()
+    try:
+        action = np.asarray(act(obs[None]))
+    except (ValueError, RuntimeError) as err:
+        detail = " ".join(str(err).split())[:200]
+        raise _Refused(
+            f"{run_dir}: the {which} model does not take env={run.env.name}'s observations of "
+            f"shape {obs.shape} ({detail})"
+        ) from None
+    if action.shape[:1] != (1,):
+        raise _Refused(f"{run_dir}: the {which} model gives actions of shape {action.shape}")
+
+
+def _write_gif(act: Actor, run: RunConfig, seed: int, path: Path) -> None:
+    frames, total = rollout_frames(act, run, seed)
+    try:
+        save_gif(frames, path)
+    except OSError as err:
+        raise _Refused(f"--gif: cannot write {path}: {err.strerror or err}") from None
+    print(f"wrote {path} ({len(frames)} steps rendered, episode return {total:.0f})")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        evaluate(args)
+    except _Refused as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
+    return 0
+
+
+def evaluate(args: argparse.Namespace) -> None:
+    """Re-run the test of ``args.run_dir``'s model; raise ``_Refused`` for a bad input."""
+    rundir = rd.RunDir(args.run_dir)
+    run = _load(args.run_dir)
+    if args.gif is not None:  # before the test, which may take a while
+        try:
+            rd.probe_writable(args.gif.parent)
+        except OSError as err:
+            raise _Refused(f"--gif: cannot write {args.gif}: {err.strerror or err}") from None
     which = args.model or run.eval.model.value
     episodes = args.episodes or run.eval.episodes
     seed = run.seed + run.eval.seed if args.seed is None else args.seed
     try:
         act = load_actor(run, rundir, which)
     except CheckpointError as err:
-        print(f"rllab3.evaluate: error: {err}", file=sys.stderr)
-        return 2
+        raise _Refused(str(err)) from None
+    _check_fits(act, run, which, args.run_dir)
 
     returns, lengths = evaluate_policy(act, run.env, episodes, seed=seed)
     print(
@@ -139,12 +205,14 @@ def main(argv: list[str] | None = None) -> int:
         f"max {returns.max():.0f})"
     )
     if args.write:
-        rundir.write_eval(returns, lengths)
+        try:
+            rundir.write_eval(returns, lengths)
+        except OSError as err:
+            raise _Refused(
+                f"--write: cannot write {rundir.file(rd.EVAL)}: {err.strerror or err}"
+            ) from None
     if args.gif is not None:
-        frames, total = rollout_frames(act, run, seed)
-        save_gif(frames, args.gif)
-        print(f"wrote {args.gif} ({len(frames)} steps rendered, episode return {total:.0f})")
-    return 0
+        _write_gif(act, run, seed, args.gif)
 
 
 if __name__ == "__main__":

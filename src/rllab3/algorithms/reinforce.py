@@ -177,20 +177,23 @@ def load_policy(path: str | Path) -> Policy:
     from rllab3.checkpoint import CheckpointError, safe_torch_load
 
     data = safe_torch_load(path, expected_format=MODEL_FORMAT)
-    spec = data["spec"]
-    policy = Policy(
-        spec["obs_dim"],
-        spec["n_actions"],
-        spec["hidden_size"],
-        init="default",
-        std=spec["std"],
-        squash=spec["squash"],
-    )
+    spec = data.get("spec")
+    if not isinstance(spec, dict):
+        raise CheckpointError(f"{path}: holds no policy spec (obs_dim, n_actions, ...)")
     try:
+        policy = Policy(
+            spec["obs_dim"],
+            spec["n_actions"],
+            spec["hidden_size"],
+            init="default",
+            std=spec["std"],
+            squash=spec["squash"],
+        )
         policy.load_state_dict(data["state_dict"])
-    except (RuntimeError, KeyError) as err:
+    except (RuntimeError, KeyError, TypeError, ValueError) as err:
+        detail = " ".join(str(err).split())  # torch's message spans lines
         raise CheckpointError(
-            f"{path}: weights do not fit the policy it describes ({err})"
+            f"{path}: spec and weights do not make a policy ({type(err).__name__}: {detail})"
         ) from None
     return policy
 
