@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from rllab3 import rundir as rd
+
 DEFAULT_ROOT = Path("outputs")
 DEFAULT_OUT = Path("outputs/report")
 
@@ -37,22 +39,33 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def _error(message: str, status: int = 2) -> int:
+    print(f"rllab3.report: error: {message}", file=sys.stderr)
+    return status
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     roots = args.roots or [DEFAULT_ROOT]
     missing = [r for r in roots if not r.is_dir()]
     if missing:
-        print(
-            "rllab3.report: error: no such directory: "
+        return _error(
+            "no such directory: "
             + ", ".join(str(m) for m in missing)
-            + " (train first, e.g. `make reproduce QUICK=1`, or name the run directories)",
-            file=sys.stderr,
+            + " (train first, e.g. `make reproduce QUICK=1`, or name the run directories)"
         )
-        return 2
+    try:  # before reading every run: an output place that cannot be written is a typo
+        rd.probe_writable(args.out)
+    except OSError as err:
+        return _error(f"--out {args.out}: cannot write the report there ({err.strerror or err})")
     from rllab3.report.build import build_report
 
     progress = False if args.quiet else args.progress
-    report = build_report(roots, args.out, progress=progress, figures=not args.no_figures)
+    try:
+        report = build_report(roots, args.out, progress=progress, figures=not args.no_figures)
+    except OSError as err:  # e.g. the disk filled up while writing
+        name = err.filename or args.out
+        return _error(f"cannot write {name}: {err.strerror or err}", status=1)
     if not report.runs:
         print(
             f"rllab3.report: warning: no completed runs under {', '.join(map(str, roots))}",
