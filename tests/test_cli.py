@@ -113,10 +113,14 @@ def test_bad_value_in_a_sweep_is_refused_before_any_job(cli, tmp_path):
     assert not (tmp_path / "outputs").exists() and not (tmp_path / "multirun").exists()
 
 
-def test_unknown_option_gets_hydras_message_with_choices(cli, tmp_path):
+def test_unknown_option_is_one_line_with_hydras_choices(cli, tmp_path):
     res = cli("baseline=median", "hydra.run.dir=run")
-    assert res.returncode != 0
-    assert "median" in res.stderr and "constant" in res.stderr and "normalized" in res.stderr
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines() == [
+        "rllab3: error: baseline: no option 'median'; choose one of: constant, none, normalized,"
+        " value"
+    ]
+    assert not (tmp_path / "run").exists() and not (tmp_path / "outputs").exists()
 
 
 def test_sweep_names_job_dirs_from_config(cli, tmp_path):
