@@ -61,7 +61,7 @@ def _one_error_line(stderr: str, prefix: str = "rllab3: error: ") -> str:
         (["baseline.value=inf"], "baseline.value", "a finite number"),
         (["baseline.value=-inf"], "baseline.value", "a finite number"),
         (["algo=ppo", "algo.clip_range=inf"], "algo.clip_range", "inf and nan are not allowed"),
-        (["eval.episodes=100000000"], "eval.episodes", f"from 1 to {MAX_TEST_EPISODES}"),
+        (["eval.episodes=100000000"], "eval.episodes", f"integer up to {MAX_TEST_EPISODES}"),
         (["env.time_limit_terminal=2"], "env.time_limit_terminal", "true or false"),
         (["overwrite=2"], "overwrite", "true or false"),
         (["overwrite=yes"], "overwrite", "true or false"),

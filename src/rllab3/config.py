@@ -59,7 +59,9 @@ def seed_range() -> dict[str, Any]:
 
 
 def episode_count() -> dict[str, Any]:
-    return check(lambda v: 0 < v <= MAX_TEST_EPISODES, f"an integer from 1 to {MAX_TEST_EPISODES}")
+    return check(
+        lambda v: 0 < v <= MAX_TEST_EPISODES, f"a positive integer up to {MAX_TEST_EPISODES}"
+    )
 
 
 def in_unit_interval(closed_right: bool = True) -> dict[str, Any]:
