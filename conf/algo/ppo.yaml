@@ -30,7 +30,7 @@ clip_range_vf: null
 normalize_advantage: true
 ent_coef: 0.0
 vf_coef: 0.5
-max_grad_norm: 0.5
+max_grad_norm: 0.5        # .inf: no gradient clipping
 use_sde: false
 sde_sample_freq: -1
 target_kl: null

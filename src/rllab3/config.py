@@ -2,7 +2,10 @@
 
 The YAML files under ``conf/`` stay plain and readable; this module is their schema. A composed
 config is merged into these dataclasses (types are checked and coerced by OmegaConf, unknown
-keys are refused), then every field's range check runs. Any problem becomes one
+keys are refused), then every field's range check runs. Stricter than OmegaConf: a boolean
+takes true or false only (not ``2`` or ``yes``), a section (``eval``) must be a mapping, and
+every number, nested ones included, must be finite unless its field says otherwise
+(``check(..., finite=False)``). Any problem becomes one
 :class:`ConfigError` naming the key and what it allows; the CLI prints it on one line and exits
 with status 2 before a run directory exists.
 """
