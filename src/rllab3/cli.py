@@ -154,9 +154,7 @@ def prevalidate(argv: list[str]) -> None:
                 out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
                 if out is not None:
                     check_writable(Path(str(out)), out_key)
-    except (HydraException, OmegaConfBaseException, ValueError) as err:
-        if isinstance(err, ConfigError):
-            raise
+    except (HydraException, OmegaConfBaseException) as err:  # e.g. a sweep override's syntax
         raise ConfigError("", _one_line(err)) from None
     if sweeping:
         _check_sweep(controller, composed)
