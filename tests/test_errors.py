@@ -26,7 +26,7 @@ from omegaconf import OmegaConf
 from conftest import run_cli
 from rllab3 import rundir as rd
 from rllab3.algorithms import ALGORITHMS
-from rllab3.cli import conf_dir, prevalidate
+from rllab3.cli import SWEPT_KEYS_ENV, conf_dir, prevalidate
 from rllab3.config import (
     BASELINES,
     MAX_TEST_EPISODES,
@@ -203,7 +203,8 @@ def _options(group: str) -> list[str]:
         ),
     ],
 )
-def test_unknown_key_without_plus_names_the_section_keys(argv, key, expected):
+def test_unknown_key_without_plus_names_the_section_keys(argv, key, expected, monkeypatch):
+    monkeypatch.setenv(SWEPT_KEYS_ENV, "")  # a sweep's prevalidate sets it; undone after
     with pytest.raises(ConfigError) as err:
         prevalidate(argv)
     assert err.value.key == key and expected in str(err.value)
