@@ -1,0 +1,150 @@
+"""PPO and SAC training is exactly plain Stable-Baselines3, model selection included.
+
+The plain side is SB3 alone: ``PPO``/``SAC`` with the lab's hyperparameters
+(``benchmarks/plain_sb3.py``), SB3's own ``EvalCallback`` (the lab's model selection) and an SB3
+logger whose dumps are kept in memory. The rllab3 side is ``algo=ppo|sac`` with the same seed and
+budget. PPO runs four rollouts of 512 steps (three updates come before later episodes) with two
+selection evaluations, so a callback that disturbed training would show in the episodes, the
+final weights or the losses.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.callbacks import EvalCallback
+from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.monitor import Monitor
+
+from inprocess import one_thread, train_run
+
+SEED = 3
+CASES = {
+    # algo: (rllab3 overrides, plain-SB3 arguments besides the lab's, steps, eval_freq)
+    "ppo": (["algo.n_steps=512"], {"n_steps": 512}, 2048, 1024),
+    "sac": ([], {}, 300, 150),
+}
+
+
+def _lab_hyperparameters(algo: str) -> dict[str, Any]:
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "plain_sb3.py"
+    spec = importlib.util.spec_from_file_location("plain_sb3", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.lab_hyperparameters(algo)
+
+
+class _Dumps(KVWriter):
+    """Every dump of SB3's logger, kept as a dict."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict[str, Any]] = []
+
+    def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
+        self.rows.append(dict(key_values))
+
+
+def _plain_sb3(algo: str, log_path: Path) -> dict[str, Any]:
+    _, extra, steps, eval_freq = CASES[algo]
+    # One torch thread from the start, as the CLI (the orthogonal init's QR depends on it).
+    with one_thread():
+        env = Monitor(gym.make("rllab3:ContinuousCartPole-v0"))
+        cls = PPO if algo == "ppo" else SAC
+        model = cls(
+            "MlpPolicy",
+            env,
+            seed=SEED,
+            device="cpu",
+            verbose=0,
+            **{**_lab_hyperparameters(algo), **extra},
+        )
+        dumps = _Dumps()
+        model.set_logger(Logger(folder=None, output_formats=[dumps]))
+        selection = EvalCallback(
+            Monitor(gym.make("rllab3:ContinuousCartPole-v0")),
+            eval_freq=eval_freq,
+            n_eval_episodes=5,
+            log_path=str(log_path),
+            best_model_save_path=str(log_path),
+            deterministic=True,
+            verbose=0,
+        )
+        model.learn(
+            total_timesteps=steps, callback=selection, log_interval=1 if algo == "ppo" else 4
+        )
+    # Training values by update count: every dump, and what the last train() recorded.
+    train = {}
+    for values in [*dumps.rows, dict(model.logger.name_to_value)]:
+        values = {k[len("train/") :]: v for k, v in values.items() if k.startswith("train/")}
+        if values:
+            train[values["n_updates"]] = values
+    return {
+        "returns": env.get_episode_rewards(),
+        "lengths": env.get_episode_lengths(),
+        "weights": model.policy.state_dict(),
+        "train": train,
+        "evaluated_at": selection.evaluations_timesteps,
+        "timesteps": model.num_timesteps,
+    }
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def both_sides(request, tmp_path_factory):
+    algo = request.param
+    overrides, _, steps, eval_freq = CASES[algo]
+    args = [f"algo={algo}", f"algo.total_timesteps={steps}", f"algo.eval_freq={eval_freq}"]
+    rundir, summary = train_run(
+        [*args, *overrides, f"seed={SEED}", "eval.episodes=1"], tmp_path_factory.mktemp(algo)
+    )
+    return algo, rundir, summary, _plain_sb3(algo, tmp_path_factory.mktemp(f"plain_{algo}"))
+
+
+def test_same_training_episodes(both_sides):
+    _, rundir, summary, plain = both_sides
+    ours = pd.read_csv(rundir.file("rewards.csv"))
+    assert len(ours) == len(plain["returns"]) == summary["train_episodes"] > 5
+    np.testing.assert_array_equal(ours["return"].to_numpy(), plain["returns"])
+    np.testing.assert_array_equal(ours["length"].to_numpy(), plain["lengths"])
+
+
+def test_same_model_selection_steps(both_sides):
+    _, rundir, summary, plain = both_sides
+    evaluations = pd.read_csv(rundir.file("evaluations.csv"))
+    assert (
+        evaluations["timesteps"].tolist() == plain["evaluated_at"]
+        and len(plain["evaluated_at"]) == 2
+    )
+    assert summary["train_timesteps"] == plain["timesteps"]
+
+
+def test_same_final_weights(both_sides):
+    algo, rundir, _, plain = both_sides
+    cls = PPO if algo == "ppo" else SAC
+    final = cls.load(rundir.model_path("final", ".zip"), device="cpu").policy.state_dict()
+    assert list(final) == list(plain["weights"])
+    for key, value in plain["weights"].items():
+        assert torch.equal(final[key], value), key
+
+
+def test_same_losses(both_sides):
+    algo, rundir, _, plain = both_sides
+    losses = pd.read_csv(rundir.file("losses.csv"))
+    updates = losses["n_updates"].astype(int).tolist()
+    if algo == "ppo":  # one row per update, each of the four
+        assert updates == sorted(plain["train"]) == [10, 20, 30, 40]
+    assert set(updates) <= set(plain["train"]) and len(updates) >= 2
+    for _, row in losses.iterrows():
+        want = plain["train"][int(row["n_updates"])]
+        total = want["loss"] if algo == "ppo" else want["actor_loss"] + want["critic_loss"]
+        assert row["loss"] == float(total), row["update"]
+        for key, value in want.items():
+            if key != "loss":
+                assert row[key] == float(value), (row["update"], key)
