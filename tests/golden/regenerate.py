@@ -1,4 +1,4 @@
-"""Regenerate the golden REINFORCE runs (a regression fixture): ``python tests/golden/regenerate.py``.
+"""Regenerate the golden REINFORCE runs (regression fixture): ``python tests/golden/regenerate.py``.
 
 Each ``reinforce_<baseline>/`` holds ``rewards.csv`` and ``losses.csv`` of 50 episodes of the
 default config (seed 0) with that baseline, trained by the current code in-process (one torch
@@ -34,7 +34,7 @@ def without_timing(text: str) -> str:
 
 
 def golden_files(baseline: str, workdir: Path) -> dict[str, str]:
-    """Train the golden run of ``baseline`` into ``workdir``; its files as the fixture stores them."""
+    """Train the golden run of ``baseline`` in ``workdir``; its files as the fixture keeps them."""
     from inprocess import train_run
 
     rundir, _ = train_run(overrides(baseline), workdir)
