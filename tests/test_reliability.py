@@ -77,10 +77,16 @@ def _same_run(a: Path, b: Path) -> None:
     assert {k: sa[k] for k in keep} == {k: sb[k] for k in keep}
 
 
-def test_sigkill_three_times_then_resume_is_identical_to_uninterrupted(tmp_path):
-    ref = _start([*BASE, "hydra.run.dir=ref"], tmp_path)
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> Path:
+    """The run of BASE without interruption: what every interrupted and resumed run must equal."""
+    root = tmp_path_factory.mktemp("reference")
+    ref = _start([*BASE, "hydra.run.dir=ref"], root)
     assert ref.wait(timeout=300) == 0, ref.stderr.read()
+    return root / "ref"
 
+
+def test_sigkill_three_times_then_resume_is_identical_to_uninterrupted(tmp_path, uninterrupted):
     run = tmp_path / "run"
     args = [*BASE, f"hydra.run.dir={run}"]
     for moment in (250, 700, 1200):  # rows of rewards.csv at which the run is killed
@@ -91,11 +97,11 @@ def test_sigkill_three_times_then_resume_is_identical_to_uninterrupted(tmp_path)
         assert not (run / "summary.json").exists()
     proc = _start(["resume=true", f"hydra.run.dir={run}"], tmp_path)
     assert proc.wait(timeout=300) == 0, proc.stderr.read()
-    _same_run(tmp_path / "ref", run)
+    _same_run(uninterrupted, run)
     assert len(pd.read_csv(run / "rewards.csv")) == EPISODES
 
 
-def test_sigterm_stops_cleanly_and_resumes(tmp_path):
+def test_sigterm_stops_cleanly_and_resumes(tmp_path, uninterrupted):
     run = tmp_path / "run"
     proc = _start([*BASE, f"hydra.run.dir={run}"], tmp_path)
     _wait_rows(proc, run / "rewards.csv", 300)
@@ -112,6 +118,8 @@ def test_sigterm_stops_cleanly_and_resumes(tmp_path):
     assert json.loads((run / "summary.json").read_text())["status"] == "completed"
     df = pd.read_csv(run / "rewards.csv")
     assert list(df["episode"]) == list(range(EPISODES))
+    assert 0 < rows < EPISODES
+    _same_run(uninterrupted, run)
 
 
 def test_nan_guard_stops_with_failed_status_and_keeps_csvs(cli, tmp_path):

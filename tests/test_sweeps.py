@@ -18,7 +18,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from inprocess import without_wall_time as _without_timing
 from rllab3 import sweep
+from rllab3.checkpoint import load_reinforce_checkpoint
 from rllab3.cli import SWEPT_KEYS_ENV, job_dirname
 from rllab3.rundir import RunDir
 
@@ -171,10 +173,13 @@ def test_rerunning_a_sweep_runs_only_what_is_missing(cli, tmp_path):
 
 
 def test_unfinished_job_resumes_from_its_checkpoint(cli, tmp_path):
-    args = ["-m", "seed=0,1", *TINY, "checkpoint.every_episodes=10", "hydra.sweep.dir=sweep"]
+    # Checkpoints at episodes 7 and 14 of 20: the resumed job retrains episodes 14-19.
+    args = ["-m", "seed=0,1", *TINY, "checkpoint.every_episodes=7", "hydra.sweep.dir=sweep"]
     assert cli(*args, timeout=300).returncode == 0
     run = RunDir(tmp_path / "sweep" / "seed=0")
     eval_before = run.file("eval.csv").read_bytes()
+    csvs_before = {n: _without_timing(run.file(n)) for n in ("rewards.csv", "losses.csv")}
+    assert load_reinforce_checkpoint(run)["train_state"].episode == 14
     # As a job killed after its last checkpoint leaves it: no summary, no models, no test.
     for name in ("summary.json", "eval.csv", "best_model.pt", "final_model.pt"):
         run.file(name).unlink()
@@ -184,6 +189,7 @@ def test_unfinished_job_resumes_from_its_checkpoint(cli, tmp_path):
     assert "seed=1: already completed" in res.stdout
     assert run.is_completed() and run.file("eval.csv").read_bytes() == eval_before
     assert len(pd.read_csv(run.file("rewards.csv"))) == 20
+    assert {n: _without_timing(run.file(n)) for n in csvs_before} == csvs_before
 
 
 def test_completed_run_of_another_config_is_not_replaced(cli, tmp_path):
