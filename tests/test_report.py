@@ -6,7 +6,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -474,17 +473,16 @@ def _fake_group(n_seeds: int, episodes: int, baseline: str, rng) -> Group:
     return Group(setting, runs, label=f"REINFORCE, {baseline}", short_label=baseline)
 
 
-def test_ten_thousand_episodes_times_seeds_plot_fast(tmp_path):
+def test_ten_thousand_episodes_times_seeds_plot_small_files(tmp_path):
+    # The time this takes is measured by benchmarks/report_figures.py (no test asserts a time).
     from rllab3.report import figures
 
     rng = np.random.default_rng(0)
     groups = [_fake_group(5, 10_000, b, rng) for b in ("none", "constant", "normalized", "value")]
     colors = figures.colors_for(groups)
-    t0 = time.perf_counter()
     with figures.paper_style():
         figures.save(figures.figure1(groups, colors), tmp_path, "f1")
         figures.save(figures.figure2(groups, colors), tmp_path, "f2")
-    assert time.perf_counter() - t0 < 20  # ~2 s unloaded; generous for a shared 2-core box
     assert (tmp_path / "f1.pdf").stat().st_size < 2_000_000
 
 

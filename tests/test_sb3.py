@@ -343,27 +343,28 @@ def test_schema_covers_the_sb3_constructor():
 
 
 # ----------------------------------------------------------------------------- evaluation
-@pytest.mark.parametrize("cls", [PPO, SAC])
-def test_batched_evaluation_equals_sequential_for_sb3_policies(cls):
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_batched_evaluation_equals_sequential_for_sb3_policies(tiny_runs, algo):
     # Batched predict agrees with one-at-a-time predict to float rounding (~1e-9), which does
-    # not change an episode: the three evaluations give the same returns and lengths.
-    model = cls(
-        "MlpPolicy", Monitor(gym.make("rllab3:ContinuousCartPole-v0")), seed=0, device="cpu"
-    )
+    # not change an episode: the three evaluations give the same returns and lengths. The
+    # models are trained ones (tiny budgets), whose episodes end at many different steps.
+    cls = PPO if algo == "ppo" else SAC
+    model = cls.load(tiny_runs[algo, "a"] / "final_model.zip", device="cpu")
 
     def act(obs):
         return model.predict(obs, deterministic=True)[0]
 
-    seq_returns, seq_lengths = evaluate_sequential(act, CARTPOLE, 20, seed=7)
-    batched_returns, batched_lengths = evaluate_policy(act, CARTPOLE, 20, seed=7)
+    seq_returns, seq_lengths = evaluate_sequential(act, CARTPOLE, 10, seed=7)
+    batched_returns, batched_lengths = evaluate_policy(act, CARTPOLE, 10, seed=7)
     np.testing.assert_array_equal(seq_returns, batched_returns)
     np.testing.assert_array_equal(seq_lengths, batched_lengths)
+    assert len(set(seq_lengths.tolist())) >= 4, seq_lengths  # the batch shrinks step by step
 
     # SB3's own: one reset with the seed, then the auto-resetting env continues the stream.
     vec = DummyVecEnv([lambda: Monitor(gym.make("rllab3:ContinuousCartPole-v0"))])
     vec.seed(7)
     sb3_returns, sb3_lengths = sb3_evaluate_policy(
-        model, vec, n_eval_episodes=20, deterministic=True, return_episode_rewards=True
+        model, vec, n_eval_episodes=10, deterministic=True, return_episode_rewards=True
     )
     np.testing.assert_array_equal(np.asarray(sb3_returns), seq_returns)
     np.testing.assert_array_equal(np.asarray(sb3_lengths), seq_lengths)
