@@ -126,8 +126,12 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         force = min(max(force, -MAX_FORCE), MAX_FORCE)
 
         # Scalar copy of cartpole_dynamics on python floats: math's libm functions give the
-        # same values as numpy's scalar ufuncs at a fraction of the call cost (the tests check
-        # bit-equality with gymnasium's CartPole-v1).
+        # same values as numpy's scalar ufuncs at a fraction of the call cost. Known deviation
+        # (tests/test_env_forces.py, xfail strict): theta_dot * theta_dot * sintheta and
+        # costheta * costheta associate left to right here, where gymnasium squares first, so
+        # at forces inside (-1, 1) N a state can differ from CartPole-v1's in the last bit (at
+        # +-1 N, all the tests see, they agree bit for bit). Kept as is: the study's numbers
+        # were produced by this arithmetic; changing it is a regression-fixture change.
         x, x_dot, theta, theta_dot = self._state
         costheta = math.cos(theta)
         sintheta = math.sin(theta)
