@@ -161,9 +161,3 @@ def load_reinforce_checkpoint(rundir: rd.RunDir) -> dict[str, Any] | None:
         return {**data, "train_state": state, "rng": _rng_from_plain(data["rng"])}
     except (KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{path}: checkpoint is incomplete ({err})") from None
-
-
-def truncate_logs_to(rundir: rd.RunDir, rewards: int, losses: int) -> None:
-    """Drop CSV rows written after the checkpoint, so a resumed run duplicates nothing."""
-    rd.truncate_csv(rundir.file(rd.REWARDS), rewards)
-    rd.truncate_csv(rundir.file(rd.LOSSES), losses)

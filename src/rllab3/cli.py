@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
 import signal
 import sys
 import time
@@ -131,16 +130,19 @@ def _plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None] | N
         return [list(job) for batch in batches for job in batch], base
 
 
-def prevalidate(argv: list[str]) -> None:
-    """Compose and validate every job; raise ConfigError on the first bad one."""
+def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
+    """Compose and validate every job, and check what each would do with its directory;
+    raise ConfigError on the first bad one. A single run's plan is returned (None: no check)."""
     from hydra import compose, initialize_config_dir
+    from hydra.core.utils import setup_globals
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    setup_globals()  # the ${now:...} resolver of the output directories
     try:
         planned = _plan_jobs(argv)
         if planned is None:
-            return
+            return None
         jobs, controller = planned
         composed = []
         sweeping = controller is not None  # the jobs' hydra node names their directories
@@ -153,15 +155,78 @@ def prevalidate(argv: list[str]) -> None:
                 out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
                 if out is not None:
                     check_writable(Path(str(out)), out_key)
+            if multirun or out is None:
+                plan = None
+            else:
+                plan = _check_run_dir(Path(str(out)), composed[0][1], jobs[0])
     except (HydraException, OmegaConfBaseException):
-        return  # Hydra reports its own composition errors (with the choices) when it runs
+        return None  # Hydra reports its own composition errors (with the choices) when it runs
     if sweeping:
         _check_sweep(controller, composed)
+    return plan
+
+
+def _check_run_dir(out: Path, run_cfg: RunConfig, overrides: list[str]) -> sweep.JobPlan:
+    """Before Hydra writes into ``out``: refuse what :func:`sweep.plan_run` refuses, a locked
+    directory, and (``resume=true``) overrides that would change the run."""
+    rundir = rd.RunDir(out)
+    holder = rd.lock_holder(out)
+    if holder is not None:
+        raise ConfigError("hydra.run.dir", rd.busy_message(out, holder))
+    plan = sweep.plan_run(rundir, run_cfg.resume, run_cfg.overwrite)
+    if plan.action is sweep.Action.refuse:
+        raise ConfigError("", plan.reason)
+    if run_cfg.resume and rundir.is_run() and plan.action is not sweep.Action.skip:
+        try:
+            started = to_container(load_run_config(out))
+        except (ConfigError, OSError, ValueError) as err:
+            raise ConfigError("", f"resume=true: cannot read {out / rd.CONFIG}: {err}") from None
+        changed = _changed_by(overrides, to_container(run_cfg), started)
+        if changed:
+            given = to_container(run_cfg)
+            shown = ", ".join(
+                f"{k}={_at(given, k)} (the run has {_at(started, k)})" for k in changed
+            )
+            raise ConfigError(
+                "",
+                f"resume=true: {shown} would change the run in {out}; a resumed run keeps the "
+                f"config it was started with ({rd.CONFIG}): drop the override, or start a new "
+                "run in another hydra.run.dir",
+            )
+    return plan
+
+
+def _changed_by(overrides: list[str], given: dict[str, Any], started: dict[str, Any]) -> list[str]:
+    """Keys the command line sets (``overrides``, or the defaults a group choice brings) whose
+    value differs from the run's config.yaml (``started``); ``sweep.NOT_COMPARED`` aside."""
+    from hydra import compose
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    touched = set()
+    for override in OverridesParser.create().parse_overrides(overrides):
+        key = override.key_or_group.lstrip("+~")
+        if key.split(".")[0].split("/")[0] != "hydra":
+            touched.add(key.replace("/", "."))
+    default = to_container(validate(compose("config", return_hydra_config=True)))
+    touched.update(sweep.changed_keys(default, given))
+    differ = sweep.changed_keys(sweep.comparable(started), sweep.comparable(given))
+
+    def set_by_command(key: str) -> bool:
+        return any(key == t or key.startswith(f"{t}.") or t.startswith(f"{key}.") for t in touched)
+
+    return [k for k in differ if set_by_command(k)]
+
+
+def _at(config: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        if not isinstance(config, dict) or part not in config:
+            return None
+        config = config[part]
+    return config
 
 
 def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]]) -> None:
     """Before a sweep starts: refuse it over another config's results; prepare the workers."""
-    from hydra.core.utils import setup_globals
     from omegaconf.errors import OmegaConfBaseException
 
     # Workers (loky, submitit, sbatch) inherit the environment: BLAS/OpenMP read these when
@@ -182,16 +247,18 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
             flush=True,
         )
 
-    setup_globals()  # the ${now:...} resolver of hydra.sweep.dir
-    refused = []
+    refused: list[tuple[Path, sweep.JobPlan]] = []
     for cfg, run_cfg in jobs:
         try:
             path = Path(str(cfg.hydra.sweep.dir)) / str(cfg.hydra.sweep.subdir)
         except OmegaConfBaseException:
             return  # a job dir only the job can name (e.g. ${hydra.job.num}): it checks itself
+        holder = rd.lock_holder(path)
+        if holder is not None:
+            raise ConfigError("hydra.sweep.dir", rd.busy_message(path, holder))
         plan = sweep.plan_job(rd.RunDir(path), to_container(run_cfg), run_cfg.overwrite)
         if plan.action is sweep.Action.refuse:
-            refused.append((path, plan.reason))
+            refused.append((path, plan))
     if refused:
         raise ConfigError("", sweep.refusal([p for p, _ in refused], refused[0][1]))
 
@@ -210,9 +277,17 @@ def check_writable(path: Path, key: str) -> None:
 def main() -> None:
     argv = sys.argv[1:]
     try:
-        prevalidate(argv)
+        plan = prevalidate(argv)
     except ConfigError as err:
         error_exit(str(err))
+    if plan is not None and plan.action is sweep.Action.skip:
+        print(f"rllab3: {plan.reason}", file=sys.stderr, flush=True)
+        return
+    resuming = plan is not None and plan.action is sweep.Action.resume
+    if resuming and not any(a.startswith("hydra.output_subdir=") for a in argv):
+        # The run's .hydra/ records the composition that started it (which config.yaml is);
+        # the resume command's own (the defaults) would replace it with a misleading one.
+        sys.argv.append("hydra.output_subdir=null")
     hydra_main()
 
 
@@ -247,12 +322,12 @@ def _discard_hydra_files(path: Path, had_files: bool) -> None:
     """Remove what Hydra itself created in a fresh directory of a run that never started."""
     if had_files:
         return
-    shutil.rmtree(path / ".hydra", ignore_errors=True)
-    for log in path.glob("*.log"):
-        with contextlib.suppress(OSError):
-            log.unlink()
-    with contextlib.suppress(OSError):
-        path.rmdir()
+    hydra_dir, log = (path / name for name in rd.HYDRA_OWN)
+    for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
+        (hydra_dir / name).unlink(missing_ok=True)
+    for leftover in (log, hydra_dir, path):
+        with contextlib.suppress(OSError):  # rmdir: only if nothing else is in it
+            leftover.unlink() if leftover is log else leftover.rmdir()
 
 
 def _pin_threads(threads: int) -> None:
@@ -277,64 +352,77 @@ def load_run_config(path: Path) -> RunConfig:
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
-    """Validate, prepare the run directory, dispatch to the trainer, write the summary."""
-    from rllab3.algorithms import ALGORITHMS
-
+    """Validate, take the run directory's lock, prepare it, train, write the summary."""
     out = Path(HydraConfig.get().runtime.output_dir)
-    had_files = any(p.name not in (".hydra",) and p.suffix != ".log" for p in out.glob("*"))
+    had_files = rd.RunDir(out).holds_data()
     try:
         run_cfg = validate(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]))
     except ConfigError as err:
         _discard_hydra_files(out, had_files)
         error_exit(str(err))
-    rundir = rd.RunDir(out)
     in_sweep = HydraConfig.get().mode == RunMode.MULTIRUN
+    try:
+        with rd.locked(out):
+            return _run_locked(run_cfg, rd.RunDir(out), in_sweep)
+    except rd.RunDirError as err:
+        if not in_sweep:
+            error_exit(str(err))
+        print(f"rllab3: job refused: {err}", file=sys.stderr, flush=True)
+        return {}
 
+
+def _prepare(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> RunConfig | None:
+    """Decide (under the lock) what to do with the directory and clear it for a fresh start;
+    the config to run (the run's own when resuming), None if there is nothing to do."""
+    out = rundir.path
     if in_sweep:
         plan = sweep.plan_job(rundir, to_container(run_cfg), run_cfg.overwrite)
-        if plan.action is sweep.Action.skip:
-            print(f"rllab3: skip {out}: {plan.reason}", flush=True)
-            return rundir.read_summary() or {}
-        if plan.action is sweep.Action.refuse:  # main() refuses these before the sweep starts
-            raise RuntimeError(sweep.refusal([out], plan.reason))
-        if plan.reason:
-            print(f"rllab3: {out}: {plan.reason}", flush=True)
-        run_cfg.resume = plan.action is sweep.Action.resume
-
-    if run_cfg.resume:
-        if not rundir.file(rd.CONFIG).exists():
-            error_exit(
-                f"resume=true: {out} holds no run to resume (no {rd.CONFIG}); point "
-                "hydra.run.dir at the run directory"
-            )
-        if rundir.is_completed():
-            print(f"rllab3: {out} is already completed; nothing to resume", file=sys.stderr)
-            return rundir.read_summary() or {}
+    else:
+        plan = sweep.plan_run(rundir, run_cfg.resume, run_cfg.overwrite)
+    if plan.action is sweep.Action.skip:
+        _notice(f"skip {out}: {plan.reason}" if in_sweep else plan.reason, in_sweep)
+        return None
+    if plan.action is sweep.Action.refuse:  # main() refuses these before Hydra starts
+        reason = sweep.refusal([out], plan) if in_sweep else plan.reason
+        if not in_sweep:
+            error_exit(reason)
+        print(f"rllab3: job refused: {reason}", file=sys.stderr, flush=True)
+        return None
+    if plan.reason:
+        _notice(f"{out}: {plan.reason}" if in_sweep else plan.reason, in_sweep)
+    if run_cfg.resume and not in_sweep and rundir.is_run():
         progress = run_cfg.progress
         try:
             run_cfg = load_run_config(out)
         except (ConfigError, OSError, ValueError) as err:
             error_exit(f"resume=true: cannot read {out / rd.CONFIG}: {err}")
-        run_cfg.resume, run_cfg.progress = True, progress
-    elif rundir.is_completed() and not run_cfg.overwrite:
-        error_exit(
-            f"{out} already holds a completed run; choose another hydra.run.dir, or pass "
-            "overwrite=true to replace it"
-        )
-    elif had_files and rundir.exists():
-        # Starting afresh over an old (unfinished or overwritten) run: clear its files first.
-        for name in (rd.REWARDS, rd.LOSSES, rd.EVAL, rd.EVALUATIONS, rd.SUMMARY):
-            with contextlib.suppress(FileNotFoundError):
-                rundir.file(name).unlink()
-        shutil.rmtree(rundir.checkpoint_dir, ignore_errors=True)
+        run_cfg.progress = progress
+    run_cfg.resume = plan.action is sweep.Action.resume
+    if not run_cfg.resume and rundir.holds_data():
+        rundir.clear()  # a fresh start over rllab3's own files (overwrite, or no checkpoint)
+    return run_cfg
 
+
+def _notice(text: str, in_sweep: bool) -> None:
+    """A job's line goes with the sweep's output; a single run's notice to stderr."""
+    print(f"rllab3: {text}", file=sys.stdout if in_sweep else sys.stderr, flush=True)
+
+
+def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[str, Any]:
+    from rllab3.algorithms import ALGORITHMS
+
+    out = rundir.path
+    prepared = _prepare(run_cfg, rundir, in_sweep)
+    if prepared is None:
+        return rundir.read_summary() or {}
+    run_cfg = prepared
     try:
         rundir.ensure_writable()
     except OSError as err:
         error_exit(f"cannot write to the run directory {out}: {err.strerror or err}")
 
     _pin_threads(run_cfg.threads)
-    rundir.file(sweep.ERROR_LOG).unlink(missing_ok=True)  # a previous attempt's
+    rundir.file(rd.ERROR_LOG).unlink(missing_ok=True)  # a previous attempt's
     config = to_container(run_cfg)
     config.pop("resume", None)
     if not run_cfg.resume:
@@ -356,10 +444,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         summary = algo.load_trainer()(run_cfg, rundir, resume=run_cfg.resume, stop_requested=stop)
-    except CheckpointError as err:  # bad input from outside: not a failure of the run itself
+    except (CheckpointError, rd.ResumeError) as err:  # bad input, not a failure of the run
         error_exit(str(err))
     except Exception as err:  # record the failure in the run directory, then report it
-        log = rundir.file(sweep.ERROR_LOG)
+        log = rundir.file(rd.ERROR_LOG)
         log.write_text(traceback.format_exc(), encoding="utf-8")
         failed = {
             "status": "failed",

@@ -15,17 +15,22 @@ Layout (every algorithm)::
       final_model.*    the weights at the end of training
       checkpoints/     what resume=true continues from
       tensorboard/     SB3's logger as TensorBoard events (logger.tensorboard=true)
-      .hydra/          Hydra's own record of the composition
+      error.log        the traceback of a failed run
+      .hydra/          Hydra's own record of the composition (and rllab3.log, its job log)
+      .rllab3.lock     held (``flock``) by the one process writing the run
 
-``summary.json`` and the models are written atomically (temporary file, then rename), and CSV
-rows are whole lines: a reader drops a torn last line, so an interrupted run never leaves a
-file that cannot be read.
+``summary.json`` and the models are written atomically (a temporary file of a unique name, then
+a rename), and CSV rows are whole lines: a reader drops a torn last line, so an interrupted run
+never leaves a file that cannot be read. rllab3 deletes only the files of this layout
+(:meth:`RunDir.clear`), never a directory it did not write.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import errno
+import fcntl
 import io
 import json
 import os
@@ -54,6 +59,18 @@ SUMMARY = "summary.json"
 CONFIG = "config.yaml"
 COMMAND = "command.txt"
 META = "meta.json"
+ERROR_LOG = "error.log"
+LOCK = ".rllab3.lock"
+CHECKPOINTS = "checkpoints"
+TENSORBOARD = "tensorboard"
+HYDRA_OWN = (".hydra", "rllab3.log")  # what Hydra writes before rllab3 runs (job name rllab3)
+MODELS = tuple(f"{w}_model{s}" for w in ("best", "final") for s in (".pt", ".zip"))
+# Every top-level name a run directory holds; anything else is someone else's.
+_FILES = (CONFIG, COMMAND, META, REWARDS, LOSSES, EVAL, EVALUATIONS, SUMMARY, ERROR_LOG, LOCK)
+LAYOUT = frozenset((*_FILES, CHECKPOINTS, TENSORBOARD, ".write-test", *HYDRA_OWN, *MODELS))
+# Inside checkpoints/: REINFORCE's file, SB3's pointer and its per-checkpoint folders.
+CHECKPOINT_NAMES = ("reinforce.pt", "sb3_latest.json", "sb3_[0-9]*")
+_TEMP_GLOB = ".*.tmp*"  # atomic writes' temporary files
 
 REWARD_FIELDS = ("episode", "timesteps", "return", "length", "wall_time_s")
 EVAL_FIELDS = ("episode", "return", "length")
@@ -111,12 +128,19 @@ def atomic_write_json(path: Path, obj: Any) -> None:
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it over ``path`` if the block succeeds.
 
-    For writers that insist on a file name (``torch.save``, SB3's ``model.save``).
+    For writers that insist on a file name (``torch.save``, SB3's ``model.save``). The name is
+    unique (``mkstemp``), so two writers never share a temporary file; it keeps ``path``'s
+    suffix, which SB3 would otherwise append.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fd, name = tempfile.mkstemp(
+        prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
+    )
+    os.close(fd)
+    tmp = Path(name)
     try:
         yield tmp
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
@@ -224,6 +248,7 @@ def read_csv_frame(path: Path, required: Iterable[str] = ()) -> pd.DataFrame:
     the file (no header, ragged rows, text where a number belongs) raises ``ValueError`` naming
     the file and the line, so a reader can list the run as corrupt instead of crashing.
     """
+    import numpy as np
     import pandas as pd  # only readers need pandas; the trainers import this module too
 
     path = Path(path)
@@ -243,10 +268,10 @@ def read_csv_frame(path: Path, required: Iterable[str] = ()) -> pd.DataFrame:
         )
     for column in required:
         values = pd.to_numeric(frame[column], errors="coerce")
-        bad = values.isna().to_numpy().nonzero()[0]
+        bad = (~np.isfinite(values.to_numpy(dtype=float))).nonzero()[0]  # NaN, text and inf
         if len(bad):
             line = int(bad[0]) + 2  # +1 for the header, +1 for 1-based line numbers
-            raise ValueError(f"{path}: line {line}: no number in column {column!r}")
+            raise ValueError(f"{path}: line {line}: no finite number in column {column!r}")
         frame[column] = values
     return frame
 
@@ -260,6 +285,133 @@ def truncate_csv(path: Path, keep: int) -> None:
     with open(path, "rb") as fh:
         lines = fh.readlines()
     atomic_write_bytes(path, b"".join(lines[: 1 + keep]))
+
+
+# ----------------------------------------------------------------------------- resuming
+class ResumeError(ValueError):
+    """The run directory does not hold what its checkpoint says was written: resuming it
+    would leave a gap, so the run is refused (one line) rather than completed."""
+
+
+def check_budget(key: str, budget: int, reached: int, unit: str, slack: int = 0) -> None:
+    """The run's budget (``config.yaml``'s ``key``) is not below the checkpoint's progress."""
+    if reached > budget + slack:
+        raise ResumeError(
+            f"resume=true: {CONFIG} says {key}={budget}, but the checkpoint is at {reached} "
+            f"{unit}; a config.yaml that contradicts its checkpoint cannot be resumed"
+        )
+
+
+def resume_logs(run: RunDir, logs: dict[str, tuple[str, int]]) -> None:
+    """Check that each CSV ``name`` holds the checkpoint's ``rows`` rows numbered 0..rows-1 in
+    ``column``, then drop the rows written after the checkpoint."""
+    for name, (column, rows) in logs.items():
+        _check_rows(run.file(name), column, rows)
+    for name, (_, rows) in logs.items():
+        truncate_csv(run.file(name), rows)
+
+
+def _check_rows(path: Path, column: str, rows: int) -> None:
+    if rows == 0:
+        return
+    fix = "it cannot be resumed without a gap (overwrite=true starts it afresh)"
+    if not path.is_file():
+        raise ResumeError(
+            f"resume=true: {path} is missing, the checkpoint holds {rows} rows; {fix}"
+        )
+    try:
+        values = [row.get(column) for row in read_csv_rows(path)[:rows]]
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise ResumeError(f"resume=true: {path} is unreadable ({err}); {fix}") from None
+    if len(values) < rows:
+        raise ResumeError(
+            f"resume=true: {path} holds {len(values)} rows, the checkpoint {rows}; {fix}"
+        )
+    for i, value in enumerate(values):
+        if value != str(i):
+            raise ResumeError(
+                f"resume=true: {path}: line {i + 2}: {column} {value!r}, expected {i}; {fix}"
+            )
+
+
+# ----------------------------------------------------------------------------- one writer
+class RunDirError(RuntimeError):
+    """The run directory cannot be taken (one line for the user)."""
+
+
+class RunDirBusy(RunDirError):
+    """Another process holds the run directory's lock."""
+
+
+@contextlib.contextmanager
+def locked(path: Path) -> Iterator[None]:
+    """Hold the exclusive lock of the run directory ``path`` (created if need be) for the block.
+
+    ``fcntl.flock`` on ``.rllab3.lock``: the kernel drops the lock when its process ends,
+    ``kill -9`` included, so a dead run never blocks its own resume; on NFS, Linux maps it to
+    POSIX locks, which NFS v4 shares between hosts. The file is never deleted (unlinking a
+    lock file lets a third process lock a new file while the second still holds the old one).
+    Raises :class:`RunDirBusy` at once if another process holds it.
+    """
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as err:
+        raise RunDirError(f"cannot write to the run directory {path}: {err.strerror}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunDirBusy(busy_message(path, _holder(fd))) from None
+        except OSError as err:  # a filesystem without locks (e.g. Lustre without -o flock)
+            if err.errno not in (errno.ENOLCK, errno.ENOSYS, errno.EOPNOTSUPP, errno.EINVAL):
+                raise
+            print(
+                f"rllab3: warning: {path / LOCK}: the filesystem cannot lock files "
+                f"({err.strerror}); nothing stops a second run from writing here",
+                file=sys.stderr,
+                flush=True,
+            )
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} on {socket.gethostname()} since {now_iso()}\n".encode())
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def lock_holder(path: Path) -> str | None:
+    """Who holds the lock of run directory ``path`` (None: nobody), without creating anything.
+
+    A probe takes the lock for an instant; a run starting in that instant is refused as if
+    the prober were running, and the prober then takes the lock itself: one of them runs.
+    """
+    try:
+        fd = os.open(Path(path) / LOCK, os.O_RDWR)
+    except OSError:
+        return None  # no lock file (no run yet), or none we may open: the run itself decides
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return _holder(fd)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
+    return None
+
+
+def _holder(fd: int) -> str:
+    with contextlib.suppress(OSError):
+        return os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another process"
+    return "another process"
+
+
+def busy_message(path: Path, holder: str) -> str:
+    return (
+        f"{path} is in use by another rllab3 run ({holder}); wait for it to end, or choose "
+        "another hydra.run.dir"
+    )
 
 
 # ----------------------------------------------------------------------------- metadata
@@ -363,9 +515,48 @@ class RunDir:
     def write_summary(self, summary: dict[str, Any]) -> None:
         atomic_write_json(self.file(SUMMARY), {"finished_at": now_iso(), **summary})
 
+    def clear(self) -> None:
+        """Delete this run's files, those of the layout only (anything else stays), so that a
+        run can start afresh here. Hydra's record of the current start and the lock stay."""
+        keep = {LOCK, *HYDRA_OWN}
+        for name in sorted(LAYOUT - keep - {CHECKPOINTS, TENSORBOARD}):
+            with contextlib.suppress(FileNotFoundError, IsADirectoryError):
+                self.file(name).unlink()
+        for pattern in (*CHECKPOINT_NAMES, _TEMP_GLOB):
+            for entry in self.checkpoint_dir.glob(pattern):
+                _remove(entry)
+        for events in self.file(TENSORBOARD).rglob("events.out.tfevents.*"):
+            events.unlink()
+        for temp in self.path.glob(_TEMP_GLOB):
+            _remove(temp)
+        for folder in (self.checkpoint_dir, *sorted(self.file(TENSORBOARD).rglob("*"))[::-1]):
+            with contextlib.suppress(OSError):  # only if empty: what is left is not ours
+                folder.rmdir()
+        with contextlib.suppress(OSError):
+            self.file(TENSORBOARD).rmdir()
+
     # -- reading
     def exists(self) -> bool:
         return self.file(CONFIG).exists() or self.file(SUMMARY).exists()
+
+    def is_run(self) -> bool:
+        """An rllab3 run: the files a start writes first (``config.yaml``, ``meta.json``)."""
+        return self.file(CONFIG).is_file() and self.file(META).is_file()
+
+    def holds_data(self) -> bool:
+        """Anything besides Hydra's own start-up files, the lock and temporary files."""
+        if not self.path.is_dir():
+            return False
+        ignored = {LOCK, *HYDRA_OWN}
+        return any(p.name not in ignored and not p.match(_TEMP_GLOB) for p in self.path.iterdir())
+
+    def foreign_entries(self) -> list[str]:
+        """Top-level names that are not part of a run directory's layout."""
+        if not self.path.is_dir():
+            return []
+        return sorted(
+            p.name for p in self.path.iterdir() if p.name not in LAYOUT and not p.match(_TEMP_GLOB)
+        )
 
     def read_summary(self) -> dict[str, Any] | None:
         try:
@@ -398,6 +589,15 @@ class RunDir:
             return self.status() == "completed"
         except (OSError, ValueError):
             return False
+
+
+def _remove(entry: Path) -> None:
+    import shutil
+
+    if entry.is_dir() and not entry.is_symlink():
+        shutil.rmtree(entry)
+    else:
+        entry.unlink(missing_ok=True)
 
 
 def find_runs(*roots: Path) -> list[RunDir]:

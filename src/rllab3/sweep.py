@@ -1,7 +1,24 @@
-"""Sweeps (``python -m rllab3 -m ...``): what each job does with its directory, and the tally.
+"""What a run does with its directory (single runs and sweep jobs), and a sweep's tally.
+
+A single run (``python -m rllab3 ... hydra.run.dir=<dir>``), :func:`plan_run`:
+
+=====================================  =====================================================
+the directory holds                    the run
+=====================================  =====================================================
+nothing (or Hydra's start-up files)    starts (with ``resume=true``: a notice says so)
+files, but no rllab3 run               is refused, whatever the flags: rllab3 never deletes
+                                       what it did not write
+a completed run                        is refused; ``overwrite=true`` replaces it;
+                                       ``resume=true`` says there is nothing to resume
+an unfinished run (failed,             is refused, naming ``resume=true`` (continue it) and
+interrupted, killed)                   ``overwrite=true`` (start afresh); ``resume=true``
+                                       resumes its checkpoint, or starts afresh with a
+                                       notice if it has none yet (killed during start-up)
+=====================================  =====================================================
 
 A sweep directory (``hydra.sweep.dir``) holds one run directory per job. Running the same sweep
-command into the same directory again continues it; every job looks at its directory first:
+command into the same directory again continues it; every job looks at its directory first
+(:func:`plan_job`):
 
 =====================================================  ========================================
 the job directory holds                                the job
@@ -10,14 +27,16 @@ nothing                                                runs
 a completed run with the same config                   is skipped (one line says so)
 an unfinished run with the same config and a           resumes from the checkpoint
 checkpoint (failed, interrupted, killed)
-an unfinished run without a checkpoint, or of a        starts afresh (the old files are
-different config                                       cleared)
-a completed run of a different config                  is refused before any job starts
-                                                       (``overwrite=true`` re-runs it)
+an unfinished run with the same config and no          starts afresh (its files are cleared)
+checkpoint yet
+a run (completed or unfinished) of a different         is refused before any job starts
+config                                                 (``overwrite=true`` re-runs it)
+files, but no rllab3 run                               is refused before any job starts
 =====================================================  ========================================
 
 "The same config" is the validated config of ``config.yaml`` except :data:`NOT_COMPARED`, the
-keys that say how a run is started or shown, not what it computes.
+keys that say how a run is started or shown, not what it computes. A directory another process
+is writing (its lock is held, see :func:`rllab3.rundir.locked`) is refused in both cases.
 
 A job that raises records ``status: failed`` in its ``summary.json`` and the traceback in
 ``error.log``, prints one line and returns normally, so the launcher runs the others. When the
@@ -41,7 +60,7 @@ from omegaconf import DictConfig
 from rllab3 import rundir as rd
 
 NOT_COMPARED = ("resume", "overwrite", "progress")
-ERROR_LOG = "error.log"
+ERROR_LOG = rd.ERROR_LOG
 EXIT_NOT_ALL_COMPLETED = 1
 _MAX_NAMED = 5  # failed runs named on the final line; the rest are counted
 
@@ -57,6 +76,7 @@ class Action(enum.StrEnum):
 class JobPlan:
     action: Action
     reason: str = ""
+    overwritable: bool = True  # a refusal that overwrite=true would lift
 
 
 def comparable(config: dict[str, Any]) -> dict[str, Any]:
@@ -78,38 +98,101 @@ def changed_keys(old: Any, new: Any, prefix: str = "") -> list[str]:
 
 
 def has_checkpoint(run: rd.RunDir) -> bool:
-    return run.checkpoint_dir.is_dir() and any(run.checkpoint_dir.iterdir())
+    """A checkpoint file (not only the temporary file of one whose writing was cut short)."""
+    folder = run.checkpoint_dir
+    return folder.is_dir() and any(not p.name.startswith(".") for p in folder.iterdir())
+
+
+def not_a_run(run: rd.RunDir) -> JobPlan:
+    names = run.foreign_entries() or sorted(p.name for p in run.path.iterdir())
+    shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+    return JobPlan(
+        Action.refuse,
+        f"is not empty and holds no rllab3 run ({shown}); rllab3 starts only into a new or "
+        "empty directory or an rllab3 run directory",
+        overwritable=False,
+    )
 
 
 def plan_job(run: rd.RunDir, config: dict[str, Any], overwrite: bool = False) -> JobPlan:
     """What a sweep job with the validated ``config`` (``to_container``) does with ``run``."""
-    if not run.exists():
+    if not run.holds_data():
         return JobPlan(Action.run)
+    if not run.is_run():
+        return not_a_run(run)
     if overwrite:
         return JobPlan(Action.run, "overwrite=true: starting afresh")
     try:
         changed = changed_keys(comparable(run.read_config()), comparable(config))
     except (OSError, ValueError) as err:  # yaml's errors are ValueErrors too
         changed = [f"<unreadable {rd.CONFIG}: {type(err).__name__}>"]
-    if run.is_completed():
-        if not changed:
-            return JobPlan(Action.skip, "already completed with the same config")
+    completed = run.is_completed()
+    if changed:
         shown = "differs in " + ", ".join(changed[:3])
         shown += f" and {len(changed) - 3} more keys" if len(changed) > 3 else ""
-        return JobPlan(Action.refuse, f"holds a completed run of a different config ({shown})")
-    if not changed and has_checkpoint(run):
+        state = "a completed" if completed else "an unfinished"
+        return JobPlan(Action.refuse, f"holds {state} run of a different config ({shown})")
+    if completed:
+        return JobPlan(Action.skip, "already completed with the same config")
+    if has_checkpoint(run):
         return JobPlan(Action.resume, "unfinished, same config: resuming from its checkpoint")
-    return JobPlan(Action.run, "unfinished: starting afresh")
+    return JobPlan(Action.run, "unfinished, same config, no checkpoint yet: starting afresh")
 
 
-def refusal(paths: list[Path], reason: str) -> str:
+def plan_run(run: rd.RunDir, resume: bool, overwrite: bool) -> JobPlan:
+    """What a single run does with its directory ``run`` (the table above); reasons are whole
+    sentences naming the directory."""
+    where = run.path
+    if not run.holds_data():
+        notice = f"resume=true: {where} holds no run yet; starting it" if resume else ""
+        return JobPlan(Action.run, notice)
+    if not run.is_run():
+        plan = not_a_run(run)
+        return JobPlan(plan.action, f"{where} {plan.reason}: choose another hydra.run.dir", False)
+    if resume and overwrite:
+        return JobPlan(Action.refuse, "resume=true and overwrite=true contradict each other")
+    completed = run.is_completed()
+    if resume:
+        if completed:
+            return JobPlan(Action.skip, f"{where} is already completed; nothing to resume")
+        if not has_checkpoint(run):
+            return JobPlan(
+                Action.run,
+                f"resume=true: {where} holds no checkpoint yet (stopped before its first one); "
+                "starting it afresh",
+            )
+        return JobPlan(Action.resume)
+    if overwrite:
+        return JobPlan(Action.run)
+    if completed:
+        return JobPlan(
+            Action.refuse,
+            f"{where} already holds a completed run; choose another hydra.run.dir, or pass "
+            "overwrite=true to replace it",
+        )
+    return JobPlan(
+        Action.refuse,
+        f"{where} holds an unfinished run ({_unfinished(run)}); continue it with resume=true, "
+        "or pass overwrite=true to start it afresh",
+    )
+
+
+def _unfinished(run: rd.RunDir) -> str:
+    try:
+        status = run.status()
+    except (OSError, ValueError):
+        status = None
+    return str(status) if status else f"no {rd.SUMMARY}: killed, or still running"
+
+
+def refusal(paths: list[Path], plan: JobPlan) -> str:
     """The one line that refuses a sweep over other results (``paths``: the job dirs)."""
     more = len(paths) - 1
     others = f" (and {more} more job director{'ies' if more > 1 else 'y'})" if more else ""
-    return (
-        f"{paths[0]}{others} {reason}; use another hydra.sweep.dir, or pass overwrite=true "
-        f"to re-run {'them' if more else 'it'}"
-    )
+    hint = "use another hydra.sweep.dir"
+    if plan.overwritable:
+        hint += f", or pass overwrite=true to re-run {'them' if more else 'it'}"
+    return f"{paths[0]}{others} {plan.reason}; {hint}"
 
 
 def in_submitit_job() -> bool:

@@ -292,7 +292,9 @@ def train(
                 ) from None
             state = saved["train_state"]
             _set_rng_states(saved["rng"], rng, env)
-            ckpt.truncate_logs_to(rundir, rewards=state.episode, losses=state.episode)
+            rd.check_budget("algo.episodes", algo.episodes, state.episode, "episodes")
+            logs = {rd.REWARDS: ("episode", state.episode), rd.LOSSES: ("update", state.episode)}
+            rd.resume_logs(rundir, logs)
 
     loss_fields = ["update", "timesteps", "loss"] + (["value_loss"] if critic else [])
     rewards_log = rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)

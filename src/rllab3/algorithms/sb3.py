@@ -440,9 +440,17 @@ def train(
     if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
         model, state = load_checkpoint(run, rundir, env)
         model.set_random_seed(run.seed + model.num_timesteps)
-        rd.truncate_csv(rundir.file(rd.REWARDS), state.episodes)
-        rd.truncate_csv(rundir.file(rd.LOSSES), state.loss_rows)
-        rd.truncate_csv(rundir.file(rd.EVALUATIONS), state.evaluations)
+        rollout = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout may overshoot
+        budget = ("algo.total_timesteps", algo.total_timesteps, model.num_timesteps, "steps")
+        rd.check_budget(*budget, slack=rollout)
+        rd.resume_logs(
+            rundir,
+            {
+                rd.REWARDS: ("episode", state.episodes),
+                rd.LOSSES: ("update", state.loss_rows),
+                rd.EVALUATIONS: ("evaluation", state.evaluations),
+            },
+        )
     else:
         # A fresh start (or a resume before the first checkpoint): no rows from before.
         for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
