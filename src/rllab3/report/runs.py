@@ -18,6 +18,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import yaml
 
@@ -204,34 +205,79 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
 
     rewards, evals = frames[rd.REWARDS], frames[rd.EVAL]
     assert rewards is not None and evals is not None
-    expected = summary.get("train_episodes")
-    if isinstance(expected, int) and len(rewards) < expected:
-        return Skipped(
-            path, f"{rd.REWARDS} truncated: {len(rewards)} rows, the summary says {expected}"
-        )
-    expected = summary.get("eval_episodes")
-    if isinstance(expected, int) and len(evals) != expected:
-        what = "truncated" if len(evals) < expected else "does not match the summary"
-        return Skipped(path, f"{rd.EVAL} {what}: {len(evals)} rows, the summary says {expected}")
-    if len(evals) == 0:
-        return Skipped(path, f"{rd.EVAL} holds no test episodes")
+    problem = _contradiction(config, summary, rewards, evals, frames[rd.LOSSES])
+    if problem:
+        return Skipped(path, problem)
     losses = frames[rd.LOSSES]
-    if (
-        losses is not None
-        and config["algo"]["name"] == "reinforce"
-        and isinstance(summary.get("train_episodes"), int)
-        and len(losses) < summary["train_episodes"]
-    ):
-        return Skipped(
-            path,
-            f"{rd.LOSSES} truncated: {len(losses)} rows, the summary says "
-            f"{summary['train_episodes']} updates",
-        )
     try:
         meta = rundir.read_meta()
     except (OSError, ValueError):
         meta = None  # only used for the setup section; a run without it still counts
     return Run(rundir, config, summary, meta, rewards, losses, evals)
+
+
+# Keys the CLI copies from config.yaml into summary.json: the two must agree.
+_IDENTITY = {"algo": "algo.name", "baseline": "baseline.name", "env": "env.name", "seed": "seed"}
+
+
+def _contradiction(
+    config: dict[str, Any],
+    summary: dict[str, Any],
+    rewards: pd.DataFrame,
+    evals: pd.DataFrame,
+    losses: pd.DataFrame | None,
+) -> str | None:
+    """Why summary.json, config.yaml and the CSVs do not describe the same run (None: they do).
+
+    A summary is only a claim: a forged or copied ``{"status": "completed"}`` must not let
+    missing, short or renumbered CSVs, or another run's config, into a table.
+    """
+    for key, dotted in _IDENTITY.items():
+        if key in summary and not same_value(summary[key], _at(config, dotted)):
+            return (
+                f"{rd.SUMMARY} says {key} {summary[key]!r}, {rd.CONFIG} {dotted} "
+                f"{_at(config, dotted)!r}"
+            )
+    counts = [
+        (rd.REWARDS, rewards, "episode", "train_episodes"),
+        (rd.EVAL, evals, "episode", "eval_episodes"),
+    ]
+    if losses is not None and config["algo"]["name"] == "reinforce":  # one update per episode
+        counts.append((rd.LOSSES, losses, "update", "train_episodes"))
+    for name, frame, column, key in counts:
+        expected = summary.get(key)
+        if not isinstance(expected, int) or isinstance(expected, bool):
+            return f"{rd.SUMMARY} has no {key} (a count of {name}'s rows)"
+        if len(frame) != expected:
+            what = "truncated" if len(frame) < expected else "does not match the summary"
+            return f"{name} {what}: {len(frame)} rows, the summary says {expected}"
+        gap = _first_gap(frame, column)
+        if gap is not None:
+            return f"{name}: line {gap + 2}: {column} is not {gap} (rows missing or repeated)"
+    if len(evals) == 0:
+        return f"{rd.EVAL} holds no test episodes"
+    mean = summary.get("eval_return_mean")
+    if not isinstance(mean, int | float) or not math.isclose(
+        float(mean), float(evals["return"].mean()), rel_tol=1e-9, abs_tol=1e-9
+    ):
+        return f"{rd.SUMMARY}'s eval_return_mean {mean!r} is not the mean of {rd.EVAL}"
+    return None
+
+
+def _first_gap(frame: pd.DataFrame, column: str) -> int | None:
+    """The first row whose ``column`` is not its row number (None: the column is 0..n-1)."""
+    if column not in frame.columns:
+        return 0
+    values = pd.to_numeric(frame[column], errors="coerce").to_numpy()
+    wrong = (values != np.arange(len(values))).nonzero()[0]
+    return int(wrong[0]) if len(wrong) else None
+
+
+def _at(config: Mapping[str, Any], dotted: str) -> Any:
+    node: Any = config
+    for part in dotted.split("."):
+        node = node.get(part) if isinstance(node, Mapping) else None
+    return node
 
 
 def _short(err: Exception, drop: str = "") -> str:
