@@ -213,7 +213,8 @@ def test_plan_job_decisions(tmp_path):
     run.checkpoint_dir.mkdir()
     (run.checkpoint_dir / "reinforce.pt").write_bytes(b"")
     assert sweep.plan_job(run, config).action is sweep.Action.resume
-    assert sweep.plan_job(run, {**config, "seed": 1}).action is sweep.Action.run
+    other_seed = sweep.plan_job(run, {**config, "seed": 1})  # an unfinished run is not cleared
+    assert other_seed.action is sweep.Action.refuse and "an unfinished run" in other_seed.reason
     run.write_summary({"status": "completed"})
     shown_differently = {**config, "progress": "lines"}
     assert sweep.plan_job(run, shown_differently).action is sweep.Action.skip
