@@ -252,7 +252,9 @@ def test_resume_checks_the_csvs_and_the_budget_against_the_checkpoint(cli, tmp_p
 
 def test_resume_logs_refuses_a_missing_csv_and_keeps_what_the_checkpoint_holds(tmp_path):
     run = rd.RunDir(tmp_path)
-    with pytest.raises(rd.ResumeError, match=r"rewards\.csv is missing, the checkpoint holds 3 rows"):
+    with pytest.raises(
+        rd.ResumeError, match=r"rewards\.csv is missing, the checkpoint holds 3 rows"
+    ):
         rd.resume_logs(run, {rd.REWARDS: ("episode", 3)})
     rd.resume_logs(run, {rd.REWARDS: ("episode", 0)})  # nothing written yet: nothing lost
     run.file(rd.REWARDS).write_text("episode,return\n0,1.0\n1,2.0\n2,3.0\n3,4.0\n")

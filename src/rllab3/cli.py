@@ -1,9 +1,12 @@
 """The entrypoint: ``python -m rllab3 [group=option ...] [key=value ...] [-m]``.
 
 1. Every job's config is composed and validated *before* Hydra starts (all jobs of a sweep
-   included), so a bad value is one line on stderr, exit status 2, and no run directory.
-2. Hydra composes the run; :func:`run` validates it into typed dataclasses, prepares the run
-   directory and dispatches ``algo.name`` through the registry (``rllab3.algorithms``).
+   included), and what it would do with its directory is decided (:func:`rllab3.sweep.plan_run`,
+   :func:`rllab3.sweep.plan_job`), so a bad value or a refused directory is one line on stderr,
+   exit status 2, and nothing written (Hydra writes ``.hydra/`` before :func:`run` is called).
+2. Hydra composes the run; :func:`run` validates it into typed dataclasses, takes the run
+   directory's lock for the whole run (:func:`rllab3.rundir.locked`), prepares the directory
+   and dispatches ``algo.name`` through the registry (``rllab3.algorithms``).
 3. The trainer writes its CSVs and models; the summary is written here, whatever happens:
    ``completed``, ``interrupted`` (SIGINT/SIGTERM: checkpoint, then exit 130/143) or
    ``failed`` (the message in ``summary.json``, the traceback in ``error.log``).
@@ -325,9 +328,10 @@ def _discard_hydra_files(path: Path, had_files: bool) -> None:
     hydra_dir, log = (path / name for name in rd.HYDRA_OWN)
     for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
         (hydra_dir / name).unlink(missing_ok=True)
-    for leftover in (log, hydra_dir, path):
-        with contextlib.suppress(OSError):  # rmdir: only if nothing else is in it
-            leftover.unlink() if leftover is log else leftover.rmdir()
+    log.unlink(missing_ok=True)
+    for folder in (hydra_dir, path):
+        with contextlib.suppress(OSError):  # only if nothing else is in it
+            folder.rmdir()
 
 
 def _pin_threads(threads: int) -> None:

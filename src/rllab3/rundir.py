@@ -525,15 +525,20 @@ class RunDir:
         for pattern in (*CHECKPOINT_NAMES, _TEMP_GLOB):
             for entry in self.checkpoint_dir.glob(pattern):
                 _remove(entry)
-        for events in self.file(TENSORBOARD).rglob("events.out.tfevents.*"):
-            events.unlink()
         for temp in self.path.glob(_TEMP_GLOB):
             _remove(temp)
-        for folder in (self.checkpoint_dir, *sorted(self.file(TENSORBOARD).rglob("*"))[::-1]):
+        with contextlib.suppress(OSError):  # only if empty: what is left is not ours
+            self.checkpoint_dir.rmdir()
+        self.clear_tensorboard()
+
+    def clear_tensorboard(self) -> None:
+        """Delete the TensorBoard event files (and the folders they leave empty)."""
+        root = self.file(TENSORBOARD)
+        for events in root.rglob("events.out.tfevents.*"):
+            events.unlink()
+        for folder in [*sorted(root.rglob("*"), reverse=True), root]:
             with contextlib.suppress(OSError):  # only if empty: what is left is not ours
                 folder.rmdir()
-        with contextlib.suppress(OSError):
-            self.file(TENSORBOARD).rmdir()
 
     # -- reading
     def exists(self) -> bool:

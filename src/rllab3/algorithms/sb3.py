@@ -457,7 +457,7 @@ def train(
             rd.truncate_csv(rundir.file(name), 0)
         for which in ("best", "final"):
             rundir.model_path(which, ".zip").unlink(missing_ok=True)
-        shutil.rmtree(rundir.file(TENSORBOARD_DIR), ignore_errors=True)
+        rundir.clear_tensorboard()
         model = build_model(run, env, seed=run.seed)
     start_timesteps = model.num_timesteps
 
