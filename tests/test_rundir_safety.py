@@ -227,21 +227,15 @@ def test_resume_checks_the_csvs_and_the_budget_against_the_checkpoint(cli, tmp_p
     run = tmp_path / "run"
     (run / rd.SUMMARY).unlink()  # as if killed after its last checkpoint (episode 20)
     rewards = (run / rd.REWARDS).read_bytes()
-    damage = {
-        "short": b"".join(rewards.splitlines(keepends=True)[:8]),
-        "renumbered": rewards.replace(b"\n5,", b"\n6,", 1),
-    }
-    for what, text in damage.items():
-        (run / rd.REWARDS).write_bytes(text)
-        before = _snapshot(run)
-        line = _one_error_line(cli("resume=true", "hydra.run.dir=run"))
-        expected = "holds 7 rows, the checkpoint 20" if what == "short" else "line 7: episode '6'"
-        assert str(run / rd.REWARDS) in line and expected in line, line
-        after = _snapshot(run)
-        # Nothing changed but the lock's holder line and the directory's mtime (the lock was
-        # taken and the write probe ran before the trainer read the checkpoint).
-        changed = {k for k in before.keys() | after.keys() if before.get(k) != after.get(k)}
-        assert changed <= {".", rd.LOCK}, changed
+    (run / rd.REWARDS).write_bytes(b"".join(rewards.splitlines(keepends=True)[:8]))
+    before = _snapshot(run)
+    line = _one_error_line(cli("resume=true", "hydra.run.dir=run"))
+    assert f"{run / rd.REWARDS} holds 7 rows, the checkpoint 20" in line, line
+    after = _snapshot(run)
+    # Nothing changed but the lock's holder line and the directory's mtime (the lock was
+    # taken and the write probe ran before the trainer read the checkpoint).
+    changed = {k for k in before.keys() | after.keys() if before.get(k) != after.get(k)}
+    assert changed <= {".", rd.LOCK}, changed
     (run / rd.REWARDS).write_bytes(rewards)
     config = (run / rd.CONFIG).read_text()
     (run / rd.CONFIG).write_text(config.replace("episodes: 20", "episodes: 10", 1))
@@ -258,6 +252,12 @@ def test_resume_logs_refuses_a_missing_csv_and_keeps_what_the_checkpoint_holds(t
         rd.resume_logs(run, {rd.REWARDS: ("episode", 3)})
     rd.resume_logs(run, {rd.REWARDS: ("episode", 0)})  # nothing written yet: nothing lost
     run.file(rd.REWARDS).write_text("episode,return\n0,1.0\n1,2.0\n2,3.0\n3,4.0\n")
+    renumbered = "episode,return\n0,1.0\n2,2.0\n3,3.0\n"
+    run.file(rd.REWARDS).write_text(renumbered)
+    with pytest.raises(rd.ResumeError, match="line 3: episode '2', expected 1"):
+        rd.resume_logs(run, {rd.REWARDS: ("episode", 2)})
+    assert run.file(rd.REWARDS).read_text() == renumbered  # refused before anything is cut
+    run.file(rd.REWARDS).write_text("episode,return\n0,1.0\n1,2.0\n2,3.0\n3,4.0\n")
     rd.resume_logs(run, {rd.REWARDS: ("episode", 2)})
     assert run.file(rd.REWARDS).read_text() == "episode,return\n0,1.0\n1,2.0\n"
     with pytest.raises(rd.ResumeError, match=r"algo\.total_timesteps=100, but the checkpoint"):
@@ -270,8 +270,6 @@ def test_resume_refuses_overrides_that_change_the_run(cli, tmp_path, compose_cfg
     before = _snapshot(tmp_path / "run")
     line = _one_error_line(cli("resume=true", "seed=99", "hydra.run.dir=run"))
     assert "resume=true: seed=99 (the run has 7) would change the run" in line
-    line = _one_error_line(cli("resume=true", "baseline=none", "hydra.run.dir=run"))
-    assert "baseline.name=none (the run has value)" in line
     assert _snapshot(tmp_path / "run") == before
 
 
@@ -281,12 +279,14 @@ def test_overrides_that_repeat_the_run_or_only_show_it_are_accepted(tmp_path, co
         ["seed=7", "baseline=value"],
         ["progress=off", "hydra.run.dir=x"],
         [],
-        ["algo.lr=0.01"],
+        ["algo.lr=0.01"],  # these two would change the run
+        ["baseline=none"],
     ]
     given = [_config(compose_cfg, "seed=7", "baseline=value", *c) for c in cases]
     with _hydra():
         changed = [entry._changed_by(c, g, started) for c, g in zip(cases, given, strict=True)]
-    assert changed == [[], [], [], ["algo.lr"]]
+    assert changed[:4] == [[], [], [], ["algo.lr"]]
+    assert "baseline.name" in changed[4]
 
 
 def _hydra():
