@@ -355,3 +355,24 @@ def test_the_report_cross_checks_summary_config_and_csvs(tmp_path, compose_cfg):
     assert mean == "summary.json's eval_return_mean 150.0 is not the mean of eval.csv"
     missing = reason("missing", lambda r: r.file(rd.REWARDS).unlink())
     assert missing == "no rewards.csv"
+
+
+@pytest.mark.slow
+def test_ppo_resume_checks_its_csvs_and_budget(cli, tmp_path):
+    ppo = ["algo=ppo", "algo.total_timesteps=1024", "algo.n_steps=512", "algo.eval_freq=512"]
+    res = cli(
+        *ppo, "checkpoint.every_steps=512", "eval.episodes=2", "progress=off", "hydra.run.dir=run"
+    )
+    assert res.returncode == 0, res.stderr
+    run = tmp_path / "run"
+    (run / rd.SUMMARY).unlink()  # killed after its last checkpoint (1024 steps)
+    evaluations = (run / rd.EVALUATIONS).read_text()
+    (run / rd.EVALUATIONS).write_text(evaluations.splitlines(keepends=True)[0])
+    line = _one_error_line(cli("resume=true", "hydra.run.dir=run"))
+    assert f"{run / rd.EVALUATIONS} holds 0 rows, the checkpoint 2" in line
+    (run / rd.EVALUATIONS).write_text(evaluations)
+    config = (run / rd.CONFIG).read_text()
+    (run / rd.CONFIG).write_text(config.replace("total_timesteps: 1024", "total_timesteps: 100"))
+    line = _one_error_line(cli("resume=true", "hydra.run.dir=run"))
+    assert "algo.total_timesteps=100, but the checkpoint is at 1024 steps" in line
+    assert not (run / rd.SUMMARY).exists()
