@@ -541,9 +541,6 @@ class RunDir:
                 folder.rmdir()
 
     # -- reading
-    def exists(self) -> bool:
-        return self.file(CONFIG).exists() or self.file(SUMMARY).exists()
-
     def is_run(self) -> bool:
         """An rllab3 run: the files a start writes first (``config.yaml``, ``meta.json``)."""
         return self.file(CONFIG).is_file() and self.file(META).is_file()
