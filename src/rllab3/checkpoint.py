@@ -25,7 +25,7 @@ import torch
 
 from rllab3 import rundir as rd
 
-REINFORCE_CHECKPOINT = "reinforce.pt"
+REINFORCE_CHECKPOINT = rd.REINFORCE_CHECKPOINT
 CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
 
 

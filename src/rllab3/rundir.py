@@ -68,8 +68,12 @@ MODELS = tuple(f"{w}_model{s}" for w in ("best", "final") for s in (".pt", ".zip
 # Every top-level name a run directory holds; anything else is someone else's.
 _FILES = (CONFIG, COMMAND, META, REWARDS, LOSSES, EVAL, EVALUATIONS, SUMMARY, ERROR_LOG, LOCK)
 LAYOUT = frozenset((*_FILES, CHECKPOINTS, TENSORBOARD, ".write-test", *HYDRA_OWN, *MODELS))
-# Inside checkpoints/: REINFORCE's file, SB3's pointer and its per-checkpoint folders.
-CHECKPOINT_NAMES = ("reinforce.pt", "sb3_latest.json", "sb3_[0-9]*")
+# Inside checkpoints/: REINFORCE's file or SB3's pointer (a checkpoint is in force), and SB3's
+# per-checkpoint folders.
+REINFORCE_CHECKPOINT = "reinforce.pt"
+SB3_CHECKPOINT_POINTER = "sb3_latest.json"
+CHECKPOINT_FILES = (REINFORCE_CHECKPOINT, SB3_CHECKPOINT_POINTER)
+CHECKPOINT_NAMES = (*CHECKPOINT_FILES, "sb3_[0-9]*")
 _TEMP_GLOB = ".*.tmp*"  # atomic writes' temporary files
 
 REWARD_FIELDS = ("episode", "timesteps", "return", "length", "wall_time_s")

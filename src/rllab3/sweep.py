@@ -98,9 +98,9 @@ def changed_keys(old: Any, new: Any, prefix: str = "") -> list[str]:
 
 
 def has_checkpoint(run: rd.RunDir) -> bool:
-    """A checkpoint file (not only the temporary file of one whose writing was cut short)."""
-    folder = run.checkpoint_dir
-    return folder.is_dir() and any(not p.name.startswith(".") for p in folder.iterdir())
+    """A checkpoint in force: not only the temporary file or the folder of one whose writing
+    was cut short (SB3 writes its pointer last), nor someone else's file."""
+    return any(run.checkpoint_dir.joinpath(name).is_file() for name in rd.CHECKPOINT_FILES)
 
 
 def not_a_run(run: rd.RunDir) -> JobPlan:

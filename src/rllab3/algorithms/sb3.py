@@ -75,7 +75,7 @@ from rllab3.progress import Progress
 
 SELECTION_SEED = 2_000_000
 TENSORBOARD_DIR = "tensorboard"
-CHECKPOINT_STATE = "sb3_latest.json"
+CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
 CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
 
