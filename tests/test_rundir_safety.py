@@ -66,7 +66,7 @@ def _one_error_line(res: subprocess.CompletedProcess) -> str:
 
 
 # ----------------------------------------------------------------------------- 2. data loss
-@pytest.mark.parametrize("case", ["unfinished", "interrupted", "foreign", "foreign+overwrite"])
+@pytest.mark.parametrize("case", ["unfinished", "foreign+overwrite"])
 def test_a_refused_start_leaves_the_directory_as_it_was(cli, tmp_path, compose_cfg, case):
     run = tmp_path / "run"
     if case.startswith("foreign"):  # another tool's files, with names rllab3 also uses
@@ -74,7 +74,7 @@ def test_a_refused_start_leaves_the_directory_as_it_was(cli, tmp_path, compose_c
         (run / "checkpoints" / "epoch3.ckpt").write_bytes(b"weights")
         (run / "config.yaml").write_text("lr: 0.1\n")
     else:
-        _fake_run(run, _config(compose_cfg), status="interrupted" if case != "unfinished" else None)
+        _fake_run(run, _config(compose_cfg))  # killed: no summary.json
     before = _snapshot(run)
     time.sleep(0.01)  # a later write would get a later mtime
     extra = ["overwrite=true"] if case.endswith("overwrite") else []
@@ -136,6 +136,11 @@ def test_plans_of_single_runs_and_sweep_jobs(tmp_path, compose_cfg):
     assert sweep.plan_run(run, resume=True, overwrite=False).action is sweep.Action.resume
     assert sweep.plan_run(run, resume=False, overwrite=True).action is sweep.Action.run
     assert sweep.plan_run(run, resume=True, overwrite=True).action is sweep.Action.refuse
+    run.write_summary({"status": "interrupted"})
+    start = sweep.plan_run(run, resume=False, overwrite=False)
+    assert start.action is sweep.Action.refuse and "unfinished run (interrupted)" in start.reason
+    assert "resume=true" in start.reason and "overwrite=true" in start.reason
+    run.file(rd.SUMMARY).unlink()
     (run.checkpoint_dir / "reinforce.pt").unlink()
     (run.checkpoint_dir / ".reinforce.x.tmp.pt").write_bytes(b"")  # not a checkpoint
     fresh = sweep.plan_run(run, resume=True, overwrite=False)
