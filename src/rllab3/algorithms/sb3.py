@@ -80,7 +80,7 @@ from rllab3.progress import Progress
 
 SELECTION_SEED = 2_000_000
 TENSORBOARD_DIR = "tensorboard"
-CHECKPOINT_STATE = "sb3_latest.json"
+CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
 CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
 
@@ -460,16 +460,24 @@ def train(
         model, state = load_checkpoint(run, rundir, env)
         # Wrapped into numpy's seed range (identical for every sum below 2**32).
         model.set_random_seed((run.seed + model.num_timesteps) % (MAX_SEED + 1))
-        rd.truncate_csv(rundir.file(rd.REWARDS), state.episodes)
-        rd.truncate_csv(rundir.file(rd.LOSSES), state.loss_rows)
-        rd.truncate_csv(rundir.file(rd.EVALUATIONS), state.evaluations)
+        rollout = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout may overshoot
+        budget = ("algo.total_timesteps", algo.total_timesteps, model.num_timesteps, "steps")
+        rd.check_budget(*budget, slack=rollout)
+        rd.resume_logs(
+            rundir,
+            {
+                rd.REWARDS: ("episode", state.episodes),
+                rd.LOSSES: ("update", state.loss_rows),
+                rd.EVALUATIONS: ("evaluation", state.evaluations),
+            },
+        )
     else:
         # A fresh start (or a resume before the first checkpoint): no rows from before.
         for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
             rd.truncate_csv(rundir.file(name), 0)
         for which in ("best", "final"):
             rundir.model_path(which, ".zip").unlink(missing_ok=True)
-        shutil.rmtree(rundir.file(TENSORBOARD_DIR), ignore_errors=True)
+        rundir.clear_tensorboard()
         model = build_model(run, env, seed=run.seed)
     start_timesteps = model.num_timesteps
 
