@@ -157,12 +157,14 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
                 cfg = compose_job(overrides)
                 composed.append((cfg, validate(cfg)))
                 out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
-                if out is not None:
+                if out is not None and multirun:
                     check_writable(Path(str(out)), out_key)
             if multirun or out is None:
                 plan = None
-            else:
+            else:  # the directory's own checks first: a refused run must not touch it
                 plan = _check_run_dir(Path(str(out)), composed[0][1], jobs[0])
+                if plan.action is not sweep.Action.skip:
+                    check_writable(Path(str(out)), out_key)
     except (HydraException, OmegaConfBaseException) as err:  # e.g. a sweep override's syntax
         raise ConfigError("", _one_line(err)) from None
     if sweeping:
