@@ -7,7 +7,7 @@ TORCH  := torch==2.13.0
 STAMP  := $(VENV)/.installed
 ARGS   ?=
 
-.PHONY: setup run test test-all lint format bench report reproduce clean help
+.PHONY: setup run test test-slow test-all lint format bench report reproduce clean help
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -28,11 +28,16 @@ setup: $(STAMP)  ## create .venv and install torch (CPU) + rllab3 with its dev e
 run: setup  ## train the default experiment (REINFORCE, constant baseline b=20, seed 0) and test it
 	$(PY) -m rllab3 $(ARGS)
 
-test: setup  ## the test suite without the slow tests
-	$(PY) -m pytest -m "not slow" -q $(ARGS)
+# The suite runs on every core (pytest-xdist): each test works in its own tmp_path, and most
+# of its time is single-threaded CLI subprocesses (measured: 310 s with -n 2 vs 517 s serial).
+test: setup  ## the test suite without the slow tests, on every core
+	$(PY) -m pytest -m "not slow" -q -n auto $(ARGS)
+
+test-slow: setup  ## only the slow tests (submitit signals, sweep resume, the quick study), one at a time
+	$(PY) -m pytest -m slow -q $(ARGS)
 
 test-all: setup  ## every test, slow ones included
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest -q -n auto $(ARGS)
 
 lint: setup  ## ruff lint and format check
 	$(VENV)/bin/ruff check src tests benchmarks
