@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rllab3.algorithms.reinforce import Policy, reinforce_loss, returns_to_go, train
+from rllab3.algorithms.reinforce import Policy, TrainState, reinforce_loss, returns_to_go, train
 from rllab3.cli import conf_dir
 from rllab3.config import validate
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
@@ -95,7 +95,7 @@ def rllab3_reinforce(episodes: int, seed: int, warmup: int = 0) -> tuple[int, fl
         if warmup:
             warm = train(_run_config(warmup, seed, checkpoint_every=warmup), rundir)
             steps0, time0 = warm["train_timesteps"], warm["train_time_s"]
-            start_weights = load_reinforce_checkpoint(rundir)["policy"]
+            start_weights = load_reinforce_checkpoint(rundir, TrainState)["policy"]
         run = _run_config(warmup + episodes, seed, checkpoint_every=500)
         summary = train(run, rundir, resume=bool(warmup))
     return summary["train_timesteps"] - steps0, summary["train_time_s"] - time0, start_weights

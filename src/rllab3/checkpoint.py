@@ -139,17 +139,19 @@ def save_reinforce_checkpoint(
         torch.save(payload, tmp)
 
 
-def load_reinforce_checkpoint(rundir: rd.RunDir) -> dict[str, Any] | None:
-    """The last checkpoint of ``rundir`` (None if it has none), ready for the trainer."""
-    from rllab3.algorithms.reinforce import TrainState
+def load_reinforce_checkpoint(rundir: rd.RunDir, state_cls: type) -> dict[str, Any] | None:
+    """The last checkpoint of ``rundir`` (None if it has none), ready for the trainer.
 
+    ``state_cls`` is the trainer's ``TrainState`` (passed in: this module sits below the
+    algorithms and imports none of them).
+    """
     path = _checkpoint_path(rundir)
     if not path.exists():
         return None
     data = safe_torch_load(path, expected_format=CHECKPOINT_FORMAT)
     try:
         ts = data["train_state"]
-        state = TrainState(
+        state = state_cls(
             episode=int(ts["episode"]),
             timesteps=int(ts["timesteps"]),
             wall_time_s=float(ts["wall_time_s"]),

@@ -287,7 +287,7 @@ def train(
 
     state = TrainState()
     if resume:
-        saved = ckpt.load_reinforce_checkpoint(rundir)
+        saved = ckpt.load_reinforce_checkpoint(rundir, TrainState)
         if saved is not None:
             try:
                 policy.load_state_dict(saved["policy"])
