@@ -318,8 +318,12 @@ def test_sweep_continuation_refuses_a_pickle_it_cannot_rebuild(ppo_sweep, tmp_pa
     (job / "summary.json").write_text(json.dumps({"status": "interrupted"}))
     poison_zip(_checkpoint(job) / "model.zip", "action_noise", marker)
     res = _sweep([*CLI_PPO, "checkpoint.every_steps=128"], sweep, tmp_path)
-    assert res.returncode == 2, res.stderr
-    assert "data entry 'action_noise' is a pickle" in res.stderr and "Traceback" not in res.stderr
+    # The job is refused in one line, the sweep goes on and its last line counts it (exit 1).
+    assert res.returncode == 1, res.stderr
+    refused = [line for line in res.stderr.splitlines() if line.startswith("rllab3: job refused")]
+    assert len(refused) == 1 and "data entry 'action_noise' is a pickle" in refused[0]
+    assert "Traceback" not in res.stderr and "1 interrupted" in res.stdout + res.stderr
+    assert json.loads((job / "summary.json").read_text()) == {"status": "interrupted"}
     assert not marker.exists()
 
 

@@ -515,7 +515,12 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
     try:
         summary = algo.load_trainer()(run_cfg, rundir, resume=run_cfg.resume, stop_requested=stop)
     except (CheckpointError, rd.ResumeError) as err:  # bad input, not a failure of the run
-        error_exit(str(err))
+        if not in_sweep:
+            error_exit(str(err))
+        # One job's refusal leaves its directory as it was and the sweep goes on; the sweep's
+        # last line counts the job as not completed.
+        print(f"rllab3: job refused: {err}", file=sys.stderr, flush=True)
+        return {}
     except Exception as err:  # record the failure in the run directory, then report it
         failed = {
             "status": "failed",
