@@ -373,8 +373,11 @@ def test_ppo_resume_checks_its_csvs_and_budget(cli, tmp_path):
     (run / rd.SUMMARY).unlink()  # killed after its last checkpoint (1024 steps)
     evaluations = (run / rd.EVALUATIONS).read_text()
     (run / rd.EVALUATIONS).write_text(evaluations.splitlines(keepends=True)[0])
+    best = run / "best_model.zip"
+    best.write_bytes(b"not the checkpoint's")  # a refused resume must not put its copy back
     line = _one_error_line(cli("resume=true", "hydra.run.dir=run"))
     assert f"{run / rd.EVALUATIONS} holds 0 rows, the checkpoint 2" in line
+    assert best.read_bytes() == b"not the checkpoint's"
     (run / rd.EVALUATIONS).write_text(evaluations)
     config = (run / rd.CONFIG).read_text()
     (run / rd.CONFIG).write_text(config.replace("total_timesteps: 1024", "total_timesteps: 100"))

@@ -414,11 +414,12 @@ def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) 
             shutil.rmtree(old, ignore_errors=True)
 
 
-def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorithm, TrainState]:
-    """The model and counters of the last checkpoint (``CheckpointError`` naming what is wrong).
-
-    The checkpoint's best model is checked before training continues (it is loaded after).
-    """
+def load_checkpoint(
+    run: Any, rundir: rd.RunDir, env: Any
+) -> tuple[BaseAlgorithm, TrainState, Path]:
+    """The model, counters and folder of the last checkpoint (``CheckpointError`` naming what
+    is wrong). Reads only: the checkpoint's best model is checked here and put back into the
+    run by :func:`restore_best_model` once the resume checks have passed."""
     import json
 
     pointer = rundir.checkpoint_dir / CHECKPOINT_STATE
@@ -431,19 +432,25 @@ def load_checkpoint(run: Any, rundir: rd.RunDir, env: Any) -> tuple[BaseAlgorith
         model = load_model(run, folder / "model.zip", env=env)
         if getattr(model, "replay_buffer", None) is not None:
             sb3_io.load_replay_buffer(model, folder, trust=run.trust_pickles)
-        best = rundir.model_path("best", ".zip")
-        if (folder / best.name).exists():
-            if not run.trust_pickles:
-                sb3_io.custom_objects(folder / best.name, reference_model(run))
-            with rd.atomic_path(best) as tmp:
-                shutil.copyfile(folder / best.name, tmp)
-        else:  # a best model saved after the checkpoint belongs to the lost part of the run
-            best.unlink(missing_ok=True)
+        best = folder / rundir.model_path("best", ".zip").name
+        if best.exists() and not run.trust_pickles:
+            sb3_io.custom_objects(best, reference_model(run))
     except CheckpointError:
         raise
     except (OSError, KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
-    return model, state
+    return model, state, folder
+
+
+def restore_best_model(rundir: rd.RunDir, folder: Path) -> None:
+    """The best model as of the checkpoint in ``folder`` (a best model saved after it belongs
+    to the lost part of the run)."""
+    best = rundir.model_path("best", ".zip")
+    if (folder / best.name).exists():
+        with rd.atomic_path(best) as tmp:
+            shutil.copyfile(folder / best.name, tmp)
+    else:
+        best.unlink(missing_ok=True)
 
 
 # ----------------------------------------------------------------------------- the run
@@ -457,7 +464,7 @@ def train(
     env = make_train_env(run.env)
     state = TrainState()
     if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
-        model, state = load_checkpoint(run, rundir, env)
+        model, state, folder = load_checkpoint(run, rundir, env)
         # Wrapped into numpy's seed range (identical for every sum below 2**32).
         model.set_random_seed((run.seed + model.num_timesteps) % (MAX_SEED + 1))
         rollout = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout may overshoot
@@ -471,6 +478,7 @@ def train(
                 rd.EVALUATIONS: ("evaluation", state.evaluations),
             },
         )
+        restore_best_model(rundir, folder)
     else:
         # A fresh start (or a resume before the first checkpoint): no rows from before.
         for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
