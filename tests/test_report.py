@@ -30,7 +30,6 @@ TEST_RETURNS = {
     "normalized": [[275.0, 275.0, 275.0, 275.0, 275.0]],
 }
 TRAIN_TIME = {"none": [10.0, 12.0, 14.0, 16.0, 18.0], "constant": [20.0, 22.0, 30.0]}
-EPISODES = 40
 
 
 def reinforce_config(compose_cfg, baseline: str, seed: int, *overrides: str) -> dict:
@@ -81,22 +80,35 @@ def sb3_config(algo: str, seed: int, nested: bool, **hyper) -> dict:
     }
 
 
+def _episode_lengths(algo: dict, rng: np.random.Generator) -> np.ndarray:
+    if "episodes" in algo:
+        return rng.integers(10, 500, size=algo["episodes"])
+    lengths = rng.integers(10, 500, size=2 * algo["total_timesteps"] // 10)
+    return lengths[: int(np.searchsorted(np.cumsum(lengths), algo["total_timesteps"])) + 1]
+
+
 def write_run(
     path: Path,
     config: dict,
     test_returns: list[float],
     train_time: float = 1.0,
-    episodes: int = EPISODES,
     status: str = "completed",
     rng_seed: int = 0,
     finished_at: str | None = None,
 ) -> Path:
-    """A run directory through RunDir's writers, as a trainer and the CLI would leave it."""
+    """A run directory through RunDir's writers, as a trainer and the CLI would leave it.
+
+    The files hold what the config asks (the report checks it): REINFORCE's ``algo.episodes``
+    episodes, SB3's episodes up to ``algo.total_timesteps`` steps, and ``eval.episodes`` test
+    episodes, the ``test_returns`` repeated (same mean and std).
+    """
     run = rd.RunDir(path)
     run.ensure_writable()
     run.write_start(config, ["python", "-m", "rllab3", f"seed={config['seed']}"])
     rng = np.random.default_rng(rng_seed)
-    lengths = rng.integers(10, 500, size=episodes)
+    lengths = _episode_lengths(config["algo"], rng)
+    episodes = len(lengths)
+    test_returns = np.resize(np.asarray(test_returns, dtype=float), config["eval"]["episodes"])
     with run.csv(rd.REWARDS, rd.REWARD_FIELDS) as log:
         steps = 0
         for i, n in enumerate(lengths):
@@ -390,7 +402,8 @@ def test_corrupt_failed_and_incomplete_runs_are_skipped_with_reasons(study, tmp_
     report = build_report([study], out, progress=False, figures=False)
     reasons = {s.path.name: s.reason for s in report.skipped}
     assert set(reasons) == {"torn", "badcfg", "failed", "ragged", "texty", "running"}
-    assert "rewards.csv truncated" in reasons["torn"] and "the summary says 40" in reasons["torn"]
+    torn = reasons["torn"]
+    assert "rewards.csv truncated" in torn and "the summary says 10000" in torn
     assert "config.yaml unreadable" in reasons["badcfg"]
     assert reasons["failed"] == "failed: RuntimeError: loss is NaN at episode 7"
     assert "eval.csv unreadable" in reasons["ragged"]

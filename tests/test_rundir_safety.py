@@ -360,6 +360,11 @@ def test_the_report_cross_checks_summary_config_and_csvs(tmp_path, compose_cfg):
     assert mean == "summary.json's eval_return_mean 150.0 is not the mean of eval.csv"
     missing = reason("missing", lambda r: r.file(rd.REWARDS).unlink())
     assert missing == "no rewards.csv"
+    # A config.yaml whose budget the files do not hold (all of them agreeing with each other).
+    budget = reason("budget", lambda r: _edit(r.file(rd.CONFIG), "episodes: 4", "episodes: 10000"))
+    assert budget == "summary.json says train_episodes 4, but config.yaml asks algo.episodes=10000"
+    tests = reason("tests", lambda r: _edit(r.file(rd.CONFIG), "episodes: 2", "episodes: 100"))
+    assert tests == "summary.json says eval_episodes 2, but config.yaml asks eval.episodes=100"
 
 
 @pytest.mark.slow

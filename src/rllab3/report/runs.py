@@ -254,6 +254,9 @@ def _contradiction(
         gap = _first_gap(frame, column)
         if gap is not None:
             return f"{name}: line {gap + 2}: {column} is not {gap} (rows missing or repeated)"
+    budget = _budget_contradiction(config, summary)
+    if budget:
+        return budget
     if len(evals) == 0:
         return f"{rd.EVAL} holds no test episodes"
     mean = summary.get("eval_return_mean")
@@ -261,6 +264,25 @@ def _contradiction(
         float(mean), float(evals["return"].mean()), rel_tol=1e-9, abs_tol=1e-9
     ):
         return f"{rd.SUMMARY}'s eval_return_mean {mean!r} is not the mean of {rd.EVAL}"
+    return None
+
+
+def _budget_contradiction(config: dict[str, Any], summary: dict[str, Any]) -> str | None:
+    """A completed run trained and tested what its config.yaml asks: REINFORCE exactly
+    ``algo.episodes`` episodes, SB3 at least ``algo.total_timesteps`` steps (PPO's last rollout
+    may run past it), and ``eval.episodes`` test episodes."""
+    algo = config["algo"]
+    checks = [("eval_episodes", _at(config, "eval.episodes"), "eval.episodes", False)]
+    if algo["name"] == "reinforce":
+        checks.append(("train_episodes", algo.get("episodes"), "algo.episodes", False))
+    elif "total_timesteps" in algo:
+        checks.append(("train_timesteps", algo["total_timesteps"], "algo.total_timesteps", True))
+    for key, wanted, dotted, at_least in checks:
+        got = summary.get(key)
+        if wanted is None or not isinstance(got, int | float):
+            continue
+        if (got < wanted) if at_least else (got != wanted):
+            return f"{rd.SUMMARY} says {key} {got!r}, but {rd.CONFIG} asks {dotted}={wanted!r}"
     return None
 
 
