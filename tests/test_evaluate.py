@@ -28,6 +28,18 @@ def test_reevaluation_reproduces_eval_csv(reinforce_run, tmp_path):
     assert (reinforce_run / "eval.csv").read_bytes() == original
 
 
+def test_write_is_refused_while_a_run_holds_the_directory(reinforce_run, capsys):
+    from rllab3.rundir import locked
+
+    original = (reinforce_run / "eval.csv").read_bytes()
+    with locked(reinforce_run):  # as a training run into this directory would
+        assert evaluate_main([str(reinforce_run), "--episodes", "3", "--write"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rllab3.evaluate: error: --write: ")
+    assert "is in use by another rllab3 run" in err[0]
+    assert (reinforce_run / "eval.csv").read_bytes() == original
+
+
 def test_gif_has_frames_of_the_right_size(reinforce_run, tmp_path):
     gif = tmp_path / "rollout.gif"
     out = subprocess.run(

@@ -212,7 +212,10 @@ def evaluate(args: argparse.Namespace) -> None:
     )
     if args.write:
         try:
-            rundir.write_eval(returns, lengths)
+            with rd.locked(rundir.path):  # one writer: not while a run is writing the directory
+                rundir.write_eval(returns, lengths)
+        except rd.RunDirError as err:
+            raise _Refused(f"--write: {err}") from None
         except OSError as err:
             raise _Refused(
                 f"--write: cannot write {rundir.file(rd.EVAL)}: {err.strerror or err}"
