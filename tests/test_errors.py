@@ -230,6 +230,13 @@ def test_other_composition_errors_are_one_line():
         assert "Config search path" not in str(err.value)
 
 
+def test_a_group_given_a_number_names_the_group_and_its_options():
+    with pytest.raises(ConfigError) as err:
+        prevalidate(["env=3"])
+    assert err.value.key == "env"
+    assert str(err.value) == "env: got 3; choose one of: " + ", ".join(_options("env"))
+
+
 def test_unwritable_run_dir_is_refused_before_hydra(tmp_path):
     with pytest.raises(ConfigError, match=r"cannot create /proc/rllab3-test/run") as err:
         prevalidate([f"hydra.run.dir={NOT_WRITABLE}/run"])

@@ -256,7 +256,27 @@ def _composition_error(err: Exception, overrides: list[str]) -> ConfigError:
     cause = err.__cause__
     if isinstance(cause, ConfigAttributeError | ConfigKeyError) and cause.full_key:
         return _unknown_key_error(str(cause.full_key), overrides) or ConfigError("", _one_line(err))
-    return ConfigError("", _one_line(err))
+    return _group_value_error(overrides) or ConfigError("", _one_line(err))
+
+
+def _group_value_error(overrides: list[str]) -> ConfigError | None:
+    """``env=3``: a config group given something that is not an option's name."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    loader = GlobalHydra.instance().config_loader()
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except HydraException:
+        return None  # a syntax error: Hydra's own sentence says where
+    for override in parsed:
+        group = override.key_or_group.lstrip("+~")
+        options = loader.get_group_options(group)
+        value = override.value()
+        if options and not isinstance(value, str | list):
+            return ConfigError(group, f"got {value!r}; choose one of: {', '.join(options)}")
+    return None
 
 
 def _unknown_key_error(key: str, overrides: list[str]) -> ConfigError | None:
