@@ -402,8 +402,8 @@ def test_corrupt_failed_and_incomplete_runs_are_skipped_with_reasons(study, tmp_
     report = build_report([study], out, progress=False, figures=False)
     reasons = {s.path.name: s.reason for s in report.skipped}
     assert set(reasons) == {"torn", "badcfg", "failed", "ragged", "texty", "running"}
-    torn = reasons["torn"]
-    assert "rewards.csv truncated" in torn and "the summary says 10000" in torn
+    truncated = reasons["torn"]
+    assert "rewards.csv truncated" in truncated and "the summary says 10000" in truncated
     assert "config.yaml unreadable" in reasons["badcfg"]
     assert reasons["failed"] == "failed: RuntimeError: loss is NaN at episode 7"
     assert "eval.csv unreadable" in reasons["ragged"]
