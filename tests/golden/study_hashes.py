@@ -1,0 +1,70 @@
+"""The study's CSV hashes on tiny budgets: a regression fixture across refactors (issue #13).
+
+``study_hashes.json`` maps each study cell (``conf/cell/quick/<cell>.yaml``: the study's
+configs on smoke-test budgets, seed 0, 5 test episodes) to the SHA-256 of each CSV its run
+writes, with the timing column ``wall_time_s`` removed. ``tests/test_study_hashes.py`` runs
+every cell through the CLI and compares. Regenerate (only for an intended change of numbers,
+said in the commit message) with
+
+    PYTHONPATH=src python tests/golden/study_hashes.py
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+FIXTURE = HERE / "study_hashes.json"
+CELLS = (
+    "reinforce_none",
+    "reinforce_constant",
+    "reinforce_normalized",
+    "reinforce_value",
+    "ppo",
+    "sac",
+    "sac_sbx",
+)
+CSVS = ("rewards.csv", "losses.csv", "eval.csv", "evaluations.csv")
+TIMING = ("wall_time_s",)
+
+
+def overrides(cell: str) -> list[str]:
+    return [f"+cell=quick/{cell}", "seed=0", "eval.episodes=5", "progress=off"]
+
+
+def csv_hash(path: Path) -> str:
+    """SHA-256 of the CSV's text without its timing columns (every other cell byte for byte)."""
+    rows = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8"))))
+    keep = [i for i, name in enumerate(rows[0]) if name not in TIMING]
+    text = "".join(",".join(row[i] for i in keep) + "\n" for row in rows)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def run_cell(cell: str, out: Path) -> dict[str, str]:
+    """Run the cell through the CLI into ``out``; the hash of each CSV it wrote."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    cmd = [sys.executable, "-m", "rllab3", *overrides(cell), f"hydra.run.dir={out}"]
+    subprocess.run(cmd, check=True, env=env, capture_output=True, text=True, timeout=600)
+    return {name: csv_hash(out / name) for name in CSVS if (out / name).exists()}
+
+
+def main() -> None:
+    hashes = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for cell in CELLS:
+            hashes[cell] = run_cell(cell, Path(tmp) / cell)
+            print(cell, hashes[cell], flush=True)
+    FIXTURE.write_text(json.dumps(hashes, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {FIXTURE}")
+
+
+if __name__ == "__main__":
+    main()

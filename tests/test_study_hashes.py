@@ -1,0 +1,27 @@
+"""The study's numbers are kept: every study cell on a tiny budget gives the recorded bytes.
+
+The fixture (``tests/golden/study_hashes.json``) was recorded before the Runner redesign of
+issue #13 and is regenerated only for an intended change of numbers (see
+``tests/golden/study_hashes.py``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "golden"))
+import study_hashes  # noqa: E402
+
+RECORDED = json.loads(study_hashes.FIXTURE.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("cell", study_hashes.CELLS)
+def test_study_cell_gives_the_recorded_csv_bytes(cell, tmp_path):
+    if cell.endswith("sbx") and importlib.util.find_spec("sbx") is None:
+        pytest.skip("sbx (the jax extra) is not installed")
+    assert study_hashes.run_cell(cell, tmp_path / cell) == RECORDED[cell]
