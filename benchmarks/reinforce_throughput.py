@@ -24,11 +24,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rllab3.algorithms.reinforce import Policy, TrainState, reinforce_loss, returns_to_go, train
+from rllab3.algorithms.reinforce import Policy, Reinforce, TrainState, reinforce_loss, returns_to_go
 from rllab3.cli import conf_dir
-from rllab3.config import validate
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
+from rllab3.registry import validate
 from rllab3.rundir import RunDir
+from rllab3.runner import Runner
 
 
 def naive_reinforce(episodes: int, seed: int, weights: dict | None = None) -> tuple[int, float]:
@@ -78,6 +79,11 @@ def _run_config(episodes: int, seed: int, checkpoint_every: int) -> object:
             ],
         )
     return validate(cfg)
+
+
+def train(run: object, rundir: RunDir, resume: bool = False) -> dict:
+    """The real trainer through the Runner, as the CLI runs it."""
+    return Runner(run, rundir, Reinforce(run), resume=resume).train()
 
 
 def rllab3_reinforce(episodes: int, seed: int, warmup: int = 0) -> tuple[int, float, dict]:

@@ -1,7 +1,7 @@
 """Train a run in the test process: the CLI's steps without its ~3 s interpreter start-up.
 
 ``train_run`` composes ``conf/config.yaml`` with Hydra's compose API, validates it, writes the run
-directory's start files and calls the algorithm's trainer through the registry, as
+directory's start files and runs the registry's learner through the Runner, as
 ``rllab3.cli.run`` does; torch runs on one thread (the config's ``threads: 1``, which the CLI pins),
 so the files are the ones ``python -m rllab3`` writes with the same overrides.
 """
@@ -17,10 +17,11 @@ import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
 
-from rllab3.algorithms import ALGORITHMS
 from rllab3.cli import conf_dir
-from rllab3.config import RunConfig, to_container, validate
+from rllab3.config import RunConfig, to_container
+from rllab3.registry import ALGORITHMS, validate
 from rllab3.rundir import RunDir
+from rllab3.runner import Runner
 
 
 def run_config(overrides: list[str]) -> RunConfig:
@@ -51,10 +52,9 @@ def train_run(
     rundir.ensure_writable()
     if not resume:
         rundir.write_start(to_container(run), ["pytest", *overrides])
+    learner = ALGORITHMS[run.algo.name].make_learner(run)
     with one_thread():
-        summary = ALGORITHMS[run.algo.name].load_trainer()(
-            run, rundir, resume=resume, stop_requested=stop_requested
-        )
+        summary = Runner(run, rundir, learner, resume=resume, stop_requested=stop_requested).train()
     rundir.write_summary(summary)
     return rundir, summary
 

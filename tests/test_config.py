@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from rllab3.cli import conf_dir
-from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig, validate
+from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig
+from rllab3.registry import validate
 
 GROUPS = ("algo", "baseline", "env")
 

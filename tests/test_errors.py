@@ -25,17 +25,10 @@ from omegaconf import OmegaConf
 
 from conftest import run_cli
 from rllab3 import rundir as rd
-from rllab3.algorithms import ALGORITHMS
 from rllab3.cli import SWEPT_KEYS_ENV, conf_dir, prevalidate
-from rllab3.config import (
-    BASELINES,
-    MAX_TEST_EPISODES,
-    ConfigError,
-    RunConfig,
-    to_container,
-    validate,
-)
+from rllab3.config import BASELINES, MAX_TEST_EPISODES, ConfigError, RunConfig, to_container
 from rllab3.evaluate import main as evaluate_main
+from rllab3.registry import ALGORITHMS, validate
 from rllab3.report.__main__ import main as report_main
 
 NOT_WRITABLE = "/proc/rllab3-test"  # /proc takes no new entries, not even from root
@@ -249,7 +242,8 @@ def saved_run(tmp_path_factory):
     """A small completed REINFORCE run, trained in-process (no CLI start-up)."""
     from hydra import compose, initialize_config_dir
 
-    from rllab3.algorithms import reinforce
+    from rllab3.algorithms.reinforce import Reinforce
+    from rllab3.runner import Runner
 
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="test"):
         cfg = compose("config", overrides=["algo.episodes=10", "eval.episodes=2", "progress=off"])
@@ -259,7 +253,7 @@ def saved_run(tmp_path_factory):
     config = to_container(run)
     config.pop("resume")
     rundir.write_start(config, ["test"])
-    rundir.write_summary(reinforce.train(run, rundir))
+    rundir.write_summary(Runner(run, rundir, Reinforce(run)).train())
     return rundir.path
 
 

@@ -15,7 +15,8 @@ import pytest
 from scipy import stats as sps
 
 from rllab3 import rundir as rd
-from rllab3.config import to_container, validate
+from rllab3.config import to_container
+from rllab3.registry import validate
 from rllab3.report import build_report
 from rllab3.report import stats as rstats
 from rllab3.report.reference import load_reference

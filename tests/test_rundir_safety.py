@@ -21,7 +21,8 @@ import pytest
 from rllab3 import cli as entry
 from rllab3 import rundir as rd
 from rllab3 import sweep
-from rllab3.config import ConfigError, to_container, validate
+from rllab3.config import ConfigError, to_container
+from rllab3.registry import validate
 from rllab3.report.runs import Run, load_run
 
 TINY = ["algo.episodes=20", "eval.episodes=3", "progress=off"]

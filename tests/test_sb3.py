@@ -34,8 +34,9 @@ from rllab3.algorithms.sb3_config import (
     SACConfig,
     sb3_kwargs,
 )
-from rllab3.config import ConfigError, validate
+from rllab3.config import ConfigError
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
+from rllab3.registry import validate
 from rllab3.rundir import CsvLog, RunDir, read_csv_rows
 
 SB3_FILES = (

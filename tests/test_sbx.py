@@ -21,9 +21,8 @@ pytest.importorskip(
 )
 
 from conftest import run_cli
-from rllab3.algorithms import ALGORITHMS
-from rllab3.cli import load_run_config
-from rllab3.config import ConfigError, validate
+from rllab3.config import ConfigError
+from rllab3.registry import ALGORITHMS, load_run_config, validate
 from rllab3.rundir import RunDir
 from test_sb3 import COMMON, SB3_FILES, _interrupt_after_rows, _start, _without_wall_time
 

@@ -28,9 +28,8 @@ from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, load_checkpoint, load_model, make_train_env
 from rllab3.algorithms.sb3_config import algo_class
 from rllab3.checkpoint import CheckpointError
-from rllab3.cli import load_run_config
-from rllab3.config import validate
 from rllab3.evaluate import main as evaluate_main
+from rllab3.registry import load_run_config, validate
 from rllab3.rundir import RunDir
 
 SCHEDULE = (  # what SB3 pickles as lr_schedule, for the trusted loads

@@ -6,10 +6,12 @@
    exit status 2, and nothing written (Hydra writes ``.hydra/`` before :func:`run` is called).
 2. Hydra composes the run; :func:`run` validates it into typed dataclasses, takes the run
    directory's lock for the whole run (:func:`rllab3.rundir.locked`), prepares the directory
-   and dispatches ``algo.name`` through the registry (``rllab3.algorithms``).
-3. The trainer writes its CSVs and models; the summary is written here, whatever happens:
-   ``completed``, ``interrupted`` (SIGINT/SIGTERM: checkpoint, then exit 130/143) or
-   ``failed`` (the message in ``summary.json``, the traceback in ``error.log``).
+   and hands the learner that ``algo.name`` names in the registry (:mod:`rllab3.registry`)
+   to the Runner (:mod:`rllab3.runner`).
+3. The Runner trains, tests and writes the summary, whatever happens: ``completed``,
+   ``interrupted`` (SIGINT/SIGTERM: checkpoint, then exit 130/143) or ``failed`` (the
+   message in ``summary.json``, the traceback in ``error.log``); this module prints the
+   result and sets the exit status.
 
 In a sweep (``-m``) a job first looks at its directory (skip, resume, or start: see
 :mod:`rllab3.sweep`), a failed job is recorded and the sweep goes on, and the last line counts
@@ -23,8 +25,6 @@ import os
 import shlex
 import signal
 import sys
-import time
-import traceback
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,9 @@ from omegaconf import DictConfig, OmegaConf
 from rllab3 import rundir as rd
 from rllab3 import sweep
 from rllab3.checkpoint import CheckpointError
-from rllab3.config import ConfigError, RunConfig, to_container, validate
+from rllab3.config import ConfigError, RunConfig, to_container
+from rllab3.registry import ALGORITHMS, load_run_config, validate
+from rllab3.runner import Runner
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
 _PASSTHROUGH_FLAGS = {
@@ -384,27 +386,6 @@ def hydra_main(cfg: DictConfig) -> Any:
 
 
 # ----------------------------------------------------------------------------- one run
-class _StopFlag:
-    """Set by SIGINT/SIGTERM; trainers poll it at safe points (an episode boundary)."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __call__(self) -> bool:
-        return self.signum is not None
-
-    def handler(self, signum: int, _frame: Any) -> None:
-        if self.signum is not None:  # a second signal: stop now
-            raise KeyboardInterrupt
-        self.signum = signum
-        print(
-            f"\nrllab3: {signal.Signals(signum).name} received, stopping at the next safe "
-            "point (checkpoint first)...",
-            file=sys.stderr,
-            flush=True,
-        )
-
-
 def _discard_hydra_files(path: Path, had_files: bool) -> None:
     """Remove what Hydra itself created in a fresh directory of a run that never started."""
     if had_files:
@@ -432,11 +413,6 @@ def _pin_threads(threads: int) -> None:
     torch.set_num_threads(threads)
     with contextlib.suppress(RuntimeError):  # only settable before the first parallel work
         torch.set_num_interop_threads(threads)
-
-
-def load_run_config(path: Path) -> RunConfig:
-    """The validated config a run directory was started with (for resume and re-evaluation)."""
-    return validate(OmegaConf.create(rd.RunDir(path).read_config()))
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
@@ -498,8 +474,6 @@ def _notice(text: str, in_sweep: bool) -> None:
 
 
 def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[str, Any]:
-    from rllab3.algorithms import ALGORITHMS
-
     out = rundir.path
     prepared = _prepare(run_cfg, rundir, in_sweep)
     if prepared is None:
@@ -518,22 +492,14 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
     if not run_cfg.resume:
         rundir.write_start(config, _command(out, in_sweep))
 
-    algo = ALGORITHMS[run_cfg.algo.name]
-    identity = {
-        "algo": run_cfg.algo.name,
-        "baseline": run_cfg.baseline.name,
-        "env": run_cfg.env.name,
-        "seed": run_cfg.seed,
-    }
-    stop = _StopFlag()
-    stop_signals = [signal.SIGINT, signal.SIGTERM]
+    runner = Runner(
+        run_cfg, rundir, ALGORITHMS[run_cfg.algo.name].make_learner(run_cfg), run_cfg.resume
+    )
     scheduled = in_sweep and sweep.in_submitit_job()
-    if scheduled:  # the scheduler's warning before the time limit: checkpoint and stop too
-        stop_signals.append(sweep.time_limit_signal())
-    previous = {s: signal.signal(s, stop.handler) for s in stop_signals}
-    t0 = time.perf_counter()
+    # In a SLURM job, the scheduler's warning before the time limit: checkpoint and stop too.
+    extra = [sweep.time_limit_signal()] if scheduled else []
     try:
-        summary = algo.load_trainer()(run_cfg, rundir, resume=run_cfg.resume, stop_requested=stop)
+        summary = runner.execute(extra)
     except (CheckpointError, rd.ResumeError) as err:  # bad input, not a failure of the run
         if not in_sweep:
             error_exit(str(err))
@@ -541,31 +507,18 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
         # last line counts the job as not completed.
         print(f"rllab3: job refused: {err}", file=sys.stderr, flush=True)
         return {}
-    except Exception as err:  # record the failure in the run directory, then report it
-        failed = {
-            "status": "failed",
-            **identity,
-            "error": f"{type(err).__name__}: {err}",
-            "wall_time_s": time.perf_counter() - t0,
-        }
-        where = _record_failure(rundir, failed)
+    if summary["status"] == "failed":
+        where = summary.pop("where")
         if in_sweep:  # one line, and the sweep goes on; its last line counts the failures
             print(
-                f"rllab3: job failed: {out}: {sweep.first_line(failed['error'])} ({where})",
+                f"rllab3: job failed: {out}: {sweep.first_line(summary['error'])} ({where})",
                 file=sys.stderr,
                 flush=True,
             )
-            return failed
-        error_exit(f"run failed: {sweep.first_line(failed['error'])} ({where})", EXIT_FAILED)
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-    summary = {**summary, **identity}
-    summary = {"status": summary.pop("status"), **identity, **summary}
-    rundir.write_summary(summary)
+            return summary
+        error_exit(f"run failed: {sweep.first_line(summary['error'])} ({where})", EXIT_FAILED)
     if summary["status"] == "interrupted":
-        sig = stop.signum or signal.SIGINT
+        sig = runner.stop.signum or signal.SIGINT
         how = f"python -m rllab3 resume=true {shlex.quote(f'hydra.run.dir={out}')}"
         if in_sweep:
             how = f"the same sweep command with hydra.sweep.dir={HydraConfig.get().sweep.dir}"
@@ -580,22 +533,6 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
         sys.exit(128 + int(sig))
     _print_result(summary, out)
     return summary
-
-
-def _record_failure(rundir: rd.RunDir, failed: dict[str, Any]) -> str:
-    """The traceback into error.log, ``failed`` into summary.json, each as far as the disk
-    allows (a full disk is one way to fail); says where the traceback is, for the message."""
-    log = rundir.file(sweep.ERROR_LOG)
-    where = f"traceback in {log}"
-    try:
-        log.write_text(traceback.format_exc(), encoding="utf-8")
-    except OSError as err:
-        where = f"no {sweep.ERROR_LOG} written: {err.strerror or err}"
-    try:
-        rundir.write_summary(failed)
-    except OSError as err:
-        where += f"; no {rd.SUMMARY} written: {err.strerror or err}"
-    return where
 
 
 def _command(out: Path, in_sweep: bool) -> list[str]:

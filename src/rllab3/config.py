@@ -323,19 +323,16 @@ def _option(section: Any, group: str, registry: dict[str, type]) -> type:
     return registry[name]
 
 
-def validate(cfg: DictConfig) -> RunConfig:
-    """Check a composed config (without its ``hydra`` node) and return the typed run config."""
-    from rllab3.algorithms import ALGORITHMS  # the registry owns the algo schemas
-
+def validate_run(cfg: DictConfig, algo_schema: type) -> RunConfig:
+    """Check a composed config (without its ``hydra`` node) against the schemas, ``algo``
+    against ``algo_schema`` (the registry's :func:`rllab3.registry.validate` picks it and adds
+    the checks that depend on the algorithm), and return the typed run config."""
     for section in ("algo", "baseline", "env"):
         if not isinstance(cfg.get(section), DictConfig):
             raise ConfigError(
                 section, f"got {cfg.get(section)!r}, expected a mapping (choose {section}=<option>)"
             )
-    algo_entry = ALGORITHMS.get(cfg.algo.get("name")) if "algo" in cfg else None
-    if algo_entry is None:
-        raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")
-    algo = _merge(algo_entry.schema, cfg.algo, "algo")
+    algo = _merge(algo_schema, cfg.algo, "algo")
     baseline = _merge(_option(cfg.baseline, "baseline", BASELINES), cfg.baseline, "baseline")
     env = _merge(EnvConfig, cfg.env, "env")
     top = {k: v for k, v in cfg.items() if k not in ("algo", "baseline", "env", "hydra")}
@@ -349,25 +346,11 @@ def validate(cfg: DictConfig) -> RunConfig:
             "env.time_limit_terminal",
             "gymnasium's CartPole-v1 truncates at its limit; only false is allowed",
         )
-    if algo_entry.uses_baseline is False and baseline.name != "none":
-        raise ConfigError(
-            "baseline",
-            f"got {baseline.name!r}, but algo={algo.name} takes no baseline (baselines"
-            " are REINFORCE's); drop the baseline override or use algo=reinforce",
-        )
-    if env.name in DISCRETE_ENVS and not algo_entry.discrete_actions:
-        raise ConfigError(
-            "env",
-            f"algo={algo.name} needs continuous actions; "
-            f"env={env.name} is discrete (use env=continuous_cartpole)",
-        )
     if run.logger.tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise ConfigError(
             "logger.tensorboard",
             "true needs the tensorboard package: pip install 'rllab3[tensorboard]'",
         )
-    if algo_entry.extra_check is not None:
-        algo_entry.extra_check(run)
     return run
 
 

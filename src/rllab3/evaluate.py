@@ -31,7 +31,7 @@ PROG = "rllab3.evaluate"
 
 def load_actor(run: RunConfig, rundir: rd.RunDir, which: str, trust: bool = False) -> Actor:
     """The deterministic test-time policy ``obs_batch -> actions`` of a saved model."""
-    from rllab3.algorithms import ALGORITHMS
+    from rllab3.registry import ALGORITHMS
 
     return ALGORITHMS[run.algo.name].load_actor(run, rundir, which, trust=trust)
 
@@ -140,7 +140,7 @@ class _Refused(Exception):
 
 
 def _load(run_dir: Path) -> RunConfig:
-    from rllab3.cli import load_run_config
+    from rllab3.registry import load_run_config
 
     try:
         return load_run_config(run_dir)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import random
-import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,8 +36,7 @@ from torch.distributions import Categorical, Normal
 from rllab3 import rundir as rd
 from rllab3.baselines import ValueBaseline, baseline_weights
 from rllab3.envs import is_discrete, make_env
-from rllab3.evaluation import evaluate_policy, test_summary
-from rllab3.progress import Progress
+from rllab3.runner import Counters
 
 MODEL_FORMAT = "rllab3-reinforce-policy/1"
 CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
@@ -226,12 +224,6 @@ class TrainState:
     recent_returns: deque = field(default_factory=lambda: deque(maxlen=100))
 
 
-def _tensorboard_writer(rundir: rd.RunDir) -> Any:
-    from torch.utils.tensorboard import SummaryWriter
-
-    return SummaryWriter(log_dir=str(rundir.file("tensorboard")))
-
-
 def _rng_states(rng: np.random.Generator, env: Any) -> dict[str, Any]:
     return {
         "python": random.getstate(),
@@ -250,198 +242,180 @@ def _set_rng_states(states: dict[str, Any], rng: np.random.Generator, env: Any) 
     env.unwrapped.np_random.bit_generator.state = states["env"]
 
 
-# ----------------------------------------------------------------------------- the loop
-def train(
-    run: Any, rundir: rd.RunDir, resume: bool = False, stop_requested: Any = None
-) -> dict[str, Any]:
-    """Train REINFORCE for ``run.algo.episodes`` episodes into ``rundir``; return the summary."""
-    from rllab3 import checkpoint as ckpt
+# ----------------------------------------------------------------------------- the learner
+class Reinforce:
+    """REINFORCE behind :class:`rllab3.runner.Runner`: one update per training episode.
 
-    algo, base = run.algo, run.baseline
+    The Runner has seeded python, numpy and torch; :meth:`build` seeds the action sampler and
+    the env with the run's seed, then builds the policy (and the value baseline's critic).
+    """
 
-    # Seeding: python, numpy, torch, the action sampler and the env's reset.
-    random.seed(run.seed)
-    np.random.seed(run.seed)
-    torch.manual_seed(run.seed)
-    rng = np.random.default_rng(run.seed)
-    env = make_env(run.env)
-    env.reset(seed=run.seed)
-    env.action_space.seed(run.seed)
+    unit = "episode"
+    selects_by_evaluation = False
+    budget_key = "algo.episodes"
+    resume_slack = 0
 
-    obs_dim = env.observation_space.shape[0]
-    n_actions = int(env.action_space.n) if is_discrete(env) else None
-    policy = Policy(
-        obs_dim,
-        n_actions,
-        algo.policy.hidden_size,
-        algo.policy.init.value,
-        algo.policy.std,
-        algo.policy.squash.value,
-    )
-    optimizer = torch.optim.Adam(policy.parameters(), lr=algo.lr)
-    critic = (
-        ValueBaseline(obs_dim, base.hidden_size, base.lr, base.epochs)
-        if base.name == "value"
-        else None
-    )
+    def __init__(self, run: Any) -> None:
+        self.run = run
+        self.budget = run.algo.episodes
+        self.best_return, self.best_episode = float("-inf"), -1
+        self.best_state: dict[str, torch.Tensor] | None = None
+        self.final_state: dict[str, torch.Tensor] | None = None
 
-    state = TrainState()
-    if resume:
-        saved = ckpt.load_reinforce_checkpoint(rundir, TrainState)
-        if saved is not None:
-            try:
-                policy.load_state_dict(saved["policy"])
-                optimizer.load_state_dict(saved["optimizer"])
-                if critic is not None:
-                    critic.load_state(saved["critic"])
-            except (RuntimeError, KeyError, ValueError, TypeError) as err:
-                raise ckpt.CheckpointError(
-                    f"{rundir.checkpoint_dir}: checkpoint does not fit this run's config ({err})"
-                ) from None
-            state = saved["train_state"]
-            _set_rng_states(saved["rng"], rng, env)
-            rd.check_budget("algo.episodes", algo.episodes, state.episode, "episodes")
-            logs = {rd.REWARDS: ("episode", state.episode), rd.LOSSES: ("update", state.episode)}
-            rd.resume_logs(rundir, logs)
+    # ---- building and restoring
+    def build(self, ctx: Any) -> None:
+        run, algo, base = self.run, self.run.algo, self.run.baseline
+        self.rng = np.random.default_rng(run.seed)
+        self.env = make_env(run.env)
+        self.env.reset(seed=run.seed)
+        self.env.action_space.seed(run.seed)
+        obs_dim = self.env.observation_space.shape[0]
+        self.n_actions = int(self.env.action_space.n) if is_discrete(self.env) else None
+        self.policy = Policy(
+            obs_dim,
+            self.n_actions,
+            algo.policy.hidden_size,
+            algo.policy.init.value,
+            algo.policy.std,
+            algo.policy.squash.value,
+        )
+        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=algo.lr)
+        self.critic = (
+            ValueBaseline(obs_dim, base.hidden_size, base.lr, base.epochs)
+            if base.name == "value"
+            else None
+        )
 
-    loss_fields = ["update", "timesteps", "loss"] + (["value_loss"] if critic else [])
-    rewards_log = rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
-    losses_log = rundir.csv(rd.LOSSES, loss_fields)
-    every = ckpt.checkpoint_every(run)
-    progress = Progress(
-        algo.episodes, "episode", run.progress.value, line_every=algo.log_every, start=state.episode
-    )
-    # TensorBoard (logger.tensorboard=true): SB3's tag names, so every algorithm reads alike.
-    tensorboard = _tensorboard_writer(rundir) if run.logger.tensorboard else None
-    t_start = time.perf_counter() - state.wall_time_s
-    interrupted = False
-    try:
+    def restore(self, ctx: Any) -> Counters | None:
+        from rllab3 import checkpoint as ckpt
+
+        saved = ckpt.load_reinforce_checkpoint(ctx.rundir, TrainState)
+        if saved is None:
+            return None
+        self.build(ctx)
+        try:
+            self.policy.load_state_dict(saved["policy"])
+            self.optimizer.load_state_dict(saved["optimizer"])
+            if self.critic is not None:
+                self.critic.load_state(saved["critic"])
+        except (RuntimeError, KeyError, ValueError, TypeError) as err:
+            raise ckpt.CheckpointError(
+                f"{ctx.rundir.checkpoint_dir}: checkpoint does not fit this run's config ({err})"
+            ) from None
+        state = saved["train_state"]
+        _set_rng_states(saved["rng"], self.rng, self.env)
+        self.best_return, self.best_episode = state.best_return, state.best_episode
+        self.best_state = state.best_state
+        return Counters(
+            episodes=state.episode,
+            timesteps=state.timesteps,
+            loss_rows=state.episode,
+            train_time_s=state.wall_time_s,
+            recent_returns=state.recent_returns,
+        )
+
+    def after_restore(self, ctx: Any) -> None:
+        pass  # the checkpoint holds everything in memory; no file to put back
+
+    def save_checkpoint(self, ctx: Any) -> None:
+        from rllab3 import checkpoint as ckpt
+
+        c = ctx.counters
+        ckpt.guard_finite_params(self.policy, f"episode {c.episodes - 1}")
+        state = TrainState(
+            episode=c.episodes,
+            timesteps=c.timesteps,
+            wall_time_s=c.train_time_s,
+            best_return=self.best_return,
+            best_episode=self.best_episode,
+            best_state=self.best_state,
+            recent_returns=c.recent_returns,
+        )
+        ckpt.save_reinforce_checkpoint(
+            ctx.rundir,
+            self.policy,
+            self.optimizer,
+            self.critic,
+            state,
+            _rng_states(self.rng, self.env),
+        )
+
+    # ---- the loop
+    def learn(self, ctx: Any) -> None:
+        """Train until ``algo.episodes`` episodes (or a stop request)."""
+        from rllab3.checkpoint import guard_finite
+
+        algo, base, c = self.run.algo, self.run.baseline, ctx.counters
+        env, policy, optimizer, critic = self.env, self.policy, self.optimizer, self.critic
+        action_dtype = torch.int64 if self.n_actions else torch.float32
         episode_states: list[np.ndarray] = []
         episode_actions: list[float | int] = []
-        while state.episode < algo.episodes:
+        episode_rewards: list[float] = []
+        while c.episodes < algo.episodes:
             # ---- one episode, acting without autograd
             obs, _ = env.reset()
             episode_states.clear()
             episode_actions.clear()
-            act = policy.actor(rng)
+            episode_rewards.clear()
+            act = policy.actor(self.rng)
             done = False
             while not done:
                 action = act(obs)
                 episode_states.append(obs)
                 episode_actions.append(action)
-                obs, _, terminated, truncated, _ = env.step(action)
+                obs, reward, terminated, truncated, _ = env.step(action)
+                episode_rewards.append(reward)
                 done = terminated or truncated
-            length = len(episode_actions)
-            rewards = np.ones(length)  # +1 per step, the failing step included
+            rewards = np.asarray(episode_rewards, dtype=np.float64)  # the env's, failing step too
 
             # ---- one update: a batched forward gives every log-prob with its graph
             returns = returns_to_go(rewards, algo.gamma)
             states_t = torch.as_tensor(np.stack(episode_states))
-            actions_t = torch.as_tensor(
-                np.asarray(episode_actions), dtype=torch.int64 if n_actions else torch.float32
-            )
+            actions_t = torch.as_tensor(np.asarray(episode_actions), dtype=action_dtype)
             weights = baseline_weights(base, returns, states_t, critic)
             log_probs = policy.distribution(states_t).log_prob(actions_t)
             loss = reinforce_loss(log_probs, torch.as_tensor(weights, dtype=torch.float32))
             loss_value = loss.item()
-            ckpt.guard_finite(loss_value, "loss", f"episode {state.episode}")
+            guard_finite(loss_value, "loss", f"episode {c.episodes}")
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
             value_loss = critic.update(states_t, returns) if critic is not None else None
 
-            # ---- bookkeeping: CSV rows, the lab's best-model rule, progress
-            state.timesteps += length
-            episode_return = float(rewards.sum())
-            state.recent_returns.append(episode_return)
-            wall = time.perf_counter() - t_start
-            rewards_log.write(
-                {
-                    "episode": state.episode,
-                    "timesteps": state.timesteps,
-                    "return": episode_return,
-                    "length": length,
-                    "wall_time_s": round(wall, 4),
-                }
-            )
-            loss_row = {"update": state.episode, "timesteps": state.timesteps, "loss": loss_value}
+            # ---- bookkeeping: the lab's best-model rule, then the Runner's rows
+            length, episode_return = len(episode_rewards), float(rewards.sum())
+            if episode_return > self.best_return:
+                self.best_return, self.best_episode = episode_return, c.episodes
+                self.best_state = _clone(policy.state_dict())
+            timesteps = c.timesteps + length
+            loss_row = {"timesteps": timesteps, "loss": loss_value}
             if critic is not None:
                 loss_row["value_loss"] = value_loss
-            losses_log.write(loss_row)
-            if episode_return > state.best_return:
-                state.best_return, state.best_episode = episode_return, state.episode
-                state.best_state = _clone(policy.state_dict())
-            state.episode += 1
-            mean_return = float(np.mean(state.recent_returns))
-            progress.update(1, env_steps=length, mean_return=mean_return, loss=loss_value)
-            if tensorboard is not None:
-                scalars = {
-                    "rollout/ep_rew_mean": mean_return,
-                    "rollout/episode_return": episode_return,
-                    "train/loss": loss_value,
-                    "time/fps": state.timesteps / max(wall, 1e-9),
-                }
-                if value_loss is not None:
-                    scalars["train/value_loss"] = value_loss
-                for tag, value in scalars.items():
-                    tensorboard.add_scalar(tag, value, state.timesteps)
+            ctx.losses(loss_row)
+            ctx.episode(episode_return, length, timesteps, loss=loss_value)
+            if ctx.checkpoint_due():
+                ctx.checkpoint()
+            if ctx.stopping:
+                break
 
-            if state.episode % every == 0 or (stop_requested and stop_requested()):
-                ckpt.guard_finite_params(policy, f"episode {state.episode - 1}")
-                state.wall_time_s = time.perf_counter() - t_start
-                ckpt.save_reinforce_checkpoint(
-                    rundir, policy, optimizer, critic, state, _rng_states(rng, env)
-                )
-                if stop_requested and stop_requested():
-                    interrupted = True
-                    break
-    finally:
-        progress.close()
-        rewards_log.close()
-        losses_log.close()
-        if tensorboard is not None:
-            tensorboard.close()
-    train_time = time.perf_counter() - t_start
-    if interrupted:
-        return {
-            "status": "interrupted",
-            "train_episodes": state.episode,
-            "train_timesteps": state.timesteps,
-            "train_time_s": train_time,
-        }
-    ckpt.guard_finite_params(policy, f"episode {state.episode - 1}")
+    # ---- models, test, summary
+    def save_models(self, ctx: Any) -> None:
+        from rllab3.checkpoint import guard_finite_params
 
-    # ---- models and the test of the selected one
-    final_state = _clone(policy.state_dict())
-    best_state = state.best_state if state.best_state is not None else final_state
-    save_policy(
-        rundir.model_path("best", ".pt"),
-        policy,
-        best_state,
-        {"episode": state.best_episode, "train_return": state.best_return},
-    )
-    save_policy(
-        rundir.model_path("final", ".pt"), policy, final_state, {"episode": state.episode - 1}
-    )
-
-    t_eval = time.perf_counter()
-    results = {}
-    for which, weights_ in (("best", best_state), ("final", final_state)):
-        policy.load_state_dict(weights_)
-        results[which] = evaluate_policy(
-            policy.deterministic_action, run.env, run.eval.episodes, seed=run.seed + run.eval.seed
+        last = ctx.counters.episodes - 1
+        guard_finite_params(self.policy, f"episode {last}")
+        self.final_state = _clone(self.policy.state_dict())
+        if self.best_state is None:
+            self.best_state = self.final_state
+        best_info = {"episode": self.best_episode, "train_return": self.best_return}
+        save_policy(ctx.rundir.model_path("best", ".pt"), self.policy, self.best_state, best_info)
+        save_policy(
+            ctx.rundir.model_path("final", ".pt"), self.policy, self.final_state, {"episode": last}
         )
-    eval_time = time.perf_counter() - t_eval
-    selected = run.eval.model.value
-    rundir.write_eval(*results[selected])
-    return {
-        "status": "completed",
-        "train_episodes": state.episode,
-        "train_timesteps": state.timesteps,
-        "train_time_s": train_time,
-        "steps_per_s": state.timesteps / max(train_time, 1e-9),
-        "best_episode": state.best_episode,
-        "best_train_return": state.best_return,
-        "eval_time_s": eval_time,
-        **test_summary(results, selected),
-    }
+
+    def test_actor(self, ctx: Any, which: str) -> Callable[[np.ndarray], np.ndarray]:
+        self.policy.load_state_dict(self.best_state if which == "best" else self.final_state)
+        return self.policy.deterministic_action
+
+    def summary(self, ctx: Any) -> dict[str, Any]:
+        return {"best_episode": self.best_episode, "best_train_return": self.best_return}

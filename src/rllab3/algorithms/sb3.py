@@ -45,14 +45,10 @@ pickled entries are rebuilt from the run's validated config; ``trust_pickles=tru
 
 from __future__ import annotations
 
-import contextlib
-import csv
 import dataclasses
 import math
 import shutil
-import time
-from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,7 +56,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
+from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.monitor import Monitor
 
 from rllab3 import rundir as rd
@@ -73,10 +69,10 @@ from rllab3.algorithms.sb3_config import (
     sb3_kwargs,
 )
 from rllab3.checkpoint import CheckpointError
-from rllab3.config import MAX_SEED
+from rllab3.config import MAX_SEED, ConfigError
 from rllab3.envs import make_env
-from rllab3.evaluation import evaluate_policy, test_summary
-from rllab3.progress import Progress
+from rllab3.evaluation import evaluate_policy
+from rllab3.runner import Counters
 
 SELECTION_SEED = 2_000_000
 TENSORBOARD_DIR = "tensorboard"
@@ -159,34 +155,28 @@ def load_actor(
     return deterministic_actor(load_model(dataclasses.replace(run, trust_pickles=trust), path))
 
 
+def check_config(run: Any) -> None:
+    """The registry's check for SB3 algorithms (``sb3_config``'s docstring, step 4): the
+    names and class names, then the model built as training builds it, on a spare env."""
+    algo_class(run.algo, run.threads)  # sbx: installed? JAX pinned before its first import
+    sb3_kwargs(run.algo)  # names and class names, with the precise key in the message
+    env = make_train_env(run.env)
+    try:
+        build_model(run, env, seed=None)
+    except ConfigError:
+        raise
+    except (AssertionError, ValueError, TypeError, KeyError, RuntimeError) as err:
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        library = "sbx" if backend_of(run.algo) is Backend.sbx else "stable-baselines3"
+        raise ConfigError(
+            "algo",
+            f"{library} refused these {run.algo.name.upper()} arguments: {first}",
+        ) from None
+    finally:
+        env.close()
+
+
 # ----------------------------------------------------------------------------- bookkeeping
-class Stopwatch:
-    """Wall time of ``learn`` with the time inside :meth:`paused` blocks counted apart."""
-
-    def __init__(self, offset: float = 0.0) -> None:
-        self._offset = offset
-        self.start()
-
-    def start(self) -> None:
-        self._t0 = time.perf_counter()
-        self.paused_s: dict[str, float] = {}
-
-    def total(self) -> float:
-        return time.perf_counter() - self._t0
-
-    def elapsed(self) -> float:
-        """Training time so far: everything but the paused blocks (plus the resumed offset)."""
-        return self._offset + self.total() - sum(self.paused_s.values())
-
-    @contextlib.contextmanager
-    def paused(self, what: str) -> Iterator[None]:
-        t = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.paused_s[what] = self.paused_s.get(what, 0.0) + time.perf_counter() - t
-
-
 @dataclass
 class TrainState:
     """The counters a checkpoint carries (besides the SB3 model itself)."""
@@ -203,30 +193,22 @@ class TrainState:
     pending_train_values: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
-def _csv_header(path: Path) -> list[str] | None:
-    if not path.exists() or path.stat().st_size == 0:
-        return None
-    with open(path, newline="", encoding="utf-8") as fh:
-        return next(csv.reader(fh), None)
-
-
 class LossesWriter(KVWriter):
-    """An SB3 logger output: ``losses.csv`` rows from the dumps that carry ``train/*`` values.
+    """An SB3 logger output: ``losses.csv`` rows (through the Runner) from the dumps that
+    carry ``train/*`` values.
 
     Columns: ``update`` (row number), ``timesteps`` (env steps when the logged ``train()`` ran),
     ``loss`` (see the module docstring), then SB3's ``train/*`` keys without the prefix. The
     columns are fixed by the first row (a resumed run keeps the file's header).
 
     SB3 dumps PPO's values of update ``k`` at the end of rollout ``k + 1`` (and never the last
-    update's: the trainer dumps once more after ``learn``), so the step of the dump is not the
+    update's: the learner dumps once more after ``learn``), so the step of the dump is not the
     step of the update; :class:`TrainTimesteps` tracks the latter.
     """
 
-    def __init__(self, rundir: rd.RunDir, state: TrainState) -> None:
-        self.path = rundir.file(rd.LOSSES)
-        self.rundir, self.state = rundir, state
+    def __init__(self, ctx: Any, state: TrainState) -> None:
+        self.ctx, self.state = ctx, state
         self.train_timesteps = 0  # set by TrainTimesteps
-        self._log: rd.CsvLog | None = None
 
     def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
         train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
@@ -236,21 +218,12 @@ class LossesWriter(KVWriter):
             loss = train.pop("loss")
         else:
             loss = float(train["actor_loss"]) + float(train["critic_loss"])
-        row = {
-            "update": self.state.loss_rows,
-            "timesteps": self.train_timesteps,
-            "loss": float(loss),
-            **train,
-        }
-        if self._log is None:
-            self._log = self.rundir.csv(rd.LOSSES, _csv_header(self.path) or list(row))
-        self._log.write({k: v for k, v in row.items() if k in self._log.fieldnames})
-        self.state.loss_rows += 1
+        self.ctx.losses({"timesteps": self.train_timesteps, "loss": float(loss), **train})
+        self.state.loss_rows = self.ctx.counters.loss_rows
         self.state.last_n_updates = train.get("n_updates")
 
     def close(self) -> None:
-        if self._log is not None:
-            self._log.close()
+        pass  # the Runner closes losses.csv
 
 
 class TrainTimesteps(BaseCallback):
@@ -269,56 +242,31 @@ class TrainTimesteps(BaseCallback):
 
 
 class EpisodeLog(BaseCallback):
-    """One ``rewards.csv`` row per finished training episode; progress per episode."""
+    """Each finished training episode (Monitor's episode info) to the Runner."""
 
-    def __init__(self, rundir: rd.RunDir, state: TrainState, clock: Stopwatch, progress: Progress):
+    def __init__(self, ctx: Any):
         super().__init__()
-        self.state, self.clock, self.progress = state, clock, progress
-        self.log = rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
-        self.recent: deque[float] = deque(maxlen=100)
-        self._counted = progress.count
+        self.ctx = ctx
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
             episode = info.get("episode")
-            if episode is None:
-                continue
-            episode_return = float(episode["r"])
-            self.log.write(
-                {
-                    "episode": self.state.episodes,
-                    "timesteps": self.num_timesteps,
-                    "return": episode_return,
-                    "length": int(episode["l"]),
-                    "wall_time_s": round(self.clock.elapsed(), 4),
-                }
-            )
-            self.state.episodes += 1
-            self.recent.append(episode_return)
-            self.progress.update(
-                self.num_timesteps - self._counted,
-                env_steps=self.num_timesteps - self._counted,
-                mean_return=float(np.mean(self.recent)),
-            )
-            self._counted = self.num_timesteps
+            if episode is not None:
+                self.ctx.episode(float(episode["r"]), int(episode["l"]), self.num_timesteps)
         return True
-
-    def close(self) -> None:
-        self.log.close()
 
 
 class ModelSelection(BaseCallback):
     """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
 
-    def __init__(self, run: Any, rundir: rd.RunDir, state: TrainState, clock: Stopwatch):
+    def __init__(self, ctx: Any, state: TrainState):
         super().__init__()
-        self.run, self.rundir, self.state, self.clock = run, rundir, state, clock
-        self.log = rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
+        self.ctx, self.run, self.state = ctx, ctx.run, state
 
     def _on_step(self) -> bool:
         if self.num_timesteps % self.run.algo.eval_freq:
             return True
-        with self.clock.paused("selection"):
+        with self.ctx.clock.paused("selection"):
             returns, lengths = evaluate_policy(
                 deterministic_actor(self.model),
                 self.run.env,
@@ -329,52 +277,37 @@ class ModelSelection(BaseCallback):
             best = mean > self.state.best_return
             if best:
                 self.state.best_return, self.state.best_timesteps = mean, self.num_timesteps
-                with rd.atomic_path(self.rundir.model_path("best", ".zip")) as tmp:
+                with rd.atomic_path(self.ctx.rundir.model_path("best", ".zip")) as tmp:
                     sb3_io.save_model(self.model, tmp)
-            self.log.write(
-                {
-                    "evaluation": self.state.evaluations,
-                    "timesteps": self.num_timesteps,
-                    "return_mean": mean,
-                    "return_std": float(np.std(returns)),
-                    "length_mean": float(np.mean(lengths)),
-                    "best": best,
-                }
-            )
-            self.state.evaluations += 1
-            # As EvalCallback, into SB3's logger (TensorBoard); written with the next dump.
-            self.logger.record("eval/mean_reward", mean)
-            self.logger.record("eval/mean_ep_length", float(np.mean(lengths)))
+            self.ctx.evaluation(self.num_timesteps, returns, lengths, best)
+            self.state.evaluations = self.ctx.counters.evaluations
         return True
-
-    def close(self) -> None:
-        self.log.close()
 
 
 class Checkpointer(BaseCallback):
-    """Every ``every_steps`` env steps: a checkpoint for ``resume=true``."""
+    """At the Runner's checkpoint schedule (``checkpoint.every_steps``): a checkpoint."""
 
-    def __init__(self, save: Callable[[], None], every_steps: int, clock: Stopwatch):
+    def __init__(self, ctx: Any):
         super().__init__()
-        self.save, self.every_steps, self.clock = save, every_steps, clock
+        self.ctx = ctx
 
     def _on_step(self) -> bool:
-        if self.num_timesteps % self.every_steps == 0:
-            with self.clock.paused("checkpoint"):
-                self.save()
+        self.ctx.counters.timesteps = self.num_timesteps
+        if self.ctx.checkpoint_due():
+            self.ctx.checkpoint()
         return True
 
 
 class StopOnRequest(BaseCallback):
-    """Ends ``learn`` at the next step once SIGINT/SIGTERM set the CLI's stop flag."""
+    """Ends ``learn`` at the next step once the Runner's stop flag is set."""
 
-    def __init__(self, stop_requested: Callable[[], bool] | None):
+    def __init__(self, ctx: Any):
         super().__init__()
-        self.stop_requested = stop_requested
+        self.ctx = ctx
         self.stopped = False
 
     def _on_step(self) -> bool:
-        if self.stop_requested is not None and self.stop_requested():
+        if self.ctx.stopping:
             self.stopped = True
         return not self.stopped
 
@@ -453,134 +386,117 @@ def restore_best_model(rundir: rd.RunDir, folder: Path) -> None:
         best.unlink(missing_ok=True)
 
 
-# ----------------------------------------------------------------------------- the run
-def train(
-    run: Any, rundir: rd.RunDir, resume: bool = False, stop_requested: Any = None
-) -> dict[str, Any]:
-    """Train ``algo=ppo|sac`` for ``algo.total_timesteps`` into ``rundir``; return the summary."""
-    algo = run.algo
-    if backend_of(algo) is Backend.sbx:  # JAX's thread pool on the job's cores
-        confine_to_cpus(run.threads)
-    env = make_train_env(run.env)
-    state = TrainState()
-    if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
-        model, state, folder = load_checkpoint(run, rundir, env)
+# ----------------------------------------------------------------------------- the learner
+class SB3Learner:
+    """An SB3 (or sbx) algorithm behind :class:`rllab3.runner.Runner`: plain ``model.learn``
+    with callbacks that report to the Runner."""
+
+    unit = "step"
+    selects_by_evaluation = True
+    budget_key = "algo.total_timesteps"
+
+    def __init__(self, run: Any) -> None:
+        self.run = run
+        self.budget = run.algo.total_timesteps
+        self.resume_slack = 0
+        self.state = TrainState()
+        self.folder: Path | None = None
+        if backend_of(run.algo) is Backend.sbx:  # JAX's thread pool on the job's cores
+            confine_to_cpus(run.threads)
+        self.env = make_train_env(run.env)
+
+    def build(self, ctx: Any) -> None:
+        self.model = build_model(self.run, self.env, seed=self.run.seed)
+
+    def restore(self, ctx: Any) -> Counters | None:
+        if not (ctx.rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
+            return None  # a resume before the first checkpoint: a fresh start
+        model, state, self.folder = load_checkpoint(self.run, ctx.rundir, self.env)
         # Wrapped into numpy's seed range (identical for every sum below 2**32).
-        model.set_random_seed((run.seed + model.num_timesteps) % (MAX_SEED + 1))
-        rollout = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout may overshoot
-        budget = ("algo.total_timesteps", algo.total_timesteps, model.num_timesteps, "steps")
-        rd.check_budget(*budget, slack=rollout)
-        rd.resume_logs(
-            rundir,
-            {
-                rd.REWARDS: ("episode", state.episodes),
-                rd.LOSSES: ("update", state.loss_rows),
-                rd.EVALUATIONS: ("evaluation", state.evaluations),
-            },
+        model.set_random_seed((self.run.seed + model.num_timesteps) % (MAX_SEED + 1))
+        self.resume_slack = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout
+        self.model, self.state = model, state
+        return Counters(
+            episodes=state.episodes,
+            timesteps=int(model.num_timesteps),
+            loss_rows=state.loss_rows,
+            evaluations=state.evaluations,
+            train_time_s=state.train_time_s,
         )
-        restore_best_model(rundir, folder)
-    else:
-        # A fresh start (or a resume before the first checkpoint): no rows from before.
-        for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
-            rd.truncate_csv(rundir.file(name), 0)
-        for which in ("best", "final"):
-            rundir.model_path(which, ".zip").unlink(missing_ok=True)
-        rundir.clear_tensorboard()
-        model = build_model(run, env, seed=run.seed)
-    start_timesteps = model.num_timesteps
 
-    losses = LossesWriter(rundir, state)
-    formats: list[KVWriter] = [losses]
-    if run.logger.tensorboard:
-        formats.append(TensorBoardOutputFormat(str(rundir.file(TENSORBOARD_DIR))))
-    model.set_logger(Logger(folder=None, output_formats=formats))
-    for key, value in state.pending_train_values.items():
-        model.logger.record(key, value)
+    def after_restore(self, ctx: Any) -> None:
+        restore_best_model(ctx.rundir, self.folder)
 
-    clock = Stopwatch(offset=state.train_time_s)
-    progress = Progress(algo.total_timesteps, "step", run.progress.value, start=start_timesteps)
-    episode_log = EpisodeLog(rundir, state, clock, progress)
-    selection = ModelSelection(run, rundir, state, clock)
-    stop = StopOnRequest(stop_requested)
+    def save_checkpoint(self, ctx: Any) -> None:
+        clock, state, c = ctx.clock, self.state, ctx.counters
+        state.episodes, state.loss_rows, state.evaluations = c.episodes, c.loss_rows, c.evaluations
+        state.train_time_s = c.train_time_s
+        state.learn_time_s = self._learn_time_before + clock.total()
+        state.selection_time_s = self._selection_time_before + clock.paused_s.get("selection", 0)
+        save_checkpoint(self.model, ctx.rundir, state)
 
-    learn_time_before, selection_time_before = state.learn_time_s, state.selection_time_s
-
-    def checkpoint() -> None:
-        state.train_time_s = clock.elapsed()
-        state.learn_time_s = learn_time_before + clock.total()
-        state.selection_time_s = selection_time_before + clock.paused_s.get("selection", 0.0)
-        save_checkpoint(model, rundir, state)
-
-    callbacks = CallbackList(
-        [
-            TrainTimesteps(losses),
-            episode_log,
-            selection,
-            Checkpointer(checkpoint, run.checkpoint.every_steps, clock),
-            stop,
-        ]
-    )
-    try:
-        clock.start()
-        model.learn(
-            total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
-            callback=callbacks,
-            log_interval=algo.log_interval,
-            reset_num_timesteps=not resume or start_timesteps == 0,
+    def learn(self, ctx: Any) -> None:
+        model, state, algo = self.model, self.state, self.run.algo
+        start_timesteps = model.num_timesteps
+        losses = LossesWriter(ctx, state)
+        # No TensorBoard format here: the Runner writes the same tags for every algorithm.
+        model.set_logger(Logger(folder=None, output_formats=[losses]))
+        for key, value in state.pending_train_values.items():
+            model.logger.record(key, value)
+        self._learn_time_before = state.learn_time_s
+        self._selection_time_before = state.selection_time_s
+        stop = StopOnRequest(ctx)
+        callbacks = CallbackList(
+            [
+                TrainTimesteps(losses),
+                EpisodeLog(ctx),
+                ModelSelection(ctx, state),
+                Checkpointer(ctx),
+                stop,
+            ]
         )
-        learn_time, train_time = clock.total(), clock.elapsed()
-        selection_time = clock.paused_s.get("selection", 0.0)
-        if not stop.stopped:  # learn ended with a train(): the last update is at the last step
-            losses.train_timesteps = model.num_timesteps
-        model.logger.dump(model.num_timesteps)  # the last update's values (SB3 dumps before it)
-        if stop.stopped:
-            checkpoint()
-    finally:
-        progress.close()
-        episode_log.close()
-        selection.close()
-        model.logger.close()
-        env.close()
-    state.train_time_s = train_time
-    state.learn_time_s = learn_time_before + learn_time
-    state.selection_time_s = selection_time_before + selection_time
-    counts = {
-        "train_episodes": state.episodes,
-        "train_timesteps": int(model.num_timesteps),
-        "train_time_s": state.train_time_s,
-    }
-    if stop.stopped:
-        return {"status": "interrupted", **counts}
+        try:
+            model.learn(
+                total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
+                callback=callbacks,
+                log_interval=algo.log_interval,
+                reset_num_timesteps=not ctx.resumed or start_timesteps == 0,
+            )
+            self._learn_time = ctx.clock.total()
+            self._selection_time = ctx.clock.paused_s.get("selection", 0.0)
+            if not stop.stopped:  # learn ended with a train(): the last update is at the last step
+                losses.train_timesteps = model.num_timesteps
+            model.logger.dump(model.num_timesteps)  # the last update's values (SB3 dumps before)
+            ctx.counters.timesteps = int(model.num_timesteps)
+            if stop.stopped:
+                ctx.checkpoint()
+        finally:
+            model.logger.close()
+            self.env.close()
 
-    # ---- models and the test of the selected one
-    final_path = rundir.model_path("final", ".zip")
-    best_path = rundir.model_path("best", ".zip")
-    with rd.atomic_path(final_path) as tmp:
-        sb3_io.save_model(model, tmp)
-    if not best_path.exists():  # no selection evaluation ran (budget < eval_freq)
-        with rd.atomic_path(best_path) as tmp:
-            shutil.copyfile(final_path, tmp)
-    t_eval = time.perf_counter()
-    models = {"best": load_model(run, best_path), "final": model}
-    results = {
-        which: evaluate_policy(
-            deterministic_actor(m), run.env, run.eval.episodes, seed=run.seed + run.eval.seed
-        )
-        for which, m in models.items()
-    }
-    eval_time = time.perf_counter() - t_eval
-    selected = run.eval.model.value
-    rundir.write_eval(*results[selected])
-    return {
-        "status": "completed",
-        **counts,
-        "backend": backend_of(algo).value,
-        "steps_per_s": model.num_timesteps / max(state.train_time_s, 1e-9),
-        "learn_time_s": state.learn_time_s,
-        "selection_time_s": state.selection_time_s,
-        "selection_evaluations": state.evaluations,
-        "best_timesteps": state.best_timesteps,
-        "best_selection_return": (state.best_return if math.isfinite(state.best_return) else None),
-        "eval_time_s": eval_time,
-        **test_summary(results, selected),
-    }
+    def save_models(self, ctx: Any) -> None:
+        final_path = ctx.rundir.model_path("final", ".zip")
+        best_path = ctx.rundir.model_path("best", ".zip")
+        with rd.atomic_path(final_path) as tmp:
+            sb3_io.save_model(self.model, tmp)
+        if not best_path.exists():  # no selection evaluation ran (budget < eval_freq)
+            with rd.atomic_path(best_path) as tmp:
+                shutil.copyfile(final_path, tmp)
+
+    def test_actor(self, ctx: Any, which: str) -> Callable[[np.ndarray], np.ndarray]:
+        if which == "final":
+            return deterministic_actor(self.model)
+        return deterministic_actor(load_model(self.run, ctx.rundir.model_path("best", ".zip")))
+
+    def summary(self, ctx: Any) -> dict[str, Any]:
+        state = self.state
+        return {
+            "backend": backend_of(self.run.algo).value,
+            "learn_time_s": self._learn_time_before + self._learn_time,
+            "selection_time_s": self._selection_time_before + self._selection_time,
+            "selection_evaluations": state.evaluations,
+            "best_timesteps": state.best_timesteps,
+            "best_selection_return": (
+                state.best_return if math.isfinite(state.best_return) else None
+            ),
+        }

@@ -7,7 +7,7 @@ lab ran (the report's Tables 3 and 4, SB3's defaults for the rest). ``policy_kwa
 the policy class (``MlpPolicy``), e.g. ``algo.policy_kwargs.net_arch=[128,128]``;
 ``activation_fn`` and ``optimizer_class`` are given by name (``ReLU``, ``AdamW``).
 
-Validation, before any training (:func:`check_sb3`, the registry's ``extra_check``):
+Validation, before any training (the registry's check, :func:`rllab3.algorithms.sb3.check_config`):
 
 1. OmegaConf checks types and refuses keys that are not fields (a misspelt SB3 argument);
 2. each field's range check (``rllab3.config.check`` metadata);
@@ -458,25 +458,3 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
         out["replay_buffer_kwargs"] = out["replay_buffer_kwargs"] or None
     out["policy_kwargs"] = policy_kwargs(algo) or None
     return out
-
-
-def check_sb3(run: Any) -> None:
-    """The registry's ``extra_check`` for PPO and SAC (see the module docstring)."""
-    from rllab3.algorithms.sb3 import build_model, make_train_env
-
-    algo_class(run.algo, run.threads)  # sbx: installed? JAX pinned before its first import
-    sb3_kwargs(run.algo)  # names and class names, with the precise key in the message
-    env = make_train_env(run.env)
-    try:
-        build_model(run, env, seed=None)
-    except ConfigError:
-        raise
-    except (AssertionError, ValueError, TypeError, KeyError, RuntimeError) as err:
-        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
-        library = "sbx" if backend_of(run.algo) is Backend.sbx else "stable-baselines3"
-        raise ConfigError(
-            "algo",
-            f"{library} refused these {run.algo.name.upper()} arguments: {first}",
-        ) from None
-    finally:
-        env.close()

@@ -1,0 +1,118 @@
+"""The algorithm registry: what ``algo=<name>`` dispatches to, and the validation that needs it.
+
+Each entry names the algorithm's config schema, its learner (a class behind
+:class:`rllab3.runner.Runner`), how a saved model is loaded for testing, and what it accepts.
+Targets are ``"module:name"`` strings resolved with Hydra's ``get_class``/``get_method`` when
+used, so composing or validating a REINFORCE run never imports Stable-Baselines3.
+
+To add an algorithm: its ``conf/algo/<name>.yaml`` and one entry here (see README,
+"Contributing").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from rllab3 import rundir as rd
+from rllab3.algorithms.sb3_config import PPOConfig, SACConfig
+from rllab3.config import ConfigError, ReinforceConfig, RunConfig, validate_run
+
+
+def _target(name: str) -> str:
+    return name.replace(":", ".")  # Hydra's dotted form of "module:attribute"
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    schema: type
+    learner: str  # "module:Class": Class(run) is the learner the Runner drives
+    actor_loader: str  # "module:function": (run, rundir, "best"|"final", trust) -> actor
+    uses_baseline: bool
+    discrete_actions: bool
+    continuous_actions: bool = True
+    check: str | None = None  # "module:function": check(run) raises ConfigError (optional)
+
+    def make_learner(self, run: Any) -> Any:
+        from hydra.utils import get_class
+
+        return get_class(_target(self.learner))(run)
+
+    def load_actor(
+        self, run: Any, rundir: Any, which: str, trust: bool = False
+    ) -> Callable[[Any], Any]:
+        """The deterministic test-time policy of a run's saved ``which`` model (``run``: its
+        validated config; ``trust``: allow the pickles of SB3's own loading)."""
+        from hydra.utils import get_method
+
+        return get_method(_target(self.actor_loader))(run, rundir, which, trust=trust)
+
+    def extra_check(self, run: Any) -> None:
+        if self.check is not None:
+            from hydra.utils import get_method
+
+            get_method(_target(self.check))(run)
+
+
+ALGORITHMS: dict[str, Algorithm] = {
+    "reinforce": Algorithm(
+        schema=ReinforceConfig,
+        learner="rllab3.algorithms.reinforce:Reinforce",
+        actor_loader="rllab3.algorithms.reinforce:load_actor",
+        uses_baseline=True,
+        discrete_actions=True,
+    ),
+    "ppo": Algorithm(
+        schema=PPOConfig,
+        learner="rllab3.algorithms.sb3:SB3Learner",
+        actor_loader="rllab3.algorithms.sb3:load_actor",
+        uses_baseline=False,
+        discrete_actions=True,
+        check="rllab3.algorithms.sb3:check_config",
+    ),
+    "sac": Algorithm(
+        schema=SACConfig,
+        learner="rllab3.algorithms.sb3:SB3Learner",
+        actor_loader="rllab3.algorithms.sb3:load_actor",
+        uses_baseline=False,
+        discrete_actions=False,
+        check="rllab3.algorithms.sb3:check_config",
+    ),
+}
+
+DISCRETE_ENVS = ("cartpole",)
+
+
+def validate(cfg: DictConfig) -> RunConfig:
+    """Check a composed config (without its ``hydra`` node) and return the typed run config;
+    any problem is one :class:`ConfigError` naming the key and what it allows."""
+    algo_cfg = cfg.get("algo")
+    name = algo_cfg.get("name") if isinstance(algo_cfg, DictConfig) else None
+    entry = ALGORITHMS.get(name)
+    if entry is None and isinstance(algo_cfg, DictConfig):
+        raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")
+    run = validate_run(cfg, entry.schema if entry else ReinforceConfig)
+    algo, baseline, env = run.algo, run.baseline, run.env
+    if not entry.uses_baseline and baseline.name != "none":
+        raise ConfigError(
+            "baseline",
+            f"got {baseline.name!r}, but algo={algo.name} takes no baseline (baselines"
+            " are REINFORCE's); drop the baseline override or use algo=reinforce",
+        )
+    if env.name in DISCRETE_ENVS and not entry.discrete_actions:
+        raise ConfigError(
+            "env",
+            f"algo={algo.name} needs continuous actions; "
+            f"env={env.name} is discrete (use env=continuous_cartpole)",
+        )
+    entry.extra_check(run)
+    return run
+
+
+def load_run_config(path: Path) -> RunConfig:
+    """The validated config a run directory was started with (for resume and re-evaluation)."""
+    return validate(OmegaConf.create(rd.RunDir(path).read_config()))

@@ -1,0 +1,482 @@
+"""The Runner: what every run needs, around one small learner (an algorithm plugin).
+
+A run, whatever the algorithm::
+
+    seed python, numpy, torch                       seed_everything
+    build the learner, or restore its checkpoint    Learner.build / Learner.restore
+      (resuming: check the budget, drop the CSV rows written after the checkpoint)
+    learn                                           Learner.learn, which reports to the Runner:
+      each finished training episode                  ctx.episode(...)   -> rewards.csv
+      each update's losses                            ctx.losses(...)    -> losses.csv
+      each model-selection evaluation                 ctx.evaluation(...) -> evaluations.csv
+      and asks at its safe points                     ctx.checkpoint_due() / ctx.stopping
+    checkpoint on schedule and on a stop request    Learner.save_checkpoint
+    save the best and the final model               Learner.save_models
+    test the selected model (and the other)         Learner.test_actor + rllab3.evaluation
+    write the summary                               summary.json
+
+The Runner owns the CSV logs, the progress display, TensorBoard, the clock, the stop flag
+(SIGINT/SIGTERM, and the scheduler's warning signal in a SLURM job), the checkpoint schedule,
+the test phase and the summary; a learner owns its model, its loop and its checkpoint files.
+Every hook is called once per episode, update or evaluation, never per env step, so a learner's
+hot loop pays nothing for them. This module sits below the algorithms: it imports none.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import random
+import signal
+import sys
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from rllab3 import rundir as rd
+from rllab3.checkpoint import CheckpointError
+from rllab3.evaluation import Actor, evaluate_policy, test_summary
+from rllab3.progress import Progress
+
+RECENT_EPISODES = 100  # the window of the progress display's mean return (SB3's ep_rew_mean)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python's, numpy's global and torch's RNGs: what SB3's ``set_random_seed`` does
+    (without importing SB3 for a REINFORCE run; a test checks the two agree)."""
+    import torch
+
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+# ----------------------------------------------------------------------------- the counters
+@dataclass
+class Counters:
+    """What the Runner counts; a checkpoint carries it, so a resumed run continues the count."""
+
+    episodes: int = 0  # rows of rewards.csv
+    timesteps: int = 0  # env steps
+    loss_rows: int = 0  # rows of losses.csv
+    evaluations: int = 0  # rows of evaluations.csv
+    train_time_s: float = 0.0  # training wall time so far (checkpoints and selection apart)
+    recent_returns: deque = field(default_factory=lambda: deque(maxlen=RECENT_EPISODES))
+
+
+class Stopwatch:
+    """Wall time with the time inside :meth:`paused` blocks counted apart (plus an offset:
+    the time of the run before it was resumed)."""
+
+    def __init__(self, offset: float = 0.0) -> None:
+        self.offset = offset
+        self.start()
+
+    def start(self) -> None:
+        self._t0 = time.perf_counter()
+        self.paused_s: dict[str, float] = {}
+
+    def total(self) -> float:
+        """All wall time since :meth:`start` (paused blocks included, offset not)."""
+        return time.perf_counter() - self._t0
+
+    def elapsed(self) -> float:
+        """Training time so far: the offset plus everything but the paused blocks."""
+        return self.offset + self.total() - sum(self.paused_s.values())
+
+    @contextlib.contextmanager
+    def paused(self, what: str) -> Iterator[None]:
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.paused_s[what] = self.paused_s.get(what, 0.0) + time.perf_counter() - t
+
+
+# ----------------------------------------------------------------------------- the plugin
+class Learner(Protocol):
+    """One algorithm behind the Runner (``rllab3.registry`` names each one's class).
+
+    ``unit`` is what ``budget`` counts (``"episode"`` or ``"step"``), ``budget_key`` the config
+    key that sets it. ``resume_slack``: how far past the budget a checkpoint may legitimately be
+    (PPO's last rollout). ``selects_by_evaluation``: the best model is chosen by evaluations
+    during training (``evaluations.csv``), not by training returns.
+    """
+
+    unit: str
+    budget: int
+    budget_key: str
+    resume_slack: int
+    selects_by_evaluation: bool
+
+    def build(self, ctx: RunContext) -> None:
+        """A fresh model."""
+
+    def restore(self, ctx: RunContext) -> Counters | None:
+        """The model as of the run's checkpoint and the Runner's counters saved with it
+        (None: there is no checkpoint; raise ``CheckpointError`` for a bad one). Reads only:
+        files are put back by :meth:`after_restore`, once the Runner's checks have passed."""
+
+    def after_restore(self, ctx: RunContext) -> None:
+        """Put back what the checkpoint holds for the run directory (e.g. the best model)."""
+
+    def learn(self, ctx: RunContext) -> None:
+        """Train until the budget is reached or ``ctx.stopping``; report through ``ctx``."""
+
+    def save_checkpoint(self, ctx: RunContext) -> None:
+        """Everything the next step depends on, and ``ctx.counters``, into the checkpoint."""
+
+    def save_models(self, ctx: RunContext) -> None:
+        """``best_model`` and ``final_model`` into the run directory."""
+
+    def test_actor(self, ctx: RunContext, which: str) -> Actor:
+        """The deterministic test-time policy of the ``best`` or ``final`` model."""
+
+    def summary(self, ctx: RunContext) -> dict[str, Any]:
+        """The algorithm's own summary.json fields."""
+
+
+# ----------------------------------------------------------------------------- the context
+class RunContext:
+    """What a learner reports to and asks of the Runner while it learns."""
+
+    def __init__(
+        self, run: Any, rundir: rd.RunDir, learner: Learner, stop_requested: Callable[[], bool]
+    ) -> None:
+        self.run, self.rundir, self.learner = run, rundir, learner
+        self.counters = Counters()
+        self.clock = Stopwatch()
+        self.resumed = False
+        self._stop_requested = stop_requested
+        self._checkpointed_at: tuple[int, int] | None = None
+        self._rewards: rd.CsvLog | None = None
+        self._losses: rd.CsvLog | None = None
+        self._evaluations: rd.CsvLog | None = None
+        self._tensorboard: Any = None
+        self.progress: Progress | None = None
+        self._shown_timesteps = 0  # env steps the progress display has counted
+
+    # ---- asked by the learner at its safe points
+    @property
+    def stopping(self) -> bool:
+        """A stop was requested (SIGINT/SIGTERM/the scheduler): end ``learn`` now."""
+        return self._stop_requested()
+
+    def checkpoint_due(self) -> bool:
+        """The checkpoint schedule (``checkpoint.every_episodes`` / ``every_steps``) says now."""
+        c, cfg = self.counters, self.run.checkpoint
+        if self.learner.unit == "episode":
+            return c.episodes % cfg.every_episodes == 0
+        return c.timesteps % cfg.every_steps == 0
+
+    def checkpoint(self) -> None:
+        """Checkpoint now (its time is not training time)."""
+        with self.clock.paused("checkpoint"):
+            self.counters.train_time_s = self.clock.elapsed()
+            self.learner.save_checkpoint(self)
+        self._checkpointed_at = (self.counters.episodes, self.counters.timesteps)
+
+    # ---- reported by the learner
+    def episode(self, episode_return: float, length: int, timesteps: int, **shown: Any) -> None:
+        """A finished training episode: its ``rewards.csv`` row, progress, TensorBoard.
+        ``timesteps``: the env steps after it; ``shown``: more numbers for the progress line."""
+        c = self.counters
+        steps = timesteps - self._shown_timesteps
+        self._shown_timesteps = c.timesteps = timesteps
+        wall = self.clock.elapsed()
+        self._rewards.write(
+            {
+                "episode": c.episodes,
+                "timesteps": timesteps,
+                "return": episode_return,
+                "length": length,
+                "wall_time_s": round(wall, 4),
+            }
+        )
+        c.episodes += 1
+        c.recent_returns.append(episode_return)
+        mean_return = float(np.mean(c.recent_returns))
+        if self.learner.unit == "episode":
+            self.progress.update(1, env_steps=steps, mean_return=mean_return, **shown)
+        else:
+            self.progress.update(steps, env_steps=steps, mean_return=mean_return, **shown)
+        if self._tensorboard is not None:
+            self.scalars(
+                {
+                    "rollout/ep_rew_mean": mean_return,
+                    "rollout/episode_return": episode_return,
+                    "time/fps": timesteps / max(wall, 1e-9),
+                },
+                timesteps,
+            )
+
+    def losses(self, row: dict[str, Any]) -> None:
+        """One ``losses.csv`` row: ``timesteps``, ``loss`` and any further columns (fixed by
+        the first row written; a resumed run keeps its file's header). ``update`` is added."""
+        row = {"update": self.counters.loss_rows, **row}
+        if self._losses is None:
+            header = _csv_header(self.rundir.file(rd.LOSSES)) if self.resumed else None
+            self._losses = self.rundir.csv(rd.LOSSES, header or list(row))
+        self._losses.write({k: v for k, v in row.items() if k in self._losses.fieldnames})
+        self.counters.loss_rows += 1
+        if self._tensorboard is not None:
+            scalars = {
+                f"train/{k}": float(v)
+                for k, v in row.items()
+                if k not in ("update", "timesteps") and isinstance(v, int | float)
+            }
+            self.scalars(scalars, int(row["timesteps"]))
+
+    def evaluation(
+        self, timesteps: int, returns: np.ndarray, lengths: np.ndarray, best: bool
+    ) -> None:
+        """One model-selection evaluation: its ``evaluations.csv`` row and TensorBoard."""
+        if self._evaluations is None:
+            self._evaluations = self.rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
+        mean = float(np.mean(returns))
+        self._evaluations.write(
+            {
+                "evaluation": self.counters.evaluations,
+                "timesteps": timesteps,
+                "return_mean": mean,
+                "return_std": float(np.std(returns)),
+                "length_mean": float(np.mean(lengths)),
+                "best": best,
+            }
+        )
+        self.counters.evaluations += 1
+        if self._tensorboard is not None:
+            self.scalars(
+                {"eval/mean_reward": mean, "eval/mean_ep_length": float(np.mean(lengths))},
+                timesteps,
+            )
+
+    def scalars(self, values: dict[str, float], step: int) -> None:
+        """TensorBoard scalars (``logger.tensorboard=true``; nothing otherwise)."""
+        if self._tensorboard is not None:
+            for tag, value in values.items():
+                self._tensorboard.add_scalar(tag, value, step)
+
+    # ---- the Runner's own
+    def open_logs(self) -> None:
+        unit = self.learner.unit
+        start = self.counters.episodes if unit == "episode" else self.counters.timesteps
+        self._shown_timesteps = self.counters.timesteps
+        line_every = getattr(self.run.algo, "log_every", None) if unit == "episode" else None
+        self.progress = Progress(
+            self.learner.budget, unit, self.run.progress.value, line_every=line_every, start=start
+        )
+        self._rewards = self.rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
+        if self.learner.selects_by_evaluation:  # the file exists even before its first row
+            self._evaluations = self.rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
+        if self.run.logger.tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._tensorboard = SummaryWriter(log_dir=str(self.rundir.file(rd.TENSORBOARD)))
+
+    def close_logs(self) -> None:
+        if self.progress is not None:
+            self.progress.close()
+        for log in (self._rewards, self._losses, self._evaluations):
+            if log is not None:
+                log.close()
+        if self._tensorboard is not None:
+            self._tensorboard.close()
+
+    @property
+    def checkpointed_now(self) -> bool:
+        return self._checkpointed_at == (self.counters.episodes, self.counters.timesteps)
+
+
+def _csv_header(path: Path) -> list[str] | None:
+    import csv
+
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    with open(path, newline="", encoding="utf-8") as fh:
+        return next(csv.reader(fh), None)
+
+
+# ----------------------------------------------------------------------------- the stop flag
+class StopFlag:
+    """Set by SIGINT/SIGTERM (and the scheduler's warning signal); a second signal stops now."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    def handler(self, signum: int, _frame: Any) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+        print(
+            f"\nrllab3: {signal.Signals(signum).name} received, stopping at the next safe "
+            "point (checkpoint first)...",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    @contextlib.contextmanager
+    def installed(self, signals: list[int]) -> Iterator[StopFlag]:
+        previous = {s: signal.signal(s, self.handler) for s in signals}
+        try:
+            yield self
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
+
+
+# ----------------------------------------------------------------------------- the run
+class Runner:
+    """Runs one learner in one run directory (already prepared and locked by the caller).
+
+    ``resume``: continue from the run's checkpoint (a run with none starts afresh).
+    ``stop_requested``: polled at the learner's safe points (the CLI's :class:`StopFlag`).
+    """
+
+    def __init__(
+        self,
+        run: Any,
+        rundir: rd.RunDir,
+        learner: Learner,
+        resume: bool = False,
+        stop_requested: Callable[[], bool] | None = None,
+    ) -> None:
+        self.run, self.rundir, self.learner, self.resume = run, rundir, learner, resume
+        self.ctx = RunContext(run, rundir, learner, stop_requested or (lambda: False))
+
+    def identity(self) -> dict[str, Any]:
+        run = self.run
+        return {
+            "algo": run.algo.name,
+            "baseline": run.baseline.name,
+            "env": run.env.name,
+            "seed": run.seed,
+        }
+
+    def train(self) -> dict[str, Any]:
+        """Train, save the models and test them; the summary's fields (no identity)."""
+        ctx, learner, run = self.ctx, self.learner, self.run
+        seed_everything(run.seed)
+        self._start()
+        ctx.open_logs()
+        try:
+            ctx.clock.start()
+            learner.learn(ctx)
+            if ctx.stopping and not ctx.checkpointed_now:
+                ctx.checkpoint()
+        finally:
+            ctx.close_logs()
+        c = ctx.counters
+        c.train_time_s = ctx.clock.elapsed()
+        counts = {
+            "train_episodes": c.episodes,
+            "train_timesteps": c.timesteps,
+            "train_time_s": c.train_time_s,
+        }
+        if ctx.stopping:
+            return {"status": "interrupted", **counts}
+
+        learner.save_models(ctx)
+        t_eval = time.perf_counter()
+        results = {
+            which: evaluate_policy(
+                learner.test_actor(ctx, which),
+                run.env,
+                run.eval.episodes,
+                seed=run.seed + run.eval.seed,
+            )
+            for which in ("best", "final")
+        }
+        eval_time = time.perf_counter() - t_eval
+        selected = run.eval.model.value
+        self.rundir.write_eval(*results[selected])
+        return {
+            "status": "completed",
+            **counts,
+            "steps_per_s": c.timesteps / max(c.train_time_s, 1e-9),
+            **learner.summary(ctx),
+            "eval_time_s": eval_time,
+            **test_summary(results, selected),
+        }
+
+    def _start(self) -> None:
+        """Restore the learner from the checkpoint, or build it afresh over an empty start."""
+        ctx, learner, rundir = self.ctx, self.learner, self.rundir
+        saved = learner.restore(ctx) if self.resume else None
+        if saved is None:
+            for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
+                rd.truncate_csv(rundir.file(name), 0)
+            for path in (
+                rundir.model_path(w, s) for w in ("best", "final") for s in (".pt", ".zip")
+            ):
+                path.unlink(missing_ok=True)
+            rundir.clear_tensorboard()
+            learner.build(ctx)
+            return
+        reached = saved.episodes if learner.unit == "episode" else saved.timesteps
+        rd.check_budget(
+            learner.budget_key, learner.budget, reached, f"{learner.unit}s", learner.resume_slack
+        )
+        rd.resume_logs(
+            rundir,
+            {
+                rd.REWARDS: ("episode", saved.episodes),
+                rd.LOSSES: ("update", saved.loss_rows),
+                rd.EVALUATIONS: ("evaluation", saved.evaluations),
+            },
+        )
+        learner.after_restore(ctx)
+        ctx.counters, ctx.resumed = saved, True
+        ctx.clock.offset = saved.train_time_s
+
+    def execute(self, extra_signals: list[int] = ()) -> dict[str, Any]:
+        """:meth:`train` with the stop flag on SIGINT/SIGTERM (and ``extra_signals``), the
+        summary written to ``summary.json`` whatever happens: ``completed``, ``interrupted``
+        or ``failed`` (the message there, the traceback in ``error.log``; the returned
+        summary's ``where`` says so). ``CheckpointError``/``ResumeError`` (a checkpoint that
+        cannot be resumed: bad input, not a failed run) propagate with nothing written."""
+        identity = self.identity()
+        stop = StopFlag()
+        self.ctx._stop_requested = stop
+        self.stop = stop
+        t0 = time.perf_counter()
+        with stop.installed([signal.SIGINT, signal.SIGTERM, *extra_signals]):
+            try:
+                summary = self.train()
+            except (CheckpointError, rd.ResumeError):
+                raise
+            except Exception as err:
+                failed = {
+                    "status": "failed",
+                    **identity,
+                    "error": f"{type(err).__name__}: {err}",
+                    "wall_time_s": time.perf_counter() - t0,
+                }
+                return {**failed, "where": record_failure(self.rundir, failed)}
+        summary = {"status": summary.pop("status"), **identity, **summary}
+        self.rundir.write_summary(summary)
+        return summary
+
+
+def record_failure(rundir: rd.RunDir, failed: dict[str, Any]) -> str:
+    """The traceback into error.log, ``failed`` into summary.json, each as far as the disk
+    allows (a full disk is one way to fail); says where the traceback is, for the message."""
+    log = rundir.file(rd.ERROR_LOG)
+    where = f"traceback in {log}"
+    try:
+        log.write_text(traceback.format_exc(), encoding="utf-8")
+    except OSError as err:
+        where = f"no {rd.ERROR_LOG} written: {err.strerror or err}"
+    try:
+        rundir.write_summary(failed)
+    except OSError as err:
+        where += f"; no {rd.SUMMARY} written: {err.strerror or err}"
+    return where
