@@ -42,7 +42,7 @@ LAYERS: list[tuple[str, str]] = [
     ("rllab3.evaluate", ENTRYPOINT),
     ("rllab3.report.__main__", ENTRYPOINT),
     ("rllab3.registry", REGISTRY),
-    ("rllab3.algorithms", REGISTRY),  # today's registry: rllab3/algorithms/__init__.py
+    ("rllab3.algorithms", ALGORITHMS),  # the package docstring; the registry is rllab3.registry
     ("rllab3.algorithms.*", ALGORITHMS),
     ("rllab3", CORE),  # the package __init__ (registers the env)
     ("rllab3.*", CORE),  # config, rundir, runner, evaluation, envs.*, report library, ...
@@ -339,7 +339,6 @@ def test_rllab3_has_no_import_cycle():
     assert not cycles, f"{len(cycles)} import cycle(s) in src/rllab3:\n{_cycle_report(cycles)}"
 
 
-@pytest.mark.xfail(strict=False, reason="issue #13: until the Runner redesign lands")
 def test_rllab3_imports_run_one_way():
     _, edges = module_graph(SRC, "rllab3")
     wrong = wrong_way_imports(edges)

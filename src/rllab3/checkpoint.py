@@ -6,6 +6,8 @@ global and the trainer's Generator, torch, the env's), the best-model state and 
 Resuming drops the CSV rows written after it, so the finished files are byte-identical to an
 uninterrupted run (timing column aside).
 
+torch and numpy are imported where used: the CLI imports this module for its errors.
+
 Files are read with ``torch.load(weights_only=True)``: a checkpoint or model from elsewhere can
 hold only tensors and plain data, never code. Anything wrong with a file becomes a
 ``CheckpointError`` that names it.
@@ -18,12 +20,12 @@ import pickle
 import zipfile
 from collections import deque
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import torch
+from typing import TYPE_CHECKING, Any
 
 from rllab3 import rundir as rd
+
+if TYPE_CHECKING:
+    import torch
 
 REINFORCE_CHECKPOINT = rd.REINFORCE_CHECKPOINT
 CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
@@ -43,6 +45,8 @@ def guard_finite(value: float, what: str, where: str) -> None:
 
 
 def guard_finite_params(module: torch.nn.Module, where: str) -> None:
+    import torch
+
     for name, p in module.named_parameters():
         if not torch.isfinite(p).all():
             raise NumericalError(f"parameter {name} holds NaN/inf at {where}; the run was stopped")
@@ -54,6 +58,8 @@ def checkpoint_every(run: Any) -> int:
 
 def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dict[str, Any]:
     """``torch.load(weights_only=True)`` with one clear error for every way a file can be bad."""
+    import torch
+
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
@@ -89,6 +95,9 @@ def _checkpoint_path(rundir: rd.RunDir) -> Path:
 
 def _plain_rng(states: dict[str, Any]) -> dict[str, Any]:
     """RNG states as tensors and plain data (what ``weights_only`` loading accepts)."""
+    import numpy as np
+    import torch
+
     name, key, pos, has_gauss, cached = states["numpy"]
     return {
         **states,
@@ -103,6 +112,8 @@ def _plain_rng(states: dict[str, Any]) -> dict[str, Any]:
 
 
 def _rng_from_plain(states: dict[str, Any]) -> dict[str, Any]:
+    import numpy as np
+
     n = states["numpy"]
     legacy = (n["name"], n["key"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"])
     python = states["python"]
@@ -118,6 +129,8 @@ def save_reinforce_checkpoint(
     state: Any,
     rng_states: dict[str, Any],
 ) -> None:
+    import torch
+
     rundir.checkpoint_dir.mkdir(exist_ok=True)
     payload = {
         "format": CHECKPOINT_FORMAT,

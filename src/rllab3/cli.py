@@ -38,7 +38,6 @@ from rllab3 import sweep
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import ConfigError, RunConfig, to_container
 from rllab3.registry import ALGORITHMS, load_run_config, validate
-from rllab3.runner import Runner
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
 _PASSTHROUGH_FLAGS = {
@@ -491,6 +490,8 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
     config.pop("trust_pickles", None)  # trust is given per command, never read from a run dir
     if not run_cfg.resume:
         rundir.write_start(config, _command(out, in_sweep))
+
+    from rllab3.runner import Runner  # numpy, torch, gymnasium: only once a run starts
 
     runner = Runner(
         run_cfg, rundir, ALGORITHMS[run_cfg.algo.name].make_learner(run_cfg), run_cfg.resume
