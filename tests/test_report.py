@@ -519,12 +519,14 @@ def test_bootstrap_ci_edge_cases():
     assert rstats.bootstrap_ci(x) == rstats.bootstrap_ci(x.copy())  # fixed seed
 
 
-def test_moving_average_matches_pandas_rolling():
-    x = np.random.default_rng(1).normal(size=(3, 250))
-    ma = rstats.moving_average(x, 100)
-    for row, got in zip(x, ma, strict=True):
-        want = pd.Series(row).rolling(100, min_periods=1).mean().to_numpy()
-        np.testing.assert_allclose(got, want)
+def test_moving_average_by_hand():
+    # Trailing window of 3; the first points average what exists so far.
+    x = np.array([[1.0, 2.0, 3.0, 4.0, 5.0], [0.0, 0.0, 3.0, 3.0, 3.0]])
+    want = [[1.0, 1.5, 2.0, 3.0, 4.0], [0.0, 0.0, 1.0, 2.0, 3.0]]
+    np.testing.assert_allclose(rstats.moving_average(x, 3), want)
+    np.testing.assert_allclose(rstats.moving_average(x[0], 3), want[0])  # one curve
+    x = np.random.default_rng(1).normal(size=250)
+    np.testing.assert_allclose(rstats.moving_average(x, 100)[150], x[51:151].mean())
 
 
 def test_common_grid_and_thinning():

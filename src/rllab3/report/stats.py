@@ -84,13 +84,12 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     The first ``window - 1`` points average what exists so far (as the lab's plots and SB3's
     ``ep_rew_mean`` do), so the curve starts at the first episode instead of after a gap.
     """
+    import pandas as pd
+
     x = np.asarray(x, dtype=np.float64)
-    csum = np.cumsum(x, axis=-1)
-    out = csum.copy()
-    if x.shape[-1] > window:
-        out[..., window:] = csum[..., window:] - csum[..., :-window]
-    counts = np.minimum(np.arange(1, x.shape[-1] + 1), window)
-    return out / counts
+    rows = x.reshape(-1, x.shape[-1]) if x.ndim else x.reshape(1, 1)
+    means = pd.DataFrame(rows.T).rolling(window, min_periods=1).mean().to_numpy().T
+    return means.reshape(x.shape)
 
 
 def stack_aligned(curves: list[np.ndarray]) -> np.ndarray:
