@@ -126,6 +126,7 @@ def test_phase(train_steps: int) -> dict:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import rllab3  # noqa: F401  (registers the env)
+    from rllab3.config import EnvConfig
     from rllab3.evaluation import evaluate_policy
 
     torch.set_num_threads(1)
@@ -138,11 +139,7 @@ def test_phase(train_steps: int) -> dict:
         batch_size=64,
     )
     model.learn(train_steps)
-    env_cfg = type(
-        "Env",
-        (),
-        {"name": "continuous_cartpole", "max_episode_steps": 500, "time_limit_terminal": True},
-    )()
+    env_cfg = EnvConfig(max_episode_steps=500, time_limit_terminal=True)
     t = time.perf_counter()
     ours, _ = evaluate_policy(
         lambda o: model.predict(o, deterministic=True)[0], env_cfg, 100, seed=123

@@ -35,6 +35,8 @@ def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
         overrides = [f"{group}={option}"]
         if group == "algo" and option != "reinforce":
             overrides.append("baseline=none")
+        if group == "env" and option == "gymnasium":  # the generic option: any id
+            overrides.append("env.id=Acrobot-v1")
         run = validate(compose_cfg(overrides))
         assert getattr(run, group).name == option
 
@@ -67,9 +69,16 @@ def test_bad_values_name_key_and_allowed(compose_cfg, override, key, allowed):
     assert "\n" not in str(err.value)
 
 
-def test_discrete_cartpole_with_gymnasium_truncation_only(compose_cfg):
-    with pytest.raises(ConfigError, match=r"env\.time_limit_terminal"):
-        validate(compose_cfg(["env=cartpole", "env.time_limit_terminal=true"]))
+def test_time_limit_terminal_on_a_gymnasium_env_ends_as_terminated(compose_cfg):
+    from rllab3.envs import make_env
+
+    for terminal, ending in ((True, (True, False)), (False, (False, True))):
+        overrides = ["env=cartpole", "env.max_episode_steps=5"]
+        run = validate(compose_cfg([*overrides, f"env.time_limit_terminal={terminal}"]))
+        env = make_env(run.env)
+        env.reset(seed=0)
+        steps = [env.step(t % 2)[2:4] for t in range(5)]  # 5 steps cannot drop the pole
+        assert steps[:4] == [(False, False)] * 4 and steps[4] == ending
 
 
 def test_experiment_configs_travel_with_conf():

@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from rllab3.algorithms.reinforce import Policy
+from rllab3.config import EnvConfig
 from rllab3.evaluate import main as evaluate_main
 from rllab3.evaluation import evaluate_batched_cartpole, evaluate_sequential
 
@@ -83,11 +84,7 @@ def test_batched_evaluation_equals_sequential_for_reinforce(squash):
     # Scale the weights so some episodes fail early and some reach the limit.
     with torch.no_grad():
         policy.fc2.weight.mul_(3.0)
-    env_cfg = type(
-        "E",
-        (),
-        {"name": "continuous_cartpole", "max_episode_steps": 500, "time_limit_terminal": True},
-    )()
+    env_cfg = EnvConfig(max_episode_steps=500, time_limit_terminal=True)
     seq = evaluate_sequential(policy.deterministic_action, env_cfg, 30, seed=123)
     bat = evaluate_batched_cartpole(policy.deterministic_action, 500, 30, seed=123)
     np.testing.assert_array_equal(seq[0], bat[0])

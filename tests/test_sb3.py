@@ -71,7 +71,13 @@ LOSS_COLUMNS = {
     "sac": {"actor_loss", "critic_loss", "ent_coef", "ent_coef_loss", "learning_rate", "n_updates"},
 }
 CARTPOLE = OmegaConf.create(
-    {"name": "continuous_cartpole", "max_episode_steps": 500, "time_limit_terminal": True}
+    {
+        "name": "continuous_cartpole",
+        "id": "ContinuousCartPole-v0",
+        "kwargs": {},
+        "max_episode_steps": 500,
+        "time_limit_terminal": True,
+    }
 )
 
 
@@ -268,7 +274,7 @@ def test_tensorboard_of_sb3s_logger(cli, tmp_path):
         (["algo=sac", "algo.ent_coef=fancy"], "algo.ent_coef", "auto"),
         (["algo=sac", "algo.train_freq=[2,epoch]"], "algo.train_freq", "step|episode"),
         (["algo=sac", "algo.gradient_steps=-2"], "algo.gradient_steps", "-1"),
-        (["algo=sac", "env=cartpole"], "env", "continuous actions"),
+        (["algo=sac", "env=cartpole"], "env", "needs a continuous (Box) action space"),
         (["algo=ppo", "algo.policy=Mlp"], "algo.policy", "MlpPolicy"),
         (["algo=ppo", "+algo.policy_kwargs.net_arc=[8]"], "algo.policy_kwargs.net_arc", "takes:"),
         (["algo=ppo", "algo.policy_kwargs.net_arch=[0]"], "algo.policy_kwargs.net_arch", "sizes"),

@@ -1,5 +1,7 @@
 # gymnasium's discrete CartPole-v1 (force +-10 N); REINFORCE uses a softmax policy here
-# (report section 2.2). gymnasium truncates at the limit, so time_limit_terminal must be false.
+# (report section 2.2).
 name: cartpole
-max_episode_steps: 500
-time_limit_terminal: false
+id: CartPole-v1
+kwargs: null                # constructor kwargs: env.kwargs={key: value} (null: none)
+max_episode_steps: 500      # CartPole-v1's own limit (null would read the same from its spec)
+time_limit_terminal: false  # gymnasium truncates at the limit; true: the lab's terminal reading

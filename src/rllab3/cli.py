@@ -36,7 +36,7 @@ from omegaconf import DictConfig, OmegaConf
 from rllab3 import rundir as rd
 from rllab3 import sweep
 from rllab3.checkpoint import CheckpointError
-from rllab3.config import ConfigError, RunConfig, to_container, validate
+from rllab3.config import ConfigError, RunConfig, to_container, validate, with_added_keys
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
 _PASSTHROUGH_FLAGS = {
@@ -436,7 +436,7 @@ def _pin_threads(threads: int) -> None:
 
 def load_run_config(path: Path) -> RunConfig:
     """The validated config a run directory was started with (for resume and re-evaluation)."""
-    return validate(OmegaConf.create(rd.RunDir(path).read_config()))
+    return validate(OmegaConf.create(with_added_keys(rd.RunDir(path).read_config())))
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:

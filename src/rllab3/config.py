@@ -152,13 +152,32 @@ BASELINES: dict[str, type] = {
 # ----------------------------------------------------------------------------- env group
 @dataclass
 class EnvConfig:
+    """An ``env`` option: a gymnasium id and its kwargs (``name`` labels the preset)."""
+
     name: str = "continuous_cartpole"
-    max_episode_steps: int = field(default=500, metadata=positive("integer"))
-    time_limit_terminal: bool = True
+    id: str = "ContinuousCartPole-v0"
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    max_episode_steps: int | None = field(
+        default=None, metadata=check(lambda v: v > 0, "a positive integer, or null (the spec's)")
+    )
+    time_limit_terminal: bool = False
 
 
-ENVS = ("continuous_cartpole", "cartpole")
-DISCRETE_ENVS = ("cartpole",)
+# Keys added to ``env`` after runs were written: an old config.yaml names the preset only.
+PRESET_IDS = {"continuous_cartpole": "ContinuousCartPole-v0", "cartpole": "CartPole-v1"}
+
+
+def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
+    """A run's config.yaml with the keys added since it was written filled in as it ran
+    (``env.id`` from the preset name, ``env.kwargs`` empty); a copy, the input is unchanged."""
+    env = config.get("env")
+    if not isinstance(env, dict) or ("id" in env and "kwargs" in env):
+        return config
+    env = dict(env)
+    if "id" not in env and env.get("name") in PRESET_IDS:
+        env["id"] = PRESET_IDS[env["name"]]
+    env.setdefault("kwargs", {})
+    return {**config, "env": env}
 
 
 # ----------------------------------------------------------------------------- top level
@@ -323,6 +342,94 @@ def _option(section: Any, group: str, registry: dict[str, type]) -> type:
     return registry[name]
 
 
+def _env_node(node: DictConfig) -> DictConfig:
+    """The ``env`` node, an old run's filled in (:func:`with_added_keys`); ``id`` required."""
+    if OmegaConf.is_missing(node, "id"):
+        raise ConfigError(
+            "env.id",
+            "required: a registered gymnasium id, e.g. env=gymnasium env.id=Pendulum-v1 "
+            "(or module:EnvId, the module registering EnvId)",
+        )
+    plain = OmegaConf.to_container(node, resolve=True)
+    if isinstance(plain, dict) and plain.get("kwargs", {}) is None:
+        plain["kwargs"] = {}  # the presets' null (so that env.kwargs={a: 1} can replace it)
+    return OmegaConf.create(with_added_keys({"env": plain})["env"])
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    return text.split(" was raised from the environment creator")[0]  # gymnasium's suffix
+
+
+def _check_env(env: EnvConfig) -> Any:
+    """The env the config names exists and takes its kwargs; returns its action space.
+
+    Makes the env once (cheap: no episode is run) so what its constructor refuses is an error
+    here, before any run directory exists.
+    """
+    import gymnasium as gym
+
+    from rllab3 import envs
+
+    spec = None
+    if not envs.is_lab_cartpole(env):
+        try:
+            spec = envs.find_spec(env.id)
+        except ModuleNotFoundError as err:
+            raise ConfigError(
+                "env.id", f"got {env.id!r}: cannot import module {err.name!r} (module:EnvId)"
+            ) from None
+        except gym.error.Error as err:
+            raise ConfigError(
+                "env.id",
+                f"got {env.id!r}, not a registered gymnasium id ({_first_line(err)}); "
+                "see gymnasium.pprint_registry()",
+            ) from None
+    limit = env.max_episode_steps or (spec.max_episode_steps if spec else 500)
+    if env.time_limit_terminal and limit is None:
+        raise ConfigError(
+            "env.time_limit_terminal",
+            f"true needs a time limit; {env.id} registers none: set env.max_episode_steps",
+        )
+    try:
+        obs_space, action_space = envs.env_spaces(env)
+    except gym.error.DependencyNotInstalled as err:
+        raise ConfigError("env.id", f"{env.id} needs a package: {_first_line(err)}") from None
+    except Exception as err:  # whatever the env's constructor raises for what it was given
+        key = "env.kwargs" if env.kwargs else "env.id"
+        given = f"env.kwargs={env.kwargs}" if env.kwargs else f"env.id={env.id}"
+        raise ConfigError(
+            key, f"{env.id} refused {given} ({type(err).__name__}: {_first_line(err)})"
+        ) from None
+    if not isinstance(obs_space, gym.spaces.Box):
+        raise ConfigError(
+            "env",
+            f"env={env.name} ({env.id}) observes {obs_space}; rllab3 trains on Box observations",
+        )
+    return action_space
+
+
+def _check_actions(algo: str, registry: dict[str, Any], env: EnvConfig, space: Any) -> None:
+    """The algorithm handles the env's action space (read from the env, never its name)."""
+    from gymnasium import spaces
+
+    where = f"env={env.name} ({env.id}) has {space}"
+    if isinstance(space, spaces.Discrete):
+        kind, takes = "a continuous (Box)", "discrete_actions"
+    elif isinstance(space, spaces.Box):
+        kind, takes = "a discrete (Discrete)", "continuous_actions"
+    else:
+        raise ConfigError("env", f"{where}; rllab3 trains on Discrete and Box action spaces only")
+    if getattr(registry[algo], takes):
+        return
+    able = [name for name, entry in registry.items() if getattr(entry, takes)]
+    raise ConfigError(
+        "env",
+        f"algo={algo} needs {kind} action space; {where} (use algo={' or algo='.join(able)}, "
+        "or an env whose action space it takes)",
+    )
+
+
 def validate(cfg: DictConfig) -> RunConfig:
     """Check a composed config (without its ``hydra`` node) and return the typed run config."""
     from rllab3.algorithms import ALGORITHMS  # the registry owns the algo schemas
@@ -337,30 +444,19 @@ def validate(cfg: DictConfig) -> RunConfig:
         raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")
     algo = _merge(algo_entry.schema, cfg.algo, "algo")
     baseline = _merge(_option(cfg.baseline, "baseline", BASELINES), cfg.baseline, "baseline")
-    env = _merge(EnvConfig, cfg.env, "env")
+    env = _merge(EnvConfig, _env_node(cfg.env), "env")
     top = {k: v for k, v in cfg.items() if k not in ("algo", "baseline", "env", "hydra")}
     run = _merge(RunConfig, {"algo": {}, "baseline": {}, "env": {}, **top}, "")
     run.algo, run.baseline, run.env = algo, baseline, env
 
-    if env.name not in ENVS:
-        raise ConfigError("env.name", f"got {env.name!r}, expected one of {', '.join(ENVS)}")
-    if env.name == "cartpole" and env.time_limit_terminal:
-        raise ConfigError(
-            "env.time_limit_terminal",
-            "gymnasium's CartPole-v1 truncates at its limit; only false is allowed",
-        )
+    action_space = _check_env(env)
     if algo_entry.uses_baseline is False and baseline.name != "none":
         raise ConfigError(
             "baseline",
             f"got {baseline.name!r}, but algo={algo.name} takes no baseline (baselines"
             " are REINFORCE's); drop the baseline override or use algo=reinforce",
         )
-    if env.name in DISCRETE_ENVS and not algo_entry.discrete_actions:
-        raise ConfigError(
-            "env",
-            f"algo={algo.name} needs continuous actions; "
-            f"env={env.name} is discrete (use env=continuous_cartpole)",
-        )
+    _check_actions(algo.name, ALGORITHMS, env, action_space)
     if run.logger.tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise ConfigError(
             "logger.tensorboard",

@@ -22,7 +22,7 @@ from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_TEST_EPISODES, ConfigError, RunConfig
 from rllab3.envs import make_env
-from rllab3.envs.render import render_cartpole
+from rllab3.envs.render import check_renders, rollout_frames, save_gif
 from rllab3.evaluation import evaluate_policy
 
 Actor = Callable[[np.ndarray], np.ndarray]
@@ -34,50 +34,6 @@ def load_actor(run: RunConfig, rundir: rd.RunDir, which: str, trust: bool = Fals
     from rllab3.algorithms import ALGORITHMS
 
     return ALGORITHMS[run.algo.name].load_actor(run, rundir, which, trust=trust)
-
-
-def rollout_frames(
-    act: Actor, run: RunConfig, seed: int, max_frames: int = 500
-) -> tuple[list[np.ndarray], float]:
-    """Frames (RGB arrays) of one deterministic episode, and its return."""
-    env = make_env(run.env)
-    obs, _ = env.reset(seed=seed)
-    base = env.unwrapped
-    frames = [render_cartpole(base.state, step=0)]
-    total, done, t = 0.0, False, 0
-    while not done:
-        action = np.asarray(act(obs[None]))[0]
-        if run.env.name == "cartpole":
-            action = int(action)
-        else:
-            action = np.atleast_1d(action).astype(np.float32)
-        obs, reward, terminated, truncated, _ = env.step(action)
-        total += float(reward)
-        t += 1
-        done = terminated or truncated
-        if len(frames) < max_frames:
-            frames.append(render_cartpole(base.state, step=t))
-    env.close()
-    return frames, total
-
-
-def save_gif(frames: list[np.ndarray], path: Path, fps: int = 50, every: int = 2) -> None:
-    """Animated GIF of every ``every``-th frame (PIL; loops forever)."""
-    from PIL import Image
-
-    images = [Image.fromarray(f) for f in frames[::every]]
-    if frames and (len(frames) - 1) % every:
-        images.append(Image.fromarray(frames[-1]))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with rd.atomic_path(path) as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=int(1000 * every / fps),
-            loop=0,
-        )
 
 
 class _Parser(argparse.ArgumentParser):
@@ -167,13 +123,25 @@ def _check_fits(act: Actor, run: RunConfig, which: str, run_dir: Path) -> None:
         raise _Refused(f"{run_dir}: the {which} model gives actions of shape {action.shape}")
 
 
+def _check_gif(run: RunConfig) -> None:
+    """The env can draw itself (before the test, which may take a while)."""
+    try:
+        check_renders(run.env)
+    except Exception as err:  # e.g. gymnasium's DependencyNotInstalled (no pygame)
+        detail = " ".join(str(err).split())[:200]
+        raise _Refused(
+            f"--gif: env={run.env.name} ({run.env.id}) cannot render rgb_array frames "
+            f"({type(err).__name__}: {detail})"
+        ) from None
+
+
 def _write_gif(act: Actor, run: RunConfig, seed: int, path: Path) -> None:
-    frames, total = rollout_frames(act, run, seed)
+    frames, total = rollout_frames(act, run.env, seed)
     try:
         save_gif(frames, path)
     except OSError as err:
         raise _Refused(f"--gif: cannot write {path}: {err.strerror or err}") from None
-    print(f"wrote {path} ({len(frames)} steps rendered, episode return {total:.0f})")
+    print(f"wrote {path} ({len(frames)} steps rendered, episode return {total:.6g})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -195,6 +163,7 @@ def evaluate(args: argparse.Namespace) -> None:
             rd.probe_writable(args.gif.parent)
         except OSError as err:
             raise _Refused(f"--gif: cannot write {args.gif}: {err.strerror or err}") from None
+        _check_gif(run)
     which = args.model or run.eval.model.value
     episodes = args.episodes or run.eval.episodes
     seed = run.seed + run.eval.seed if args.seed is None else args.seed

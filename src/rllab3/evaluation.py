@@ -5,8 +5,9 @@ an ``env`` config describes. For the continuous CartPole all episodes are steppe
 one batch: one policy forward per time step for every live episode, and the dynamics
 vectorised in numpy (``envs.cartpole.cartpole_dynamics``). Initial states are drawn exactly as
 ``n`` sequential ``reset()`` calls of an env seeded with ``seed`` would draw them, so the batched
-returns equal the sequential ones (``evaluate_sequential``, kept as the reference and for other
-envs; a test checks the two agree).
+returns equal the sequential ones (``evaluate_sequential``, kept as the reference and for every
+other env; a test checks the two agree). Actions go to an env as its action space takes them:
+an int for ``Discrete``, a float32 array of the space's shape for ``Box``.
 """
 
 from __future__ import annotations
@@ -15,12 +16,24 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from rllab3.envs import make_env
+from rllab3.envs import is_lab_cartpole, make_env
 from rllab3.envs.cartpole import MAX_FORCE, RESET_BOUND, cartpole_dynamics, is_failure
 
 Actor = Callable[[np.ndarray], np.ndarray]
+
+
+def action_converter(space: spaces.Space) -> Callable[[Any], Any]:
+    """``policy action -> env action``: an int for ``Discrete``, a float32 array of the space's
+    shape (and dtype) for ``Box``."""
+    if isinstance(space, spaces.Discrete):
+        return lambda action: int(np.asarray(action).reshape(-1)[0])
+    if isinstance(space, spaces.Box):
+        shape, dtype = space.shape, space.dtype
+        return lambda action: np.asarray(action, dtype=dtype).reshape(shape)
+    raise ValueError(f"rllab3 acts in Discrete and Box action spaces only, not {space}")
 
 
 def evaluate_sequential(
@@ -28,6 +41,7 @@ def evaluate_sequential(
 ) -> tuple[np.ndarray, np.ndarray]:
     """One env, one episode after another (the reference implementation)."""
     env = make_env(env_cfg)
+    to_env = action_converter(env.action_space)
     returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
     obs, _ = env.reset(seed=seed)
     for i in range(episodes):
@@ -36,11 +50,7 @@ def evaluate_sequential(
         done, total, n = False, 0.0, 0
         while not done:
             action = np.asarray(act(obs[None]))[0]
-            obs, reward, terminated, truncated, _ = env.step(
-                action.item()
-                if np.ndim(action) == 0 and env_cfg.name == "cartpole"
-                else np.atleast_1d(action).astype(np.float32)
-            )
+            obs, reward, terminated, truncated, _ = env.step(to_env(action))
             total += float(reward)
             n += 1
             done = terminated or truncated
@@ -75,8 +85,9 @@ def evaluate_policy(
     act: Actor, env_cfg: Any, episodes: int, seed: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Returns and lengths of ``episodes`` deterministic test episodes."""
-    if env_cfg.name == "continuous_cartpole":
-        return evaluate_batched_cartpole(act, int(env_cfg.max_episode_steps), episodes, seed)
+    if is_lab_cartpole(env_cfg) and not env_cfg.kwargs:
+        steps = env_cfg.max_episode_steps
+        return evaluate_batched_cartpole(act, int(steps or 500), episodes, seed)
     return evaluate_sequential(act, env_cfg, episodes, seed)
 
 

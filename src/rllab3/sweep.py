@@ -58,6 +58,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from rllab3 import rundir as rd
+from rllab3.config import with_added_keys
 
 NOT_COMPARED = ("resume", "overwrite", "progress", "trust_pickles")
 ERROR_LOG = rd.ERROR_LOG
@@ -80,7 +81,9 @@ class JobPlan:
 
 
 def comparable(config: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in config.items() if k not in NOT_COMPARED}
+    """What two runs must share to be "the same config": an old run's config.yaml with the keys
+    added since filled in as it ran (``rllab3.config.with_added_keys``), bookkeeping aside."""
+    return {k: v for k, v in with_added_keys(config).items() if k not in NOT_COMPARED}
 
 
 def changed_keys(old: Any, new: Any, prefix: str = "") -> list[str]:

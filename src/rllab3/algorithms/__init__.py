@@ -2,7 +2,9 @@
 
 Each entry names the config schema (``rllab3.config``), the trainer, and what the algorithm
 accepts. A trainer is ``train(run: RunConfig, rundir: RunDir) -> dict`` and returns the
-summary fields it measured; the CLI does the rest. To add an algorithm: write
+summary fields it measured; the CLI does the rest. ``discrete_actions`` and
+``continuous_actions`` say which action spaces (Discrete, Box) it trains on: ``validate`` reads
+the env's space and refuses the others. To add an algorithm: write
 ``conf/algo/<name>.yaml``, its dataclass in ``config.py`` (or next to its trainer), the trainer,
 and one line here.
 """
@@ -24,7 +26,8 @@ class Algorithm:
     trainer: str  # "module:function", imported lazily so `algo=reinforce` never imports SB3
     actor_loader: str  # "module:function": (run, rundir, "best"|"final", trust) -> actor
     uses_baseline: bool
-    discrete_actions: bool
+    discrete_actions: bool  # takes a Discrete action space
+    continuous_actions: bool = True  # takes a Box action space (any shape)
     extra_check: Callable[[Any], None] | None = None
 
     def load_trainer(self) -> Callable[..., dict[str, Any]]:

@@ -36,7 +36,7 @@ from torch.distributions import Categorical, Normal
 
 from rllab3 import rundir as rd
 from rllab3.baselines import ValueBaseline, baseline_weights
-from rllab3.envs import is_discrete, make_env
+from rllab3.envs import is_discrete, is_lab_cartpole, make_env
 from rllab3.evaluation import evaluate_policy, test_summary
 from rllab3.progress import Progress
 
@@ -64,6 +64,9 @@ def reinforce_loss(log_probs: torch.Tensor, weights: torch.Tensor) -> torch.Tens
 class Policy(nn.Module):
     """Linear(obs, h) -> ReLU -> Linear(h, out): a Normal's mean, or softmax logits.
 
+    Discrete(n) actions: softmax over n logits. A Box action of any shape: a Normal per
+    dimension (mean of size prod(shape), one shared ``std``), reshaped to ``action_shape`` when
+    sent to the env. Observations of any shape are flattened (``obs_dim`` = their size).
     ``std`` is the Normal's standard deviation (the lab's code used 5; the report's text
     "sigma^2 = 5" means std = sqrt(5)). ``squash="tanh"`` bounds the mean to [-1, 1].
     """
@@ -76,11 +79,16 @@ class Policy(nn.Module):
         init: str = "normal",
         std: float = 5.0,
         squash: str = "none",
+        action_shape: tuple[int, ...] = (1,),
     ) -> None:
         super().__init__()
         self.discrete = n_actions is not None
+        self.action_shape = () if self.discrete else tuple(int(d) for d in action_shape)
+        self.action_dim = math.prod(self.action_shape)
+        # One mean: the lab's (T,)-shaped path (a squeezed output), kept bit for bit.
+        self.scalar = not self.discrete and self.action_dim == 1
         self.fc1 = nn.Linear(obs_dim, hidden_size)
-        self.fc2 = nn.Linear(hidden_size, n_actions if self.discrete else 1)
+        self.fc2 = nn.Linear(hidden_size, n_actions if self.discrete else self.action_dim)
         self.std = std
         self.squash = squash
         if init == "normal":  # the lab: normal_(0, 1) weights, zero biases
@@ -88,11 +96,16 @@ class Policy(nn.Module):
                 nn.init.normal_(layer.weight, 0.0, 1.0)
                 nn.init.zeros_(layer.bias)
 
+    @property
+    def obs_dim(self) -> int:
+        return self.fc1.in_features
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         out = self.fc2(torch.relu(self.fc1(obs)))
         if self.discrete:
             return out
-        out = out.squeeze(-1)
+        if self.scalar:
+            out = out.squeeze(-1)
         return torch.tanh(out) if self.squash == "tanh" else out
 
     def distribution(self, obs: torch.Tensor) -> Normal | Categorical:
@@ -103,6 +116,14 @@ class Policy(nn.Module):
             return Categorical(logits=out, validate_args=False)
         return Normal(out, self.std, validate_args=False)
 
+    def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """log pi(a_t|s_t) per step, ``(T,)``: a vector action's dimensions summed."""
+        dist = self.distribution(obs)
+        if self.discrete:
+            return dist.log_prob(actions)
+        log_probs = dist.log_prob(actions.reshape(dist.mean.shape))
+        return log_probs if self.scalar else log_probs.sum(-1)
+
     def numpy_forward(self, obs: np.ndarray) -> np.ndarray:
         """``forward`` without autograd, in numpy, for one state ``(d,)`` or a batch ``(n, d)``."""
         w1, b1 = self.fc1.weight.detach().numpy(), self.fc1.bias.detach().numpy()
@@ -110,14 +131,19 @@ class Policy(nn.Module):
         out = np.maximum(obs @ w1.T + b1, 0.0) @ w2.T + b2
         if self.discrete:
             return out
-        out = out[..., 0]
+        if self.scalar:
+            out = out[..., 0]
         return np.tanh(out) if self.squash == "tanh" else out
 
-    def actor(self, rng: np.random.Generator) -> Callable[[np.ndarray], float | int]:
+    def actor(
+        self, rng: np.random.Generator, scalar: bool = True
+    ) -> Callable[[np.ndarray], float | int | np.ndarray]:
         """A sampler ``obs -> action`` for one episode (no autograd; weights read once).
 
-        Continuous: the raw Normal sample mean + std * N(0, 1). Discrete: a softmax draw.
-        Valid until the next optimiser step changes the weights.
+        Continuous: the raw Normal sample mean + std * N(0, 1); a python float for a 1-dim
+        action if ``scalar`` (an env that takes one: the lab's CartPole, the fast path), else a
+        float32 array of ``action_shape``. Discrete: a softmax draw. Observations of any shape
+        are flattened. Valid until the next optimiser step changes the weights.
         """
         w1t = np.ascontiguousarray(self.fc1.weight.detach().numpy().T)
         b1 = self.fc1.bias.detach().numpy().copy()
@@ -129,11 +155,22 @@ class Policy(nn.Module):
         if self.discrete:
 
             def sample_discrete(obs: np.ndarray) -> int:
-                logits = np.maximum(obs @ w1t + b1, 0.0) @ w2t + b2
+                logits = np.maximum(obs.reshape(-1) @ w1t + b1, 0.0) @ w2t + b2
                 p = np.exp(logits - logits.max())
                 return int(np.searchsorted(np.cumsum(p / p.sum()), uniform(), side="right"))
 
             return sample_discrete
+
+        if not (self.scalar and scalar):
+            shape, size = self.action_shape, self.action_dim
+
+            def sample_vector(obs: np.ndarray) -> np.ndarray:
+                mean = np.maximum(obs.reshape(-1) @ w1t + b1, 0.0) @ w2t + b2
+                if tanh:
+                    mean = np.tanh(mean)
+                return (mean + std * normal(size)).astype(np.float32).reshape(shape)
+
+            return sample_vector
 
         w2 = w2t[:, 0].copy()
         bias = float(b2[0])
@@ -147,15 +184,20 @@ class Policy(nn.Module):
         return sample_continuous
 
     def deterministic_action(self, obs: np.ndarray) -> np.ndarray:
-        """The test-time action for a batch: the mean (continuous) or the argmax (discrete)."""
+        """The test-time action for a batch: the mean (continuous, ``(n,)`` for a 1-dim action,
+        else ``(n, *action_shape)``) or the argmax (discrete)."""
+        obs = np.asarray(obs).reshape(len(obs), -1)
         out = self.numpy_forward(obs)
-        return out.argmax(-1) if self.discrete else out
+        if self.discrete:
+            return out.argmax(-1)
+        return out if self.scalar else out.reshape(len(obs), *self.action_shape)
 
     def spec(self) -> dict[str, Any]:
         return {
             "obs_dim": self.fc1.in_features,
             "hidden_size": self.fc1.out_features,
             "n_actions": self.fc2.out_features if self.discrete else None,
+            "action_shape": None if self.discrete else list(self.action_shape),
             "std": self.std,
             "squash": self.squash,
         }
@@ -188,6 +230,8 @@ def load_policy(path: str | Path) -> Policy:
             init="default",
             std=spec["std"],
             squash=spec["squash"],
+            # models saved before vector actions were 1-dim: no action_shape in their spec
+            action_shape=tuple(spec.get("action_shape") or (1,)),
         )
         policy.load_state_dict(data["state_dict"])
     except (RuntimeError, KeyError, TypeError, ValueError) as err:
@@ -268,7 +312,7 @@ def train(
     env.reset(seed=run.seed)
     env.action_space.seed(run.seed)
 
-    obs_dim = env.observation_space.shape[0]
+    obs_dim = math.prod(env.observation_space.shape)
     n_actions = int(env.action_space.n) if is_discrete(env) else None
     policy = Policy(
         obs_dim,
@@ -277,6 +321,7 @@ def train(
         algo.policy.init.value,
         algo.policy.std,
         algo.policy.squash.value,
+        action_shape=env.action_space.shape,
     )
     optimizer = torch.optim.Adam(policy.parameters(), lr=algo.lr)
     critic = (
@@ -317,31 +362,36 @@ def train(
     interrupted = False
     try:
         episode_states: list[np.ndarray] = []
-        episode_actions: list[float | int] = []
+        episode_actions: list[float | int | np.ndarray] = []
+        episode_rewards: list[float] = []
         while state.episode < algo.episodes:
             # ---- one episode, acting without autograd
             obs, _ = env.reset()
             episode_states.clear()
             episode_actions.clear()
-            act = policy.actor(rng)
+            episode_rewards.clear()
+            act = policy.actor(rng, scalar=is_lab_cartpole(run.env))
             done = False
             while not done:
                 action = act(obs)
                 episode_states.append(obs)
                 episode_actions.append(action)
-                obs, _, terminated, truncated, _ = env.step(action)
+                obs, reward, terminated, truncated, _ = env.step(action)
+                episode_rewards.append(reward)
                 done = terminated or truncated
             length = len(episode_actions)
-            rewards = np.ones(length)  # +1 per step, the failing step included
+            rewards = np.asarray(episode_rewards, dtype=np.float64)
 
             # ---- one update: a batched forward gives every log-prob with its graph
             returns = returns_to_go(rewards, algo.gamma)
-            states_t = torch.as_tensor(np.stack(episode_states))
+            states_t = torch.as_tensor(
+                np.stack(episode_states).reshape(length, -1).astype(np.float32, copy=False)
+            )
             actions_t = torch.as_tensor(
                 np.asarray(episode_actions), dtype=torch.int64 if n_actions else torch.float32
             )
             weights = baseline_weights(base, returns, states_t, critic)
-            log_probs = policy.distribution(states_t).log_prob(actions_t)
+            log_probs = policy.log_prob(states_t, actions_t)
             loss = reinforce_loss(log_probs, torch.as_tensor(weights, dtype=torch.float32))
             loss_value = loss.item()
             ckpt.guard_finite(loss_value, "loss", f"episode {state.episode}")

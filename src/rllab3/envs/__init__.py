@@ -1,7 +1,15 @@
-"""Environments: the lab's continuous CartPole and the `env` config group's factory."""
+"""Environments: the lab's continuous CartPole and the `env` config group's factory.
+
+An ``env`` config (``conf/env/*.yaml``) names a gymnasium id, its constructor's ``kwargs``, the
+time limit (``max_episode_steps``; null: the id's registered limit) and how the limit ends an
+episode (``time_limit_terminal``). Everything else (discrete or continuous, the shapes, the
+return threshold) is read from the env's own spaces and spec, never from its preset name.
+"""
 
 from __future__ import annotations
 
+import importlib
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -9,6 +17,10 @@ import gymnasium as gym
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
 
 ENV_ID = "ContinuousCartPole-v0"
+LAB_IDS = (ENV_ID, f"rllab3:{ENV_ID}")
+# CartPoles: +1 per step, so the time limit is the best possible return (not the spec's
+# reward_threshold, which is CartPole-v1's 475 "solved" mark).
+CARTPOLE_IDS = (*LAB_IDS, "CartPole-v1", "CartPole-v0")
 
 
 def register_envs() -> None:
@@ -22,28 +34,111 @@ def register_envs() -> None:
         )
 
 
+class TimeLimitTerminal(gym.Wrapper):
+    """At the time limit, ``terminated=True, truncated=False``: the lab's reading of a limit
+    (no bootstrapping past it), for any gymnasium env (``env.time_limit_terminal=true``)."""
+
+    def __init__(self, env: gym.Env, max_episode_steps: int) -> None:
+        super().__init__(env)
+        self.max_episode_steps = max_episode_steps
+        self.elapsed_steps = 0
+
+    def reset(self, **kwargs: Any) -> Any:
+        self.elapsed_steps = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> Any:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.elapsed_steps += 1
+        if truncated and not terminated and self.elapsed_steps >= self.max_episode_steps:
+            terminated, truncated = True, False
+        return obs, reward, terminated, truncated, info
+
+
+def is_lab_cartpole(env_cfg: Any) -> bool:
+    """The lab's ContinuousCartPole-v0 (built directly, tested batched)."""
+    return str(env_cfg.id) in LAB_IDS
+
+
+def find_spec(env_id: str) -> gym.envs.registration.EnvSpec:
+    """The registered spec of ``env_id``, importing ``module`` first for ``"module:EnvId"``
+    (as ``gymnasium.make`` does). Raises gymnasium's errors or ModuleNotFoundError."""
+    module, _, name = env_id.rpartition(":")
+    if module:
+        importlib.import_module(module)
+    return gym.spec(name)
+
+
 def make_env(env_cfg: Any, render_mode: str | None = None) -> gym.Env:
     """Build the env an ``env`` config describes (``conf/env/*.yaml``).
 
-    ``continuous_cartpole`` is constructed directly (no gymnasium wrappers, so the trainer's hot
-    loop pays for nothing it does not use); ``cartpole`` is gymnasium's discrete CartPole-v1.
+    ``ContinuousCartPole-v0`` is constructed directly (no gymnasium wrappers, so the trainer's
+    hot loop pays for nothing it does not use); any other id is ``gymnasium.make(id, **kwargs)``
+    with the config's limit, and :class:`TimeLimitTerminal` if the limit is terminal.
     """
-    name = env_cfg.name
-    if name == "continuous_cartpole":
+    kwargs = dict(env_cfg.kwargs or {})
+    steps = env_cfg.max_episode_steps
+    if is_lab_cartpole(env_cfg):
         return ContinuousCartPoleEnv(
-            max_episode_steps=int(env_cfg.max_episode_steps),
+            max_episode_steps=int(steps) if steps is not None else 500,
             time_limit_terminal=bool(env_cfg.time_limit_terminal),
             render_mode=render_mode,
+            **kwargs,
         )
-    if name == "cartpole":
-        return gym.make(
-            "CartPole-v1", max_episode_steps=int(env_cfg.max_episode_steps), render_mode=render_mode
-        )
-    raise ValueError(f"unknown env {name!r}")
+    env = gym.make(
+        str(env_cfg.id),
+        max_episode_steps=int(steps) if steps is not None else None,
+        render_mode=render_mode,
+        **kwargs,
+    )
+    if env_cfg.time_limit_terminal:
+        limit = env.spec.max_episode_steps if env.spec is not None else None
+        if limit is None:
+            env.close()
+            raise ValueError(f"{env_cfg.id} has no time limit; set env.max_episode_steps")
+        env = TimeLimitTerminal(env, int(limit))
+    return env
+
+
+def env_spaces(env_cfg: Any) -> tuple[gym.Space, gym.Space]:
+    """The observation and action spaces of the env ``env_cfg`` describes (made once, closed)."""
+    env = make_env(env_cfg)
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+def return_reference(env_id: str, max_episode_steps: Any) -> tuple[float, str] | None:
+    """A known return to draw as a line: a CartPole's optimum (its time limit, +1 per step),
+    else the spec's ``reward_threshold``; None if neither is known (or the id is not found)."""
+    try:
+        spec = find_spec(str(env_id))
+    except Exception:  # an id whose module is not importable here: no line, not an error
+        spec = None
+    if str(env_id) in CARTPOLE_IDS:
+        steps = max_episode_steps or (spec.max_episode_steps if spec else None) or 500
+        return float(steps), f"optimum ({int(steps)} steps)"
+    threshold = spec.reward_threshold if spec is not None else None
+    if threshold is None or not math.isfinite(float(threshold)):
+        return None
+    return float(threshold), f"reward threshold ({float(threshold):g})"
 
 
 def is_discrete(env: gym.Env) -> bool:
     return isinstance(env.action_space, gym.spaces.Discrete)
 
 
-__all__ = ["ENV_ID", "ContinuousCartPoleEnv", "is_discrete", "make_env", "register_envs"]
+__all__ = [
+    "CARTPOLE_IDS",
+    "ENV_ID",
+    "ContinuousCartPoleEnv",
+    "TimeLimitTerminal",
+    "env_spaces",
+    "find_spec",
+    "is_discrete",
+    "is_lab_cartpole",
+    "make_env",
+    "register_envs",
+    "return_reference",
+]

@@ -1,52 +1,73 @@
-"""Headless rendering of a cart-pole state to an RGB array (PIL; no display, no pygame)."""
+"""Rollouts as frames and GIFs, for any env: frames come from ``env.render()`` (rgb_array).
+
+The lab's CartPole draws itself headless (``rllab3.envs.cartpole.render_cartpole``, PIL);
+gymnasium's classic-control envs draw with pygame (``pip install "gymnasium[classic_control]"``).
+"""
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from rllab3.envs.cartpole import HALF_LENGTH, X_THRESHOLD
+from rllab3 import rundir as rd
+from rllab3.envs import make_env
+from rllab3.envs.cartpole import render_cartpole
+from rllab3.evaluation import action_converter
 
-WIDTH, HEIGHT = 600, 400
+Actor = Callable[[np.ndarray], np.ndarray]
 
 
-def render_cartpole(
-    state: np.ndarray | None, step: int = 0, width: int = WIDTH, height: int = HEIGHT
-) -> np.ndarray:
-    """Draw track, cart, pole and a step counter; return an ``(height, width, 3)`` uint8 array."""
-    from PIL import Image, ImageDraw
+def check_renders(env_cfg: Any) -> None:
+    """Render one frame of the env (raises what its ``render()`` raises, e.g. no pygame)."""
+    env = make_env(env_cfg, render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        if env.render() is None:
+            raise ValueError(f"{env_cfg.id} renders no rgb_array frames")
+    finally:
+        env.close()
 
-    x, _, theta, _ = (0.0, 0.0, 0.0, 0.0) if state is None else (float(v) for v in state)
-    img = Image.new("RGB", (width, height), (255, 255, 255))
-    draw = ImageDraw.Draw(img)
-    scale = width / (2 * X_THRESHOLD * 1.25)  # pixels per metre, track edges inside the frame
-    track_y = int(height * 0.7)
-    left, right = width / 2 - X_THRESHOLD * scale, width / 2 + X_THRESHOLD * scale
-    draw.line([(0, track_y), (width, track_y)], fill=(0, 0, 0), width=1)
-    for edge in (left, right):  # the +-2.4 m failure limits
-        draw.line([(edge, track_y - 15), (edge, track_y + 15)], fill=(200, 0, 0), width=3)
 
-    cart_x = width / 2 + x * scale
-    cart_w, cart_h = 50, 30
-    draw.rectangle(
-        [cart_x - cart_w / 2, track_y - cart_h / 2, cart_x + cart_w / 2, track_y + cart_h / 2],
-        fill=(40, 40, 40),
-    )
-    pole_len = 2 * HALF_LENGTH * scale
-    # The pole as a rotated rectangle (PIL's thick lines get jagged at small angles).
-    half_w = 5.0
-    ux, uy = math.sin(theta), -math.cos(theta)  # along the pole, screen coordinates
-    nx, ny = -uy, ux  # across it
-    corners = [
-        (
-            cart_x + sx * half_w * nx + t * pole_len * ux,
-            track_y + sx * half_w * ny + t * pole_len * uy,
+def rollout_frames(
+    act: Actor, env_cfg: Any, seed: int, max_frames: int = 500
+) -> tuple[list[np.ndarray], float]:
+    """Frames (RGB arrays, ``env.render()``) of one deterministic episode, and its return."""
+    env = make_env(env_cfg, render_mode="rgb_array")
+    to_env = action_converter(env.action_space)
+    obs, _ = env.reset(seed=seed)
+    frames = [env.render()]
+    total, done = 0.0, False
+    while not done:
+        action = np.asarray(act(obs[None]))[0]
+        obs, reward, terminated, truncated, _ = env.step(to_env(action))
+        total += float(reward)
+        done = terminated or truncated
+        if len(frames) < max_frames:
+            frames.append(env.render())
+    env.close()
+    return frames, total
+
+
+def save_gif(frames: list[np.ndarray], path: Path, fps: int = 50, every: int = 2) -> None:
+    """Animated GIF of every ``every``-th frame (PIL; loops forever)."""
+    from PIL import Image
+
+    images = [Image.fromarray(f) for f in frames[::every]]
+    if frames and (len(frames) - 1) % every:
+        images.append(Image.fromarray(frames[-1]))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with rd.atomic_path(path) as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(1000 * every / fps),
+            loop=0,
         )
-        for sx, t in ((-1, 0), (1, 0), (1, 1), (-1, 1))
-    ]
-    draw.polygon(corners, fill=(202, 152, 101))
-    draw.ellipse([cart_x - 5, track_y - 5, cart_x + 5, track_y + 5], fill=(129, 132, 203))
-    draw.text((10, 10), f"step {step}", fill=(0, 0, 0))
-    draw.text((10, 25), f"x = {x:+.2f} m   theta = {math.degrees(theta):+.1f} deg", fill=(0, 0, 0))
-    return np.asarray(img, dtype=np.uint8)
+
+
+__all__ = ["check_renders", "render_cartpole", "rollout_frames", "save_gif"]
