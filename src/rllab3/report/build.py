@@ -1,7 +1,12 @@
-"""Build the whole report: read runs, write Tables 1-4, Figures 1-4 and ``report.md``."""
+"""Build the whole report: read runs, write Tables 1-4, Figures 1-4 and ``report.md``.
+
+Runs of several envs make one section per env (its own tables and figures, file names ending
+in the env's label); runs of different envs are never in one table or figure panel.
+"""
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -9,8 +14,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from rllab3.envs import ENV_ID
 from rllab3.report.reference import load_reference
-from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs
+from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs, split_by_env
 from rllab3.report.tables import Table, build_tables, fmt_value
 
 FIGURE_CAPTIONS = {
@@ -36,20 +42,38 @@ FIGURE_CAPTIONS = {
 
 
 @dataclass
+class EnvSection:
+    """The tables and figures of one env's runs (``suffix``: of their files, "" if one env)."""
+
+    env: str
+    groups: list[Group]
+    suffix: str = ""
+    tables: list[Table] = field(default_factory=list)
+    figures: dict[str, list[Path]] = field(default_factory=dict)
+
+
+@dataclass
 class Report:
     out: Path
     roots: list[Path]
     runs: list[Run]
     groups: list[Group]
     skipped: list[Skipped]
-    tables: list[Table] = field(default_factory=list)
-    figures: dict[str, list[Path]] = field(default_factory=dict)
+    sections: list[EnvSection] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     no_figures: bool = False
 
     @property
     def report_md(self) -> Path:
         return self.out / "report.md"
+
+    @property
+    def tables(self) -> list[Table]:
+        return [t for section in self.sections for t in section.tables]
+
+    @property
+    def figures(self) -> dict[str, list[Path]]:
+        return {k: v for section in self.sections for k, v in section.figures.items()}
 
 
 def order_groups(groups: list[Group], reference: Mapping[str, Any]) -> list[Group]:
@@ -90,15 +114,29 @@ def build_report(
     report.no_figures = not figures
     report.notes += consistency_notes(runs)
 
-    report.tables = build_tables(groups, reference)
-    for table in report.tables:
-        table.write(out)
-    if figures:
-        from rllab3.report.figures import build_figures  # matplotlib only when drawing
+    report.sections = env_sections(groups)
+    for section in report.sections:
+        section.tables = build_tables(section.groups, reference, section.env, section.suffix)
+        for table in section.tables:
+            table.write(out)
+        if figures:
+            from rllab3.report.figures import build_figures  # matplotlib only when drawing
 
-        report.figures = build_figures(groups, out, notes=report.notes)
+            section.figures = build_figures(section.groups, out, report.notes, section.suffix)
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
+
+
+def env_sections(groups: list[Group]) -> list[EnvSection]:
+    """One section per env; an empty report is one section of no runs (empty tables)."""
+    parts = split_by_env(groups) or [(ENV_ID, [])]
+    if len(parts) == 1:
+        return [EnvSection(parts[0][0], parts[0][1])]
+    return [EnvSection(env, members, "_" + _slug(env)) for env, members in parts]
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.+-]+", "_", text).strip("_")
 
 
 def consistency_notes(runs: list[Run]) -> list[str]:
@@ -166,10 +204,13 @@ def setup_section(report: Report) -> list[str]:
         + (" (listed at the end)." if report.skipped else ".")
     )
     lines.append("")
+    env_of = {id(g): section.env for section in report.sections for g in section.groups}
+    several = len(report.sections) > 1  # then a method's label is its env section's
     if groups:
         lines += [
-            "| Setting | Seeds | Budget | Test episodes | Found in |",
-            "| :--- | :--- | ---: | ---: | :--- |",
+            "| Setting | " + ("Env | " if several else "") + "Seeds | Budget | Test episodes"
+            " | Found in |",
+            "| :--- | " + (":--- | " if several else "") + ":--- | ---: | ---: | :--- |",
         ]
         for g in groups:
             budget = (
@@ -178,8 +219,9 @@ def setup_section(report: Report) -> list[str]:
                 else _budget_text(g)
             )
             dirs = _distinct(str(r.path.parent) for r in g.runs)
+            env = f"{env_of.get(id(g), '?')} | " if several else ""
             lines.append(
-                f"| {g.label} | {' '.join(map(str, g.seeds))} | {budget} | "
+                f"| {g.label} | {env}{' '.join(map(str, g.seeds))} | {budget} | "
                 f"{g.get('eval.episodes')} | {', '.join(f'`{d}`' for d in dirs)} |"
             )
         lines.append("")
@@ -223,8 +265,10 @@ def _budget_text(g: Group) -> str:
 
 
 def render_markdown(report: Report) -> str:
+    envs = [section.env for section in report.sections]
+    on = "the continuous CartPole" if envs == [ENV_ID] else ", ".join(envs)
     lines = [
-        "# rllab3 report: REINFORCE, PPO and SAC on the continuous CartPole",
+        f"# rllab3 report: REINFORCE, PPO and SAC on {on}",
         "",
         "Generated by `python -m rllab3.report "
         + " ".join(str(r) for r in report.roots)
@@ -234,8 +278,19 @@ def render_markdown(report: Report) -> str:
     ]
     lines += setup_section(report)
     lines.append("")
-    for table in report.tables:
-        lines += [f"## {table.title}", "", f"{table.caption}", ""]
+    several = len(report.sections) > 1
+    for section in report.sections:
+        if several:
+            lines += [f"## {section.env}", ""]
+        lines += section_markdown(report, section, "###" if several else "##")
+    return "\n".join(lines + skipped_section(report)).rstrip() + "\n"
+
+
+def section_markdown(report: Report, section: EnvSection, level: str) -> list[str]:
+    """One env's tables and figures (``level``: their headings' Markdown level)."""
+    lines: list[str] = []
+    for table in section.tables:
+        lines += [f"{level} {table.title}", "", f"{table.caption}", ""]
         lines.append(table.to_markdown() if not table.empty else "_No completed runs._")
         lines += [*table.notes, ""]
         lines.append(
@@ -245,19 +300,25 @@ def render_markdown(report: Report) -> str:
         lines.append("")
     for name, caption in FIGURE_CAPTIONS.items():
         number = name.removeprefix("figure")
-        lines += [f"## Figure {number}", ""]
-        paths = report.figures.get(name)
+        title = f"Figure {number}" + (f" ({section.env})" if section.suffix else "")
+        lines += [f"{level} {title}", ""]
+        paths = section.figures.get(name + section.suffix)
         if not paths:
             why = "not drawn (--no-figures)" if report.no_figures else "no completed runs to draw"
             lines += [f"_{why.capitalize()}._", ""]
             continue
         png, pdf = paths
         lines += [
-            f"![Figure {number}]({png.name})",
+            f"![{title}]({png.name})",
             "",
-            f"**Figure {number}.** {caption} ([PDF]({pdf.name}))",
+            f"**{title}.** {caption} ([PDF]({pdf.name}))",
             "",
         ]
+    return lines
+
+
+def skipped_section(report: Report) -> list[str]:
+    lines: list[str] = []
     lines += ["## Skipped runs", ""]
     if report.skipped:
         lines += ["| Run directory | Reason |", "| :--- | :--- |"]
@@ -268,4 +329,4 @@ def render_markdown(report: Report) -> str:
         lines.append("None: every run directory found was complete and readable.")
     if report.notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in report.notes]
-    return "\n".join(lines).rstrip() + "\n"
+    return lines

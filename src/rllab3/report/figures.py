@@ -2,8 +2,12 @@
 
 Conventions shared by every figure: one colour per method (the same in every figure), the mean
 over seeds as a solid line with a band of one sample std across seeds, the raw data faint under
-it, the 500-step optimum dashed. Curves are computed on arrays (seeds x episodes), and what is
-drawn is thinned to what a column can show, so 10000 episodes x seeds plot in about a second.
+it, a known return dashed and labelled (a CartPole's optimum, its time limit; else the env
+spec's ``reward_threshold``; none if neither is known), the env named in the legend's title.
+Return axes follow the data (Pendulum's -1500..0 shows); only a CartPole's, whose returns are
+known to lie in [0, optimum], keep that range. Curves are computed on arrays (seeds x
+episodes), and what is drawn is thinned to what a column can show, so 10000 episodes x seeds
+plot in about a second.
 """
 
 from __future__ import annotations
@@ -94,9 +98,43 @@ def _grid(n: int, height: float = 1.55) -> tuple[Figure, np.ndarray]:
     return fig, axes
 
 
-def _optimum(group: Group) -> float | None:
-    steps = group.get("env.max_episode_steps")
-    return float(steps) if steps is not None else None
+def _reference_line(group: Group) -> tuple[float, str] | None:
+    """(value, legend label) of the return line to draw for the group's env, if one is known."""
+    from rllab3.envs import ENV_ID, return_reference
+
+    # a group without env.id predates ids: the lab's CartPole, the only env then
+    return return_reference(group.get("env.id") or ENV_ID, group.get("env.max_episode_steps"))
+
+
+def _is_cartpole(group: Group) -> bool:
+    from rllab3.envs import CARTPOLE_IDS
+
+    return group.get("env.id") is None or group.get("env.id") in CARTPOLE_IDS
+
+
+def _return_axis(ax: plt.Axes, groups: Sequence[Group], axis: str = "y") -> Line2D | None:
+    """The known return line on ``ax`` (and a CartPole's [0, optimum] range); its legend entry."""
+    refs = [r for r in (_reference_line(g) for g in groups) if r is not None]
+    if not refs:
+        return None
+    value, label = max(refs)
+    line = ax.axhline if axis == "y" else ax.axvline
+    line(value, color="0.3", ls="--", lw=0.7)
+    if all(_is_cartpole(g) for g in groups) and value > 0:
+        (ax.set_ylim if axis == "y" else ax.set_xlim)(0, value * (1.06 if axis == "y" else 1.04))
+    return Line2D([], [], color="0.3", ls="--", lw=0.7, label=label)
+
+
+def _return_label(groups: Sequence[Group], text: str) -> str:
+    return f"{text} (steps)" if all(_is_cartpole(g) for g in groups) else text
+
+
+def env_title(groups: Sequence[Group]) -> str | None:
+    """The env the groups ran on, for the legend's title (None: the groups do not say)."""
+    from rllab3.report.runs import env_label
+
+    labels = {env_label(g.setting) for g in groups}
+    return labels.pop() if len(labels) == 1 else None
 
 
 def _seeds_text(group: Group) -> str:
@@ -104,8 +142,14 @@ def _seeds_text(group: Group) -> str:
     return f"{n} seed" + ("s" if n != 1 else "")
 
 
-def _legend(fig: Figure, handles: list, ncol: int = 2) -> None:
-    fig.legend(handles=handles, loc="lower center", ncol=ncol, bbox_to_anchor=(0.5, 1.0))
+def _legend(fig: Figure, handles: list, groups: Sequence[Group], ncol: int = 2) -> None:
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        ncol=ncol,
+        bbox_to_anchor=(0.5, 1.0),
+        title=env_title(groups),
+    )
 
 
 def _history_figure(
@@ -118,6 +162,7 @@ def _history_figure(
     mark_optimum: bool,
 ) -> Figure:
     fig, axes = _grid(len(groups))
+    reference = None
     for ax, g in zip(axes.flat, groups, strict=False):
         data = [
             getattr(r, frame)[column].to_numpy(dtype=float)
@@ -138,10 +183,8 @@ def _history_figure(
         if tl is not None:
             ax.fill_between(tx, tl, th, color=_darker(color), alpha=0.3, lw=0)
         ax.plot(tx, tm, color=_darker(color), lw=1.1)
-        optimum = _optimum(g)
-        if mark_optimum and optimum is not None:
-            ax.axhline(optimum, color="0.3", ls="--", lw=0.7)
-            ax.set_ylim(0, optimum * 1.06)
+        if mark_optimum:
+            reference = _return_axis(ax, [g]) or reference
         ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
         ax.set_xlim(0, x[-1])
         ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
@@ -154,9 +197,9 @@ def _history_figure(
         Line2D([], [], color="0.2", lw=1.0, label=f"{WINDOW}-episode moving average"),
         Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
     ]
-    if mark_optimum:
-        handles.append(Line2D([], [], color="0.3", ls="--", lw=0.7, label="optimum (500 steps)"))
-    _legend(fig, handles)
+    if reference is not None:
+        handles.append(reference)
+    _legend(fig, handles, groups)
     fig.tight_layout(h_pad=0.6, w_pad=0.8)
     return fig
 
@@ -176,7 +219,7 @@ def figure1(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
         groups,
         colors,
         "return",
-        "Episode return (steps)",
+        _return_label(groups, "Episode return"),
         "per-episode return (each seed)",
         "rewards",
         mark_optimum=True,
@@ -199,6 +242,7 @@ def figure2(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
 def figure3(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
     """PPO / SAC learning curves against environment timesteps, one panel per method."""
     fig, axes = _grid(len(groups))
+    reference = None
     for ax, g in zip(axes.flat, groups, strict=False):
         xs = [r.rewards["timesteps"].to_numpy(dtype=float) for r in g.runs]
         ys = [
@@ -213,24 +257,22 @@ def figure3(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
         if low is not None:
             ax.fill_between(grid, low, high, color=color, alpha=0.25, lw=0)
         ax.plot(grid, mean, color=color, lw=1.0)
-        optimum = _optimum(g)
-        if optimum is not None:
-            ax.axhline(optimum, color="0.3", ls="--", lw=0.7)
-            ax.set_ylim(0, optimum * 1.06)
+        reference = _return_axis(ax, [g]) or reference
         ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
         ax.set_xlim(0, max(float(x[-1]) for x in xs))
         ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
     for ax in axes[-1]:
         ax.set_xlabel("Environment timesteps")
     for ax in axes[:, 0]:
-        ax.set_ylabel("Episode return (steps)")
+        ax.set_ylabel(_return_label(groups, "Episode return"))
     handles = [
         Line2D([], [], color="0.35", alpha=0.5, lw=0.6, label="one seed"),
         Line2D([], [], color="0.2", lw=1.0, label=f"mean over seeds ({WINDOW}-ep. avg.)"),
         Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
-        Line2D([], [], color="0.3", ls="--", lw=0.7, label="optimum (500 steps)"),
     ]
-    _legend(fig, handles)
+    if reference is not None:
+        handles.append(reference)
+    _legend(fig, handles, groups)
     fig.tight_layout(h_pad=0.6, w_pad=0.8)
     return fig
 
@@ -265,28 +307,29 @@ def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
             means, p + jitter, s=9, marker="D", color=colors[g.label], ec="0.1", lw=0.4, zorder=3
         )
     ax.set_yticks(pos, [g.label.replace(", ", ",\n", 1) for g in groups])
-    optimum = max((o for o in (_optimum(g) for g in groups) if o is not None), default=None)
-    if optimum is not None:
-        ax.axvline(optimum, color="0.3", ls="--", lw=0.7)
-        ax.set_xlim(0, optimum * 1.04)
-    ax.set_xlabel("Test episode return (steps)")
+    reference = _return_axis(ax, groups, axis="x")
+    ax.set_xlabel(_return_label(groups, "Test episode return"))
     ax.grid(axis="y", visible=False)
     handles = [
         Patch(facecolor="0.6", alpha=0.6, label="all test episodes (box: quartiles)"),
         Line2D([], [], marker="D", ls="", color="0.6", mec="0.1", ms=3, label="one seed's mean"),
     ]
-    _legend(fig, handles)
+    if reference is not None:
+        handles.append(reference)
+    _legend(fig, handles, groups)
     fig.tight_layout()
     return fig
 
 
 def build_figures(
-    groups: Sequence[Group], out: Path, notes: list[str] | None = None
+    groups: Sequence[Group], out: Path, notes: list[str] | None = None, suffix: str = ""
 ) -> dict[str, list[Path]]:
     """Write every figure that has runs to draw; returns {figure name: [png, pdf]}.
 
-    A figure that cannot be drawn is left out with a line in ``notes``: the tables and the
-    other figures are still written.
+    ``groups`` are of one env (the report splits runs of several envs, one ``suffix`` each:
+    ``figure1_Pendulum-v1``, ``fig1_reward_history_Pendulum-v1.png``). A figure that cannot
+    be drawn is left out with a line in ``notes``: the tables and the other figures are still
+    written.
     """
     colors = colors_for(list(groups))  # before filtering: one colour per method everywhere
 
@@ -308,12 +351,12 @@ def build_figures(
             if not members:
                 continue
             try:
-                written[name] = save(draw(members, colors), out, stem)
+                written[name + suffix] = save(draw(members, colors), out, stem + suffix)
             except Exception as err:  # one broken figure must not cost the whole report
                 plt.close("all")
                 if notes is None:
                     raise
-                notes.append(f"{name} could not be drawn: {type(err).__name__}: {err}")
+                notes.append(f"{name}{suffix} could not be drawn: {type(err).__name__}: {err}")
     return written
 
 

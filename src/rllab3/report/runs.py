@@ -23,6 +23,7 @@ import pandas as pd
 import yaml
 
 from rllab3 import rundir as rd
+from rllab3.config import with_added_keys
 
 # Config keys (dotted prefixes) that do not define what a run measures.
 NOT_A_SETTING = (
@@ -183,7 +184,7 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
             return Skipped(path, f"interrupted after {done} episodes (resume it to finish)")
         return Skipped(path, f"status {status!r} (only completed runs are reported)")
     try:
-        config = rundir.read_config()
+        config = with_added_keys(rundir.read_config())  # an old run's env.id from its name
     except FileNotFoundError:
         return Skipped(path, f"no {rd.CONFIG}")
     except (OSError, ValueError, yaml.YAMLError) as err:
@@ -402,6 +403,38 @@ def label_groups(groups: list[Group], labels: Mapping[str, Any] | None = None) -
             g.label = f"{method} ({extra})" if extra else method
             short = base if g.algo == "reinforce" else method
             g.short_label = f"{short} ({extra})" if extra else short
+
+
+def env_label(setting: Mapping[str, Any]) -> str:
+    """The env of a setting as its gymnasium id, with its kwargs: ``Pendulum-v1 (g=9.81)``."""
+    env_id = setting.get("env.id") or setting.get("env.name") or "ContinuousCartPole-v0"
+    kwargs = [
+        f"{k.removeprefix('env.kwargs.')}={_fmt(v)}"
+        for k, v in sorted(setting.items())
+        if k.startswith("env.kwargs.")
+    ]
+    return f"{env_id} ({', '.join(kwargs)})" if kwargs else str(env_id)
+
+
+def split_by_env(groups: list[Group]) -> list[tuple[str, list[Group]]]:
+    """Groups of one env each (every ``env.*`` key equal), labelled; each part's groups are
+    relabelled among themselves (the env is the part's, not each method's)."""
+    parts: dict[tuple, list[Group]] = {}
+    for g in groups:
+        key = tuple((k, v) for k, v in sorted(g.setting.items()) if k.startswith("env."))
+        parts.setdefault(key, []).append(g)
+    labels = {key: env_label(dict(key)) for key in parts}
+    for label in set(labels.values()):
+        same = [key for key in parts if labels[key] == label]
+        if len(same) > 1:  # one id, other env keys (a time limit): name what differs
+            differing = differing_keys([dict(key) for key in same])
+            for key in same:
+                extra = ", ".join(f"{k}={_fmt(dict(key).get(k))}" for k in differing)
+                labels[key] = f"{label}, {extra}"
+    if len(parts) > 1:
+        for members in parts.values():
+            label_groups(members)
+    return [(labels[key], members) for key, members in parts.items()]
 
 
 def differing_keys(settings: list[Mapping[str, Any]]) -> list[str]:

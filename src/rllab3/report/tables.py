@@ -28,10 +28,12 @@ class Table:
     data: pd.DataFrame  # raw values, one row per displayed row
     align: str = ""  # LaTeX column spec, e.g. "lrr"
     notes: list[str] = field(default_factory=list)
+    env: str = ""  # the env's label when the report has tables of several envs
 
     @property
     def title(self) -> str:
-        return f"Table {self.name.removeprefix('table')}"
+        number = self.name.removeprefix("table").split("_", 1)[0]
+        return f"Table {number}" + (f" ({self.env})" if self.env else "")
 
     @property
     def empty(self) -> bool:
@@ -228,7 +230,10 @@ def _seed_list(group: Group) -> str:
 
 
 # ----------------------------------------------------------------------------- Table 1
-def table1(groups: list[Group], reference: Mapping[str, Any]) -> Table:
+STUDY_ENV = "the continuous CartPole"
+
+
+def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_ENV) -> Table:
     """REINFORCE per baseline: test return over seeds, with the report's number beside it."""
     spec = reference["table1"]
     order = list(reference["labels"]["baselines"])
@@ -274,7 +279,7 @@ def table1(groups: list[Group], reference: Mapping[str, Any]) -> Table:
             ]
         )
     caption = (
-        "REINFORCE on the continuous CartPole: test return of the selected model, mean over "
+        f"REINFORCE on {env}: test return of the selected model, mean over "
         "seeds (one score per seed: its mean over the test episodes), sample std across seeds, "
         "95% percentile-bootstrap CI of the mean over seeds, interquartile mean (IQM) over "
         "seeds, and training time. Report: the lab report's Table 1 (one unseeded run)."
@@ -318,7 +323,7 @@ _T1 = [
 
 
 # ----------------------------------------------------------------------------- Table 2
-def table2(groups: list[Group], reference: Mapping[str, Any]) -> Table:
+def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_ENV) -> Table:
     """PPO and SAC (every algorithm but REINFORCE), each followed by the report's row."""
     spec = reference["table2"]
     order = list(reference["labels"]["algos"])
@@ -394,7 +399,7 @@ def table2(groups: list[Group], reference: Mapping[str, Any]) -> Table:
                 ]
             )
     caption = (
-        "PPO and SAC on the continuous CartPole: test return mean over seeds, the lab's std "
+        f"PPO and SAC on {env}: test return mean over seeds, the lab's std "
         "(over one run's test episodes, averaged over seeds), the std across seeds, the 95% "
         "percentile-bootstrap CI of the mean over seeds, training timesteps and training time "
         "(mean ± std over seeds), each followed by the lab report's Table 2 row (one unseeded "
@@ -530,10 +535,21 @@ def hyperparameter_table(
     return table
 
 
-def build_tables(groups: list[Group], reference: Mapping[str, Any]) -> list[Table]:
-    return [
-        table1(groups, reference),
-        table2(groups, reference),
+def build_tables(
+    groups: list[Group], reference: Mapping[str, Any], env: str = "", suffix: str = ""
+) -> list[Table]:
+    """Tables 1-4 of one env's groups (``env``: its label, named in the captions and titles
+    when the report has several; ``suffix``: the file names' then, ``table1_Pendulum-v1``)."""
+    from rllab3.envs import LAB_IDS
+
+    in_env = STUDY_ENV if env in ("", *LAB_IDS) else env
+    tables = [
+        table1(groups, reference, in_env),
+        table2(groups, reference, in_env),
         hyperparameter_table("table3", groups, reference, "table3"),
         hyperparameter_table("table4", groups, reference, "table4"),
     ]
+    for table in tables:
+        table.name += suffix
+        table.env = env if suffix else ""
+    return tables
