@@ -50,6 +50,7 @@ hydra:
              python -m rllab3 baseline=normalized seed=3
              python -m rllab3 algo=sac seed=3 algo.total_timesteps=20000
              python -m rllab3 algo.policy.std=2.23606797749979   (the report's sigma^2 = 5)
+             python -m rllab3 env=pendulum                       (any env: env=gymnasium env.id=...)
     footer: |-
       Runs write into outputs/ (see README "Run directories"); resume an interrupted run with
       python -m rllab3 resume=true hydra.run.dir=<run dir>. Hydra's own options: --hydra-help.
