@@ -122,7 +122,9 @@ def build_report(
         if figures:
             from rllab3.report.figures import build_figures  # matplotlib only when drawing
 
-            section.figures = build_figures(section.groups, out, report.notes, section.suffix)
+            section.figures = build_figures(
+                section.groups, out, report.notes, section.suffix, section.env
+            )
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
 

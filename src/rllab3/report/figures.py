@@ -322,14 +322,19 @@ def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
 
 
 def build_figures(
-    groups: Sequence[Group], out: Path, notes: list[str] | None = None, suffix: str = ""
+    groups: Sequence[Group],
+    out: Path,
+    notes: list[str] | None = None,
+    suffix: str = "",
+    env: str | None = None,
 ) -> dict[str, list[Path]]:
     """Write every figure that has runs to draw; returns {figure name: [png, pdf]}.
 
     ``groups`` are of one env (the report splits runs of several envs, one ``suffix`` each:
-    ``figure1_Pendulum-v1``, ``fig1_reward_history_Pendulum-v1.png``). A figure that cannot
-    be drawn is left out with a line in ``notes``: the tables and the other figures are still
-    written.
+    ``figure1_Pendulum-v1``, ``fig1_reward_history_Pendulum-v1.png``; ``env``: the section's
+    label, the legends' title, where the id alone does not tell two sections apart). A figure
+    that cannot be drawn is left out with a line in ``notes``: the tables and the other figures
+    are still written.
     """
     colors = colors_for(list(groups))  # before filtering: one colour per method everywhere
 
@@ -351,7 +356,10 @@ def build_figures(
             if not members:
                 continue
             try:
-                written[name + suffix] = save(draw(members, colors), out, stem + suffix)
+                fig = draw(members, colors)
+                if env and fig.legends:
+                    fig.legends[0].set_title(env)
+                written[name + suffix] = save(fig, out, stem + suffix)
             except Exception as err:  # one broken figure must not cost the whole report
                 plt.close("all")
                 if notes is None:
