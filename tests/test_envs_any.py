@@ -159,6 +159,15 @@ def test_an_old_run_directory_still_loads_and_is_the_same_config(tmp_path, prese
     assert sweep.plan_job(rundir, other).action is sweep.Action.refuse
 
 
+def test_an_env_without_id_is_refused_unless_its_name_is_an_old_preset():
+    from omegaconf import OmegaConf
+
+    with pytest.raises(ConfigError) as err:
+        load = {**to_container(run_config(TINY)), "env": {"name": "pendulum"}}
+        validate(OmegaConf.create(load))
+    assert err.value.key == "env.id" and "continuous_cartpole, cartpole" in str(err.value)
+
+
 # ----------------------------------------------------------------------------- the policy
 def test_vector_policy_samples_scores_and_reloads(tmp_path):
     torch.manual_seed(0)

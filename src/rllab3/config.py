@@ -353,7 +353,14 @@ def _env_node(node: DictConfig) -> DictConfig:
     plain = OmegaConf.to_container(node, resolve=True)
     if isinstance(plain, dict) and plain.get("kwargs", {}) is None:
         plain["kwargs"] = {}  # the presets' null (so that env.kwargs={a: 1} can replace it)
-    return OmegaConf.create(with_added_keys({"env": plain})["env"])
+    plain = with_added_keys({"env": plain})["env"]
+    if isinstance(plain, dict) and "id" not in plain:  # never the schema's default silently
+        raise ConfigError(
+            "env.id",
+            f"missing, and env.name={plain.get('name')!r} names no preset whose id is known "
+            f"({', '.join(PRESET_IDS)}); set env.id=<a registered gymnasium id>",
+        )
+    return OmegaConf.create(plain)
 
 
 def _first_line(err: BaseException) -> str:
