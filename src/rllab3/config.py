@@ -5,9 +5,11 @@ config is merged into these dataclasses (types are checked and coerced by OmegaC
 keys are refused), then every field's range check runs. Stricter than OmegaConf: a boolean
 takes true or false only (not ``2`` or ``yes``), a section (``eval``) must be a mapping, and
 every number, nested ones included, must be finite unless its field says otherwise
-(``check(..., finite=False)``). Any problem becomes one
-:class:`ConfigError` naming the key and what it allows; the CLI prints it on one line and exits
-with status 2 before a run directory exists.
+(``check(..., finite=False)``). The env is made once (``rllab3.envs.env_spaces``): an
+unregistered ``env.id``, ``env.kwargs`` its constructor refuses, or an action space the
+algorithm cannot train on (read from the env, never its name) are refused here too. Any problem
+becomes one :class:`ConfigError` naming the key and what it allows; the CLI prints it on one
+line and exits with status 2 before a run directory exists.
 """
 
 from __future__ import annotations

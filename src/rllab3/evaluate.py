@@ -5,7 +5,10 @@
     python -m rllab3.evaluate <run> --gif cartpole.gif           # and an animated rollout
 
 With the defaults (the run's selected model, its ``eval.episodes`` and test seed) the returns
-are those of the run's ``eval.csv``. The GIF is rendered headless (no display needed).
+are those of the run's ``eval.csv``. The GIF's frames are the env's own ``env.render()``
+(rgb_array, no display needed): the lab's CartPole draws itself with PIL, gymnasium's
+classic-control envs need pygame (``pip install "gymnasium[classic_control]"``); an env that
+cannot render is refused in one line before the test runs.
 """
 
 from __future__ import annotations
