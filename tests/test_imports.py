@@ -332,7 +332,6 @@ def test_every_rllab3_module_has_a_layer():
         layer_of(module)
 
 
-@pytest.mark.xfail(strict=False, reason="issue #13: until the Runner redesign lands")
 def test_rllab3_has_no_import_cycle():
     graph, _ = module_graph(SRC, "rllab3")
     cycles = import_cycles(graph)

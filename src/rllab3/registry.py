@@ -20,7 +20,15 @@ from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
 from rllab3.algorithms.sb3_config import PPOConfig, SACConfig
-from rllab3.config import ConfigError, ReinforceConfig, RunConfig, validate_run
+from rllab3.config import (
+    ConfigError,
+    ReinforceConfig,
+    RunConfig,
+    check_actions,
+    check_env,
+    validate_run,
+    with_added_keys,
+)
 
 
 def _target(name: str) -> str:
@@ -33,8 +41,8 @@ class Algorithm:
     learner: str  # "module:Class": Class(run) is the learner the Runner drives
     actor_loader: str  # "module:function": (run, rundir, "best"|"final", trust) -> actor
     uses_baseline: bool
-    discrete_actions: bool
-    continuous_actions: bool = True
+    discrete_actions: bool  # takes a Discrete action space
+    continuous_actions: bool = True  # takes a Box action space (any shape)
     check: str | None = None  # "module:function": check(run) raises ConfigError (optional)
 
     def make_learner(self, run: Any) -> Any:
@@ -84,8 +92,6 @@ ALGORITHMS: dict[str, Algorithm] = {
     ),
 }
 
-DISCRETE_ENVS = ("cartpole",)
-
 
 def validate(cfg: DictConfig) -> RunConfig:
     """Check a composed config (without its ``hydra`` node) and return the typed run config;
@@ -97,22 +103,19 @@ def validate(cfg: DictConfig) -> RunConfig:
         raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")
     run = validate_run(cfg, entry.schema if entry else ReinforceConfig)
     algo, baseline, env = run.algo, run.baseline, run.env
+    action_space = check_env(env)
     if not entry.uses_baseline and baseline.name != "none":
         raise ConfigError(
             "baseline",
             f"got {baseline.name!r}, but algo={algo.name} takes no baseline (baselines"
             " are REINFORCE's); drop the baseline override or use algo=reinforce",
         )
-    if env.name in DISCRETE_ENVS and not entry.discrete_actions:
-        raise ConfigError(
-            "env",
-            f"algo={algo.name} needs continuous actions; "
-            f"env={env.name} is discrete (use env=continuous_cartpole)",
-        )
+    check_actions(algo.name, ALGORITHMS, env, action_space)
     entry.extra_check(run)
     return run
 
 
 def load_run_config(path: Path) -> RunConfig:
-    """The validated config a run directory was started with (for resume and re-evaluation)."""
-    return validate(OmegaConf.create(rd.RunDir(path).read_config()))
+    """The validated config a run directory was started with (for resume and re-evaluation);
+    one written before a key existed gets the key's old meaning (``with_added_keys``)."""
+    return validate(OmegaConf.create(with_added_keys(rd.RunDir(path).read_config())))
