@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "golden"))
-import study_hashes  # noqa: E402
+import study_hashes
 
 RECORDED = json.loads(study_hashes.FIXTURE.read_text(encoding="utf-8"))
 

@@ -1,6 +1,6 @@
 # PPO through Stable-Baselines3 as the lab ran it (original-lab-setup.md); the trainer is
 # src/rllab3/algorithms/sb3.py, the schema src/rllab3/algorithms/sb3_config.py.
-# Every key below `policy` is an argument of stable_baselines3.PPO of the same name: Table 3's
+# Every key below `n_envs` is an argument of stable_baselines3.PPO of the same name: Table 3's
 # values, and SB3's defaults (which the lab kept) written out. Set any of them from the command
 # line, e.g. algo.n_steps=512 algo.policy_kwargs.net_arch=[128,128]; a misspelt key or a bad
 # value is refused before training.
@@ -13,11 +13,16 @@ defaults:
   - _self_
 
 name: ppo
+# sb3 (default): stable_baselines3.PPO. sbx: sbx.PPO (JAX; pip install -e '.[jax]'), same keys;
+# with sbx use_sde must stay false; activation_fn names a flax.linen function (Tanh -> tanh).
+backend: sb3
 total_timesteps: 100000   # Table 3; SB3 rounds up to whole rollouts (49 x 2048 = 100352)
 eval_freq: 10000          # model selection (the lab's EvalCallback): evaluate every N env steps,
 eval_episodes: 5          # N deterministic episodes; a strictly better mean -> best_model.zip
 log_interval: 1           # SB3's learn(log_interval): rollouts between logger dumps (losses.csv)
 policy: MlpPolicy
+n_envs: 1                 # training envs (SB3's make_vec_env, a DummyVecEnv); a rollout is
+                          # n_steps x n_envs steps (rl-zoo's Pendulum preset: 4)
 
 learning_rate: 3.0e-4     # Table 3
 n_steps: 2048             # Table 3: env steps per rollout (per update)

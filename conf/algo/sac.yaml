@@ -1,6 +1,6 @@
 # SAC through Stable-Baselines3 as the lab ran it (original-lab-setup.md); the trainer is
 # src/rllab3/algorithms/sb3.py, the schema src/rllab3/algorithms/sb3_config.py.
-# Every key below `policy` is an argument of stable_baselines3.SAC of the same name: Table 4's
+# Every key below `n_envs` is an argument of stable_baselines3.SAC of the same name: Table 4's
 # values, the lab's code for the rest, and SB3's defaults (which the lab kept) written out. Set
 # any of them from the command line, e.g. algo.batch_size=256
 # algo.policy_kwargs.net_arch=[64,64]; a misspelt key or a bad value is refused before training.
@@ -28,6 +28,7 @@ eval_freq: 10000          # model selection (the lab's EvalCallback): evaluate e
 eval_episodes: 5          # N deterministic episodes; a strictly better mean -> best_model.zip
 log_interval: 4           # SB3's learn(log_interval): episodes between logger dumps (losses.csv)
 policy: MlpPolicy
+n_envs: 1                 # training envs (SB3's make_vec_env, a DummyVecEnv)
 
 learning_rate: 3.0e-4     # Table 4
 buffer_size: 1000000      # Table 4
@@ -37,6 +38,8 @@ tau: 0.005                # Table 4: soft target update coefficient
 gamma: 0.99               # Table 4
 train_freq: 1             # the lab: train after every env step ([n, episode] also accepted)
 gradient_steps: -1        # the lab: -1 = as many as env steps in the rollout, i.e. 1 per step
+action_noise: null        # SB3's default: none (SAC explores by its entropy); see td3.yaml
+replay_buffer_kwargs: {}
 optimize_memory_usage: false
 n_steps: 1                # n-step returns (1: plain SAC)
 ent_coef: auto            # the lab: learned temperature (auto_0.1 sets its initial value)
@@ -46,7 +49,6 @@ use_sde: false
 sde_sample_freq: -1
 use_sde_at_warmup: false
 stats_window_size: 100
-replay_buffer_kwargs: {}
 policy_kwargs:            # arguments of the policy class (SACPolicy for MlpPolicy)
   net_arch: [256, 256]    # SB3's default: 256-256 actor and critics (a {pi: .., qf: ..}
                           # mapping replaces it as for PPO, see ppo.yaml)

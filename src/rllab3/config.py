@@ -212,10 +212,21 @@ def _describe(tp: Any) -> str:
     )
 
 
+def _section_type(tp: Any) -> type | None:
+    """The dataclass of a section's annotation (``X`` or an optional ``X | None``), else None."""
+    optional = [a for a in typing.get_args(tp) if a is not type(None)]
+    if len(optional) == 1 and dataclasses.is_dataclass(optional[0]):
+        return optional[0]  # an optional section (algo.action_noise)
+    return tp if isinstance(tp, type) and dataclasses.is_dataclass(tp) else None
+
+
 def _field_type(schema: type, dotted: str) -> Any:
     """The annotated type of ``dotted`` (e.g. ``policy.std``) inside ``schema``."""
     tp: Any = schema
     for part in dotted.split("."):
+        tp = _section_type(tp)
+        if tp is None:
+            return None
         hints = typing.get_type_hints(tp)
         if part not in hints:
             return None
@@ -232,9 +243,15 @@ def _merge(schema: type, node: Any, prefix: str) -> Any:
     except ConfigKeyError as err:
         key = str(err.key) if err.key is not None else "?"
         where = f"{prefix}.{err.full_key}" if err.full_key else f"{prefix}.{key}"
-        allowed = ", ".join(f.name for f in dataclasses.fields(schema))
+        section, owner = prefix, schema
+        if err.full_key and "." in str(err.full_key):  # a nested section's key
+            parent = str(err.full_key).rsplit(".", 1)[0]
+            nested = _section_type(_field_type(schema, parent))
+            if nested is not None:
+                section, owner = f"{prefix}.{parent}".strip("."), nested
+        allowed = ", ".join(f.name for f in dataclasses.fields(owner))
         raise ConfigError(
-            where.strip("."), f"unknown key; {prefix or 'the config'} takes: {allowed}"
+            where.strip("."), f"unknown key; {section or 'the config'} takes: {allowed}"
         ) from None
     except ValidationError as err:
         full = str(err.full_key or err.key or "")
@@ -268,15 +285,20 @@ def _check_raw(schema: type, node: Any, prefix: str) -> None:
             continue
         value, tp = node[f.name], hints[f.name]
         key = f"{prefix}.{f.name}".strip(".")
-        if dataclasses.is_dataclass(tp):
+        section = _section_type(tp)
+        if section is not None and not (value is None and section is not tp):
             if not isinstance(value, DictConfig | dict):
-                names = [g.name for g in dataclasses.fields(tp)]
+                names = [g.name for g in dataclasses.fields(section)]
                 raise ConfigError(
                     key,
                     f"got {value!r}, expected a mapping of {', '.join(names)} "
-                    f"(set one key, e.g. {key}.{names[0]}=...)",
+                    + (
+                        "(or null)"
+                        if section is not tp
+                        else f"(set one key, e.g. {key}.{names[0]}=...)"
+                    ),
                 )
-            _check_raw(tp, value, key)
+            _check_raw(section, value, key)
         elif tp is bool and not isinstance(value, bool):
             raise ConfigError(key, f"got {value!r}, expected true or false")
 
@@ -360,6 +382,12 @@ def validate(cfg: DictConfig) -> RunConfig:
             "env",
             f"algo={algo.name} needs continuous actions; "
             f"env={env.name} is discrete (use env=continuous_cartpole)",
+        )
+    if env.name not in DISCRETE_ENVS and not algo_entry.continuous_actions:
+        raise ConfigError(
+            "env",
+            f"algo={algo.name} needs discrete actions; "
+            f"env={env.name} is continuous (use env=cartpole)",
         )
     if run.logger.tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise ConfigError(

@@ -60,8 +60,10 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
@@ -70,6 +72,7 @@ from rllab3.algorithms.sb3_config import (
     algo_class,
     backend_of,
     confine_to_cpus,
+    make_action_noise,
     sb3_kwargs,
 )
 from rllab3.checkpoint import CheckpointError
@@ -85,15 +88,24 @@ CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
 
 # ----------------------------------------------------------------------------- the model
-def make_train_env(env_cfg: Any) -> Monitor:
-    """The training env as the lab had it: the env wrapped in SB3's ``Monitor``."""
-    return Monitor(make_env(env_cfg))
+def make_train_env(env_cfg: Any, n_envs: int = 1) -> Monitor | DummyVecEnv:
+    """The training env as the lab had it: the env wrapped in SB3's ``Monitor``; with
+    ``algo.n_envs`` > 1, SB3's ``make_vec_env``: a ``DummyVecEnv`` of ``n_envs`` Monitor-wrapped
+    envs, which the model's seed seeds as SB3 does (env ``i`` with ``seed + i``)."""
+    if n_envs == 1:
+        return Monitor(make_env(env_cfg))
+    return make_vec_env(lambda: make_env(env_cfg), n_envs=n_envs, vec_env_cls=DummyVecEnv)
 
 
 def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
-    """``PPO`` / ``SAC`` from the validated config (also used by validation, on a spare env)."""
-    cls = algo_class(run.algo, run.threads)
-    return cls(run.algo.policy, env, seed=seed, device="cpu", verbose=0, **sb3_kwargs(run.algo))
+    """The SB3 (or sbx) model of the validated config (also used by validation, on a spare
+    env); ``algo.action_noise`` becomes SB3's noise object for the env's action space."""
+    algo = run.algo
+    cls = algo_class(algo, run.threads)
+    kwargs = sb3_kwargs(algo)
+    if hasattr(algo, "action_noise"):
+        kwargs["action_noise"] = make_action_noise(algo.action_noise, env.action_space)
+    return cls(algo.policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
 
 
 def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
@@ -132,7 +144,7 @@ def fixed_batch_shapes(act: Callable[[np.ndarray], np.ndarray]) -> Callable:
 def reference_model(run: Any) -> BaseAlgorithm:
     """A model built from the validated config on a spare env: what a loaded zip's
     config-dependent entries are rebuilt from (``sb3_io``), instead of unpickling them."""
-    env = make_train_env(run.env)
+    env = make_train_env(run.env, run.algo.n_envs)
     try:
         return build_model(run, env, seed=None)
     finally:
@@ -210,36 +222,62 @@ def _csv_header(path: Path) -> list[str] | None:
         return next(csv.reader(fh), None)
 
 
+def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> float:
+    """``losses.csv``'s ``loss``: what the algorithm minimises, from SB3's ``train/*`` values.
+
+    SB3's own ``loss`` where it logs one (PPO, DQN); ``actor_loss + critic_loss`` (SAC, TD3,
+    DDPG; nan in a TD3 row whose dump saw no delayed actor update); A2C's
+    ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (its a2c.py's ``loss``,
+    with the config's coefficients, ``coefficient(name)``); nan for anything else.
+    """
+    if "loss" in train:
+        return float(train["loss"])
+    if "actor_loss" in train or "critic_loss" in train:
+        return float(train.get("actor_loss", math.nan)) + float(train.get("critic_loss", math.nan))
+    if {"policy_loss", "entropy_loss", "value_loss"} <= set(train):
+        return (
+            float(train["policy_loss"])
+            + coefficient("ent_coef") * float(train["entropy_loss"])
+            + coefficient("vf_coef") * float(train["value_loss"])
+        )
+    return math.nan
+
+
 class LossesWriter(KVWriter):
     """An SB3 logger output: ``losses.csv`` rows from the dumps that carry ``train/*`` values.
 
     Columns: ``update`` (row number), ``timesteps`` (env steps when the logged ``train()`` ran),
-    ``loss`` (see the module docstring), then SB3's ``train/*`` keys without the prefix. The
-    columns are fixed by the first row (a resumed run keeps the file's header).
+    ``loss`` (:func:`total_loss`), then SB3's ``train/*`` keys without the prefix, whatever the
+    algorithm logs. The columns are fixed by the first row (a resumed run keeps the file's
+    header). ``algo`` (the validated section) gives A2C's loss coefficients; without it they are
+    read from the run's ``config.yaml``.
 
     SB3 dumps PPO's values of update ``k`` at the end of rollout ``k + 1`` (and never the last
     update's: the trainer dumps once more after ``learn``), so the step of the dump is not the
     step of the update; :class:`TrainTimesteps` tracks the latter.
     """
 
-    def __init__(self, rundir: rd.RunDir, state: TrainState) -> None:
+    def __init__(self, rundir: rd.RunDir, state: TrainState, algo: Any = None) -> None:
         self.path = rundir.file(rd.LOSSES)
-        self.rundir, self.state = rundir, state
+        self.rundir, self.state, self.algo = rundir, state, algo
         self.train_timesteps = 0  # set by TrainTimesteps
         self._log: rd.CsvLog | None = None
+
+    def coefficient(self, name: str) -> float:
+        if self.algo is not None:
+            return float(getattr(self.algo, name))
+        return float(self.rundir.read_config()["algo"][name])
 
     def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
         train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
         if not train or train.get("n_updates") == self.state.last_n_updates:
             return  # no update since the last row (e.g. PPO's first dump)
-        if "loss" in train:
-            loss = train.pop("loss")
-        else:
-            loss = float(train["actor_loss"]) + float(train["critic_loss"])
+        loss = total_loss(train, self.coefficient)
+        train.pop("loss", None)
         row = {
             "update": self.state.loss_rows,
             "timesteps": self.train_timesteps,
-            "loss": float(loss),
+            "loss": loss,
             **train,
         }
         if self._log is None:
@@ -307,6 +345,12 @@ class EpisodeLog(BaseCallback):
         self.log.close()
 
 
+def reached_multiple(num_timesteps: int, n_envs: int, every: int) -> bool:
+    """True at the step that passed a multiple of ``every``: ``num_timesteps`` advances by
+    ``n_envs`` per step (with one env: ``num_timesteps % every == 0``)."""
+    return num_timesteps // every > (num_timesteps - n_envs) // every
+
+
 class ModelSelection(BaseCallback):
     """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
 
@@ -316,7 +360,7 @@ class ModelSelection(BaseCallback):
         self.log = rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
 
     def _on_step(self) -> bool:
-        if self.num_timesteps % self.run.algo.eval_freq:
+        if not reached_multiple(self.num_timesteps, self.model.n_envs, self.run.algo.eval_freq):
             return True
         with self.clock.paused("selection"):
             returns, lengths = evaluate_policy(
@@ -359,7 +403,7 @@ class Checkpointer(BaseCallback):
         self.save, self.every_steps, self.clock = save, every_steps, clock
 
     def _on_step(self) -> bool:
-        if self.num_timesteps % self.every_steps == 0:
+        if reached_multiple(self.num_timesteps, self.model.n_envs, self.every_steps):
             with self.clock.paused("checkpoint"):
                 self.save()
         return True
@@ -461,7 +505,7 @@ def train(
     algo = run.algo
     if backend_of(algo) is Backend.sbx:  # JAX's thread pool on the job's cores
         confine_to_cpus(run.threads)
-    env = make_train_env(run.env)
+    env = make_train_env(run.env, algo.n_envs)
     state = TrainState()
     if resume and (rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
         model, state, folder = load_checkpoint(run, rundir, env)
@@ -489,7 +533,7 @@ def train(
         model = build_model(run, env, seed=run.seed)
     start_timesteps = model.num_timesteps
 
-    losses = LossesWriter(rundir, state)
+    losses = LossesWriter(rundir, state, algo)
     formats: list[KVWriter] = [losses]
     if run.logger.tensorboard:
         formats.append(TensorBoardOutputFormat(str(rundir.file(TENSORBOARD_DIR))))

@@ -1,23 +1,28 @@
-"""Config schemas of ``algo=ppo`` and ``algo=sac``: Stable-Baselines3's constructor, typed.
+"""Config schemas of the SB3 algorithms (``algo=ppo|sac|a2c|ddpg|dqn|td3``): constructors, typed.
 
-Every field that is not one of rllab3's own keys (:data:`RLLAB3_KEYS`) is an argument of the SB3
-class's constructor with the same name, passed as is (``algo.gamma=0.95`` is
-``PPO(..., gamma=0.95)``); ``conf/algo/{ppo,sac}.yaml`` write each one out with the value the
-lab ran (the report's Tables 3 and 4, SB3's defaults for the rest). ``policy_kwargs`` goes to
+One schema per algorithm, derived from the SB3 class's constructor signature
+(:func:`sb3_schema`, built once when the algorithm is chosen): rllab3's own keys
+(:data:`RLLAB3_KEYS`: budget, model selection, ``policy``, ``backend``, ``n_envs``), then every
+constructor argument under its SB3 name, typed from its annotation and default, passed as is
+(``algo.gamma=0.95`` is ``PPO(..., gamma=0.95)``). ``conf/algo/<name>.yaml`` writes each one
+out (the lab's values for PPO and SAC, SB3's defaults for the rest). ``policy_kwargs`` goes to
 the policy class (``MlpPolicy``), e.g. ``algo.policy_kwargs.net_arch=[128,128]``;
-``activation_fn`` and ``optimizer_class`` are given by name (``ReLU``, ``AdamW``).
+``activation_fn`` and ``optimizer_class`` are given by name (``ReLU``, ``AdamW``);
+``action_noise`` is a mapping (:class:`ActionNoiseConfig`) built into SB3's noise object.
 
 Validation, before any training (:func:`check_sb3`, the registry's ``extra_check``):
 
 1. OmegaConf checks types and refuses keys that are not fields (a misspelt SB3 argument);
-2. each field's range check (``rllab3.config.check`` metadata);
-3. the fields against the installed SB3's constructor signature, and ``policy_kwargs`` against
-   the policy class's;
+2. each field's range check: :data:`CHECKS` by argument name (``rllab3.config.check``
+   metadata), or the registry line's own;
+3. the fields against the installed class's constructor signature (sbx's, with
+   ``algo.backend=sbx``), and ``policy_kwargs`` against the policy class's;
 4. the model is built, as the trainer builds it, on a fresh env: whatever SB3 itself refuses
    (an assertion, a shape it cannot build) becomes the same one-line error.
 
-Arguments that hold Python objects (``action_noise``, ``*_buffer_class``) or that rllab3 sets
-itself (``env``, ``seed``, ``device``, ``verbose``, ``tensorboard_log``) are not fields.
+Arguments that hold Python objects (``*_buffer_class``, schedules) or that rllab3 sets itself
+(``env``, ``seed``, ``device``, ``verbose``, ``tensorboard_log``) are not fields. Nothing here
+imports SB3 before an SB3 algorithm is validated (a REINFORCE run never does).
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ import inspect
 import os
 import re
 import sys
+import types
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,6 +59,7 @@ RLLAB3_KEYS = (
     "log_interval",
     "policy",
     "backend",
+    "n_envs",
 )
 # Constructor arguments rllab3 sets itself or that cannot come from a YAML value.
 NOT_FROM_CONFIG = {
@@ -63,7 +71,6 @@ NOT_FROM_CONFIG = {
     "verbose",
     "tensorboard_log",
     "_init_setup_model",
-    "action_noise",
     "rollout_buffer_class",
     "rollout_buffer_kwargs",
     "replay_buffer_class",
@@ -82,7 +89,7 @@ SBX_MISSING = "algo.backend=sbx needs the optional jax extra: pip install -e '.[
 
 
 class Backend(enum.StrEnum):
-    """Which library trains ``algo=sac``: Stable-Baselines3 (torch) or sbx (its JAX port)."""
+    """Which library trains the algorithm: Stable-Baselines3 (torch) or sbx (its JAX port)."""
 
     sb3 = "sb3"
     sbx = "sbx"
@@ -92,41 +99,12 @@ def _optional_positive() -> dict[str, Any]:
     return check(lambda v: v > 0, "a positive number (or null)")
 
 
+def positive_above_one() -> dict[str, Any]:
+    return check(lambda v: v > 1, "an integer > 1")
+
+
 def _minus_one_or_positive() -> dict[str, Any]:
     return check(lambda v: v == -1 or v > 0, "-1 or a positive integer")
-
-
-# ----------------------------------------------------------------------------- schemas
-@dataclass
-class PPOConfig:
-    """``algo=ppo``: SB3's PPO as the lab ran it (Table 3; every other argument SB3's default)."""
-
-    name: str = "ppo"
-    total_timesteps: int = field(default=100_000, metadata=positive("integer"))
-    eval_freq: int = field(default=10_000, metadata=positive("integer"))
-    eval_episodes: int = field(default=5, metadata=episode_count())
-    log_interval: int = field(default=1, metadata=positive("integer"))
-    policy: str = "MlpPolicy"
-    learning_rate: float = field(default=3e-4, metadata=positive())
-    n_steps: int = field(default=2048, metadata=check(lambda v: v > 1, "an integer > 1"))
-    batch_size: int = field(default=64, metadata=check(lambda v: v > 1, "an integer > 1"))
-    n_epochs: int = field(default=10, metadata=positive("integer"))
-    gamma: float = field(default=0.99, metadata=in_unit_interval())
-    gae_lambda: float = field(default=0.95, metadata=in_unit_interval())
-    clip_range: float = field(default=0.2, metadata=positive())
-    clip_range_vf: float | None = field(default=None, metadata=_optional_positive())
-    normalize_advantage: bool = True
-    ent_coef: float = field(default=0.0, metadata=non_negative("number"))
-    vf_coef: float = field(default=0.5, metadata=non_negative("number"))
-    # inf is torch's way to turn gradient clipping off (clip_grad_norm_ then scales by 1).
-    max_grad_norm: float = field(
-        default=0.5, metadata=check(lambda v: v > 0, "a positive number or inf", finite=False)
-    )
-    use_sde: bool = False
-    sde_sample_freq: int = field(default=-1, metadata=_minus_one_or_positive())
-    target_kl: float | None = field(default=None, metadata=_optional_positive())
-    stats_window_size: int = field(default=100, metadata=positive("integer"))
-    policy_kwargs: dict[str, Any] = field(default_factory=dict)
 
 
 def _is_auto_or_non_negative(v: Any) -> bool:
@@ -152,49 +130,183 @@ def _is_train_freq(v: Any) -> bool:
     )
 
 
-@dataclass
-class SACConfig:
-    """``algo=sac``: SB3's SAC as the lab ran it (Table 4; every other argument SB3's default)."""
+# Range checks of the SB3 arguments that several algorithms share, by argument name; a
+# registry line can replace one for its algorithm (PPO's batch_size > 1).
+CHECKS: dict[str, dict[str, Any]] = {
+    "learning_rate": positive(),
+    "gamma": in_unit_interval(),
+    "gae_lambda": in_unit_interval(),
+    "batch_size": positive("integer"),
+    "buffer_size": positive("integer"),
+    "learning_starts": non_negative(),
+    "tau": check(lambda v: 0 < v <= 1, "a number in (0, 1]"),
+    "n_steps": positive("integer"),
+    "n_epochs": positive("integer"),
+    "clip_range": positive(),
+    "clip_range_vf": _optional_positive(),
+    "ent_coef": non_negative("number"),
+    "vf_coef": non_negative("number"),
+    # inf is torch's way to turn gradient clipping off (clip_grad_norm_ then scales by 1).
+    "max_grad_norm": check(lambda v: v > 0, "a positive number or inf", finite=False),
+    "sde_sample_freq": _minus_one_or_positive(),
+    "target_kl": _optional_positive(),
+    "stats_window_size": positive("integer"),
+    "train_freq": check(_is_train_freq, "a positive integer or [n, step|episode]"),
+    "gradient_steps": check(
+        lambda v: v >= -1, "-1 (one per env step of the rollout) or an integer >= 0"
+    ),
+    "target_update_interval": positive("integer"),
+    "target_entropy": check(_is_auto_or_number, "auto or a number"),
+    "policy_delay": positive("integer"),
+    "target_policy_noise": non_negative("number"),
+    "target_noise_clip": non_negative("number"),
+    "exploration_fraction": in_unit_interval(),
+    "exploration_initial_eps": in_unit_interval(),
+    "exploration_final_eps": in_unit_interval(),
+    "rms_prop_eps": positive(),
+}
+# Where the argument is not a plain number (SAC's "auto" temperature), its own check.
+CHECKS_OF_ANY = {
+    "ent_coef": check(_is_auto_or_non_negative, "auto, auto_<initial value> or a number >= 0"),
+}
 
-    name: str = "sac"
-    backend: Backend = Backend.sb3
-    total_timesteps: int = field(default=100_000, metadata=positive("integer"))
-    eval_freq: int = field(default=10_000, metadata=positive("integer"))
-    eval_episodes: int = field(default=5, metadata=episode_count())
-    log_interval: int = field(default=4, metadata=positive("integer"))
-    policy: str = "MlpPolicy"
-    learning_rate: float = field(default=3e-4, metadata=positive())
-    buffer_size: int = field(default=1_000_000, metadata=positive("integer"))
-    learning_starts: int = field(default=100, metadata=non_negative())
-    batch_size: int = field(default=64, metadata=positive("integer"))
-    tau: float = field(default=0.005, metadata=check(lambda v: 0 < v <= 1, "a number in (0, 1]"))
-    gamma: float = field(default=0.99, metadata=in_unit_interval())
-    train_freq: Any = field(
-        default=1,
-        metadata=check(_is_train_freq, "a positive integer or [n, step|episode]"),
+
+# ----------------------------------------------------------------------------- action noise
+class NoiseKind(enum.StrEnum):
+    normal = "normal"
+    ornstein_uhlenbeck = "ornstein_uhlenbeck"
+
+
+@dataclass
+class ActionNoiseConfig:
+    """``algo.action_noise``: SB3's NormalActionNoise / OrnsteinUhlenbeckActionNoise, the same
+    ``mean`` and ``sigma`` in every action dimension (``theta``, ``dt``: Ornstein-Uhlenbeck's)."""
+
+    kind: NoiseKind = NoiseKind.normal
+    sigma: float = field(default=0.1, metadata=non_negative("number"))
+    mean: float = 0.0
+    theta: float = field(default=0.15, metadata=positive())
+    dt: float = field(default=1e-2, metadata=positive())
+
+
+def make_action_noise(noise: ActionNoiseConfig | None, action_space: Any) -> Any:
+    """The SB3 noise object of ``algo.action_noise`` for ``action_space`` (None: no noise)."""
+    if noise is None:
+        return None
+    import numpy as np
+    from stable_baselines3.common import noise as sb3_noise
+
+    dim = int(np.prod(action_space.shape))
+    mean, sigma = np.full(dim, noise.mean), np.full(dim, noise.sigma)
+    if noise.kind is NoiseKind.normal:
+        return sb3_noise.NormalActionNoise(mean=mean, sigma=sigma)
+    return sb3_noise.OrnsteinUhlenbeckActionNoise(
+        mean=mean, sigma=sigma, theta=noise.theta, dt=noise.dt
     )
-    gradient_steps: int = field(
-        default=-1,
-        metadata=check(
-            lambda v: v >= -1, "-1 (one per env step of the rollout) or an integer >= 0"
-        ),
+
+
+# ----------------------------------------------------------------------------- schemas
+@dataclass(frozen=True)
+class SB3Spec:
+    """An SB3 algorithm as its registry line names it (see ``rllab3.algorithms``).
+
+    ``sb3`` / ``sbx``: the classes by dotted name (``hydra.utils.get_class``); ``checks``:
+    range checks replacing :data:`CHECKS`' for this algorithm; ``sbx_fixed``: the value
+    ``algo.backend=sbx`` runs of an SB3 argument sbx has not (or does not implement), when it is
+    not SB3's default.
+    """
+
+    name: str
+    sb3: str
+    sbx: str | None = None
+    checks: tuple[tuple[str, Any], ...] = ()
+    sbx_fixed: tuple[tuple[str, Any], ...] = ()
+
+
+_SCHEMAS: dict[tuple[str, str], type] = {}
+
+
+def sb3_schema(spec: SB3Spec) -> type:
+    """The config dataclass of ``algo=<spec.name>``: rllab3's keys, then one field per argument
+    of the SB3 class's constructor (type and default from its signature). Built once; imports
+    SB3, so only an SB3 run asks for it."""
+    if (spec.name, spec.sb3) in _SCHEMAS:
+        return _SCHEMAS[spec.name, spec.sb3]
+    from hydra.utils import get_class
+
+    cls = get_class(spec.sb3)
+    params = _constructor_params(cls)
+    learn_log_interval = inspect.signature(cls.learn).parameters["log_interval"].default
+    fields: list[tuple[str, Any, Any]] = [
+        ("name", str, field(default=spec.name)),
+        ("total_timesteps", int, field(default=100_000, metadata=positive("integer"))),
+        ("eval_freq", int, field(default=10_000, metadata=positive("integer"))),
+        ("eval_episodes", int, field(default=5, metadata=episode_count())),
+        ("log_interval", int, field(default=learn_log_interval, metadata=positive("integer"))),
+        ("policy", str, field(default="MlpPolicy")),
+        ("backend", Backend, field(default=Backend.sb3)),
+        ("n_envs", int, field(default=1, metadata=positive("integer"))),
+    ]
+    checks = {**CHECKS, **dict(spec.checks)}
+    for name, param in params.items():
+        if name in NOT_FROM_CONFIG:
+            continue
+        if name == "action_noise":
+            fields.append((name, typing.Optional[ActionNoiseConfig], field(default=None)))  # noqa: UP045
+            continue
+        tp = _config_type(param)
+        if tp is None:
+            continue  # a Python object (a class, a callable): not from a YAML value
+        metadata = (CHECKS_OF_ANY.get(name) if tp is Any else None) or checks.get(name, {})
+        if typing.get_origin(tp) is dict:
+            fields.append((name, tp, field(default_factory=dict, metadata=metadata)))
+            continue
+        default = param.default
+        if _scalar(tp) is float and isinstance(default, int) and not isinstance(default, bool):
+            default = float(default)
+        fields.append((name, tp, field(default=default, metadata=metadata)))
+    schema = dataclasses.make_dataclass(
+        f"{cls.__name__}Config",
+        fields,
+        namespace={"spec": spec, "__doc__": f"``algo={spec.name}``: {spec.sb3}'s arguments."},
     )
-    optimize_memory_usage: bool = False
-    n_steps: int = field(default=1, metadata=positive("integer"))
-    ent_coef: Any = field(
-        default="auto",
-        metadata=check(_is_auto_or_non_negative, "auto, auto_<initial value> or a number >= 0"),
-    )
-    target_update_interval: int = field(default=1, metadata=positive("integer"))
-    target_entropy: Any = field(
-        default="auto", metadata=check(_is_auto_or_number, "auto or a number")
-    )
-    use_sde: bool = False
-    sde_sample_freq: int = field(default=-1, metadata=_minus_one_or_positive())
-    use_sde_at_warmup: bool = False
-    stats_window_size: int = field(default=100, metadata=positive("integer"))
-    replay_buffer_kwargs: dict[str, Any] = field(default_factory=dict)
-    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    schema.__module__ = __name__  # picklable by name, as a class written here
+    globals()[schema.__name__] = schema
+    _SCHEMAS[spec.name, spec.sb3] = schema
+    return schema
+
+
+SCALARS = (bool, int, float, str)
+
+
+def _scalar(tp: Any) -> Any:
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    return args[0] if typing.get_origin(tp) in (typing.Union, types.UnionType) else tp
+
+
+def _config_type(param: inspect.Parameter) -> Any:
+    """The YAML type of a constructor argument: its annotation without the members a YAML value
+    cannot be (callables, classes); ``Any`` for a union of several (checked by name); None when
+    nothing is left."""
+    annotation = param.annotation
+    if annotation is inspect.Parameter.empty or isinstance(annotation, str):
+        default = param.default
+        return type(default) if isinstance(default, SCALARS) else Any
+    union = typing.get_origin(annotation) in (typing.Union, types.UnionType)
+    members = typing.get_args(annotation) if union else (annotation,)
+    optional = type(None) in members
+    kept = []
+    for member in members:
+        origin = typing.get_origin(member) or member
+        if member in SCALARS or origin in (dict, tuple, list):
+            kept.append(origin if origin in (dict, tuple, list) else member)
+    if not kept:
+        return None
+    if dict in kept:
+        return dict[str, Any]
+    if len(kept) > 1 or kept[0] in (tuple, list):
+        return Any
+    return typing.Optional[kept[0]] if optional else kept[0]  # noqa: UP045
 
 
 # ----------------------------------------------------------------------------- SB3 arguments
@@ -277,26 +389,38 @@ def sbx_available() -> bool:
     return importlib.util.find_spec("sbx") is not None
 
 
-def sb3_class(name: str, backend: Backend | str = Backend.sb3, threads: int | None = None) -> type:
-    """``stable_baselines3.PPO`` / ``.SAC``, or ``sbx.SAC`` for ``backend=sbx``."""
-    if Backend(backend) is Backend.sbx:
+def spec_of(algo: Any) -> SB3Spec:
+    """The registry's :class:`SB3Spec` of a validated ``algo`` section (its schema carries it)."""
+    return type(algo).spec
+
+
+def algo_class(algo: Any, threads: int | None = None) -> type:
+    """The class that trains this ``algo`` section: its SB3 class, or sbx's for ``backend=sbx``."""
+    from hydra.utils import get_class
+
+    spec = spec_of(algo)
+    if backend_of(algo) is Backend.sbx:
+        if spec.sbx is None:
+            raise ConfigError(
+                "algo.backend",
+                f"got 'sbx', but sbx has no {spec.name.upper()}; algo={spec.name} runs only sb3",
+            )
         if not sbx_available():
             raise ConfigError("algo.backend", SBX_MISSING)
         pin_jax_threads(threads or int(os.environ.get("OMP_NUM_THREADS", "1")))
         try:
-            import sbx
+            import sbx  # noqa: F401
         except ImportError as err:  # installed but broken (e.g. a jaxlib that does not load)
             raise ConfigError("algo.backend", f"{SBX_MISSING} ({err})") from None
-
-        return {"sac": sbx.SAC}[name]
-    import stable_baselines3
-
-    return {"ppo": stable_baselines3.PPO, "sac": stable_baselines3.SAC}[name]
+        return get_class(spec.sbx)
+    return get_class(spec.sb3)
 
 
-def algo_class(algo: Any, threads: int | None = None) -> type:
-    """The class that trains this ``algo`` section (by name and backend)."""
-    return sb3_class(algo.name, backend_of(algo), threads)
+def sb3_base_class(algo: Any) -> type:
+    """The SB3 class of ``algo`` whatever its backend (what its schema was derived from)."""
+    from hydra.utils import get_class
+
+    return get_class(spec_of(algo).sb3)
 
 
 def _constructor_params(cls: type) -> dict[str, inspect.Parameter]:
@@ -346,8 +470,14 @@ def _sbx_function_by_name(kwarg: str, value: Any) -> Any:
     return functions[key]
 
 
-def _check_net_arch(value: Any, algo: str) -> None:
-    keys = {"ppo": ("pi", "vf"), "sac": ("pi", "qf")}[algo]
+def _net_arch_keys(algo: Any) -> tuple[str, str]:
+    """SB3's split net_arch: actor-critic policies ``pi``/``vf``, off-policy ones ``pi``/``qf``."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+    return ("pi", "vf") if issubclass(sb3_base_class(algo), OnPolicyAlgorithm) else ("pi", "qf")
+
+
+def _check_net_arch(value: Any, keys: tuple[str, str]) -> None:
 
     def layers(v: Any) -> bool:
         return isinstance(v, list) and all(
@@ -404,7 +534,7 @@ def policy_kwargs(algo: Any) -> dict[str, Any]:
                 + ", ".join(allowed),
             )
         if key == "net_arch":
-            _check_net_arch(value, algo.name)
+            _check_net_arch(value, _net_arch_keys(algo))
         _check_scalar_type(f"algo.policy_kwargs.{key}", value, params[key].annotation)
         if key in CLASS_BY_NAME_KWARGS:
             value = _sbx_function_by_name(key, value) if sbx else _class_by_name(key, value)
@@ -412,46 +542,55 @@ def policy_kwargs(algo: Any) -> dict[str, Any]:
     return out
 
 
-def sb3_kwargs(algo: Any) -> dict[str, Any]:
-    """The keyword arguments of ``PPO(...)`` / ``SAC(...)`` besides policy, env and seed.
+# What ``algo.backend=sbx`` cannot run, in the words of its one-line error.
+SBX_LACKS = {"use_sde": "gSDE exploration"}
 
-    With ``algo.backend=sbx``, ``sbx.SAC``'s: an SB3 argument sbx's SAC does not have is
-    dropped while it keeps the value that means SB3's behaviour that sbx has built in
-    (``target_update_interval: 1``, ``optimize_memory_usage: false``) and refused otherwise.
+
+def sb3_kwargs(algo: Any) -> dict[str, Any]:
+    """The keyword arguments of the SB3 class besides policy, env, seed and ``action_noise``
+    (an object of the env's action space: :func:`make_action_noise`).
+
+    With ``algo.backend=sbx``, the sbx class's: an SB3 argument sbx does not have is dropped
+    while it keeps the value sbx has built in (SB3's default, or the registry line's
+    ``sbx_fixed``: SAC's ``target_update_interval: 1``, DQN's ``max_grad_norm: inf``) and
+    refused otherwise; so is an argument sbx has but does not implement (``use_sde``).
     """
     sbx = backend_of(algo) is Backend.sbx
-    params = _constructor_params(algo_class(algo))
+    cls = algo_class(algo)
+    params = _constructor_params(cls)
+    fixed = dict(spec_of(algo).sbx_fixed) if sbx else {}
+    what = f"sbx's {cls.__name__}"
     out: dict[str, Any] = {}
     for f in dataclasses.fields(algo):
         name, value = f.name, getattr(algo, f.name)
-        if name in RLLAB3_KEYS:
+        if name in RLLAB3_KEYS or name == "action_noise":
             continue
+        default = f.default_factory() if callable(f.default_factory) else f.default
+        runs = fixed.get(name, default)
         if name not in params:
-            # An older SB3 without this argument: fine while it keeps the schema's default.
-            default = f.default_factory() if callable(f.default_factory) else f.default
-            if value != default and sbx:
+            # sbx, or an older SB3 without this argument: fine while it keeps that value.
+            if value != runs and sbx:
                 raise ConfigError(
                     f"algo.{name}",
-                    f"got {value!r}, but sbx's SAC has no {name}: algo.backend=sbx runs only "
-                    f"{default!r} (use algo.backend=sb3 to set it)",
+                    f"got {value!r}, but {what} has no {name}: algo.backend=sbx runs only "
+                    f"{runs!r} (use algo.backend=sb3 to set it)",
                 )
-            if value != default:
+            if value != runs:
                 raise ConfigError(
                     f"algo.{name}",
                     f"not an argument of the installed stable-baselines3's "
-                    f"{algo.name.upper()}; upgrade stable-baselines3 to set it",
+                    f"{cls.__name__}; upgrade stable-baselines3 to set it",
                 )
             continue
-        out[name] = value
-    if sbx:
-        if out.get("use_sde"):
+        if name in fixed and value != fixed[name]:
             raise ConfigError(
-                "algo.use_sde",
-                "got true, but sbx's SAC has no gSDE exploration: algo.backend=sbx runs only "
-                "false (use algo.backend=sb3 for gSDE)",
+                f"algo.{name}",
+                f"got {value!r}, but {what} has no {SBX_LACKS.get(name, name)}: algo.backend=sbx "
+                f"runs only {fixed[name]!r} (use algo.backend=sb3 to set it)",
             )
-        if isinstance(out.get("ent_coef"), int | float):  # sbx asserts a float
-            out["ent_coef"] = float(out["ent_coef"])
+        out[name] = value
+    if sbx and isinstance(out.get("ent_coef"), int | float):  # sbx asserts a float
+        out["ent_coef"] = float(out["ent_coef"])
     if isinstance(out.get("train_freq"), list):  # SB3 wants (n, "step"|"episode") as a tuple
         out["train_freq"] = tuple(out["train_freq"])
     if "replay_buffer_kwargs" in out:
@@ -461,12 +600,12 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
 
 
 def check_sb3(run: Any) -> None:
-    """The registry's ``extra_check`` for PPO and SAC (see the module docstring)."""
+    """The registry's ``extra_check`` of every SB3 algorithm (see the module docstring)."""
     from rllab3.algorithms.sb3 import build_model, make_train_env
 
     algo_class(run.algo, run.threads)  # sbx: installed? JAX pinned before its first import
     sb3_kwargs(run.algo)  # names and class names, with the precise key in the message
-    env = make_train_env(run.env)
+    env = make_train_env(run.env, run.algo.n_envs)
     try:
         build_model(run, env, seed=None)
     except ConfigError:
@@ -476,7 +615,7 @@ def check_sb3(run: Any) -> None:
         library = "sbx" if backend_of(run.algo) is Backend.sbx else "stable-baselines3"
         raise ConfigError(
             "algo",
-            f"{library} refused these {run.algo.name.upper()} arguments: {first}",
+            f"{library} refused these {algo_class(run.algo).__name__} arguments: {first}",
         ) from None
     finally:
         env.close()

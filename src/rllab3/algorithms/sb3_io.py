@@ -8,8 +8,9 @@ JSON first and gives ``load`` a ``custom_objects`` entry for every serialised ke
 is ever opened:
 
 * what the config determines (spaces, schedules, policy class and kwargs, buffer class,
-  ``train_freq``, sbx's flax modules and target entropy) comes from a *reference* model that the
-  caller builds from the run's validated config on a fresh env;
+  ``train_freq``, the action noise of ``algo.action_noise``, sbx's flax modules and target
+  entropy) comes from a *reference* model that the caller builds from the run's validated
+  config on a fresh env;
 * what training changed lives in rllab3's own members of the zip (:func:`save_model` writes
   them next to SB3's, which ignores them): ``rllab3_state.json`` (episode-info buffers),
   ``rllab3_arrays.npz`` (last observations, ``allow_pickle=False``) and, for sbx, whose
@@ -65,10 +66,16 @@ FROM_CONFIG = (
     "replay_buffer_class",
     "train_freq",
     "target_entropy",
+    "exploration_schedule",  # DQN
+    "clip_range_schedule",  # sbx's PPO
     "actor",  # sbx: flax modules (structure only; their parameters are in the train states)
     "qf",
+    "vf",
     "ent_coef",
 )
+# Rebuilt from the config only where the config sets one (a fresh noise process: what SB3's
+# own loading gives too once ``learn`` resets it); a pickled one with none configured is refused.
+FROM_CONFIG_IF_SET = ("action_noise",)
 LAST_OBS = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 EPISODE_BUFFERS = ("ep_info_buffer", "ep_success_buffer")
 JAX_STATE = ("policy", "ent_coef_state", "key")  # sbx: the trained parameters, PRNG keys
@@ -148,7 +155,7 @@ def custom_objects(path: Path, reference: BaseAlgorithm) -> dict[str, Any]:
     jax_state = _saved_jax_state(path, reference) if set(keys) & set(JAX_STATE) else {}
     custom: dict[str, Any] = {}
     for key in keys:
-        if key in FROM_CONFIG and hasattr(reference, key):
+        if _from_config(key, reference):
             custom[key] = getattr(reference, key)
         elif key in LAST_OBS:
             custom[key] = arrays.get(key)
@@ -163,6 +170,12 @@ def custom_objects(path: Path, reference: BaseAlgorithm) -> dict[str, Any]:
                 f"without running it; {TRUST_HINT}"
             )
     return custom
+
+
+def _from_config(key: str, reference: BaseAlgorithm) -> bool:
+    if key in FROM_CONFIG_IF_SET:
+        return getattr(reference, key, None) is not None
+    return key in FROM_CONFIG and hasattr(reference, key)
 
 
 def _member(path: Path, name: str) -> bytes | None:
