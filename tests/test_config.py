@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from rllab3.algorithms import ALGORITHMS
 from rllab3.cli import conf_dir
 from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig, validate
 
@@ -35,6 +36,8 @@ def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
         overrides = [f"{group}={option}"]
         if group == "algo" and option != "reinforce":
             overrides.append("baseline=none")
+        if group == "algo" and not ALGORITHMS[option].continuous_actions:
+            overrides.append("env=cartpole")  # DQN: discrete actions only
         run = validate(compose_cfg(overrides))
         assert getattr(run, group).name == option
 

@@ -144,7 +144,8 @@ def composed():
 
 
 def _set(cfg, key: str, value) -> object:
-    OmegaConf.update(cfg, key, value, merge=False)
+    # force_add: a key inside a section the YAML leaves null (algo.action_noise.sigma)
+    OmegaConf.update(cfg, key, value, merge=False, force_add=True)
     return cfg
 
 

@@ -27,13 +27,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from conftest import run_cli
 from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, make_train_env
-from rllab3.algorithms.sb3_config import (
-    NOT_FROM_CONFIG,
-    RLLAB3_KEYS,
-    PPOConfig,
-    SACConfig,
-    sb3_kwargs,
-)
+from rllab3.algorithms import ALGORITHMS
+from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG, RLLAB3_KEYS, sb3_base_class, sb3_kwargs
 from rllab3.config import ConfigError, validate
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
 from rllab3.rundir import CsvLog, RunDir, read_csv_rows
@@ -336,11 +331,20 @@ def test_cli_refuses_before_any_run_directory(cli, tmp_path):
         assert not (tmp_path / "run").exists()
 
 
-def test_schema_covers_the_sb3_constructor():
-    for schema, cls in ((PPOConfig, PPO), (SACConfig, SAC)):
-        fields = {f.name for f in dataclasses.fields(schema)} - set(RLLAB3_KEYS)
-        params = set(inspect.signature(cls.__init__).parameters) - NOT_FROM_CONFIG
-        assert fields == params, cls.__name__
+SB3_ALGOS = [name for name, entry in ALGORITHMS.items() if entry.extra_check is not None]
+
+
+@pytest.mark.parametrize("algo", SB3_ALGOS)
+def test_schema_covers_the_sb3_constructor(compose_cfg, algo):
+    env = ["env=cartpole"] if algo == "dqn" else []
+    cls = sb3_base_class(validate(compose_cfg([f"algo={algo}", *env])).algo)
+    schema = ALGORITHMS[algo].schema
+    fields = {f.name for f in dataclasses.fields(schema)} - set(RLLAB3_KEYS)
+    params = set(inspect.signature(cls.__init__).parameters) - NOT_FROM_CONFIG
+    assert fields == params, cls.__name__
+    # the YAML writes every argument out, with SB3's default where the lab's is not set
+    yaml_keys = set(compose_cfg([f"algo={algo}", *env]).algo)
+    assert yaml_keys == {f.name for f in dataclasses.fields(schema)}, algo
 
 
 # ----------------------------------------------------------------------------- evaluation
