@@ -20,12 +20,12 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 import stable_baselines3
-from stable_baselines3.common.noise import NormalActionNoise
+import torch
 from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import NormalActionNoise
 
 from inprocess import one_thread, train_run
 

@@ -25,9 +25,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from conftest import run_cli
-from rllab3.algorithms import sb3_io
+from rllab3.algorithms import ALGORITHMS, sb3_io
 from rllab3.algorithms.sb3 import build_model, make_train_env
-from rllab3.algorithms import ALGORITHMS
 from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG, RLLAB3_KEYS, sb3_base_class, sb3_kwargs
 from rllab3.config import ConfigError, validate
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
