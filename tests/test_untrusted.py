@@ -39,6 +39,9 @@ SCHEDULE = (  # what SB3 pickles as lr_schedule, for the trusted loads
 )
 TINY_PPO = ["algo=ppo", "algo.n_steps=64", "algo.batch_size=32", "algo.n_epochs=1"]
 TINY_SAC = ["algo=sac", "algo.learning_starts=16", "algo.batch_size=16", "algo.buffer_size=1000"]
+OFF_POLICY = ["algo.learning_starts=16", "algo.batch_size=16", "algo.buffer_size=1000"]
+TINY_TD3 = ["algo=td3", *OFF_POLICY, "algo.action_noise={kind:ornstein_uhlenbeck,sigma:0.2}"]
+TINY_DQN = ["algo=dqn", "env=cartpole", *OFF_POLICY]
 CLI_PPO = [*TINY_PPO, "algo.total_timesteps=256", "algo.eval_freq=128"]
 CLI_SAC = [*TINY_SAC, "algo.total_timesteps=64", "algo.eval_freq=64"]
 # A sweep over one seed: the job's directory is named by the swept key alone (seed=3).
@@ -111,7 +114,7 @@ OBS = np.random.default_rng(0).normal(size=(9, 4)).astype(np.float32)
 
 
 # ----------------------------------------------------------------------------- model zips
-@pytest.mark.parametrize("overrides", [TINY_PPO, TINY_SAC])
+@pytest.mark.parametrize("overrides", [TINY_PPO, TINY_SAC, TINY_TD3, TINY_DQN])
 def test_safe_load_equals_plain_sb3_load(tmp_path, overrides):
     run, model = _trained(overrides, 64)
     path = tmp_path / "model.zip"
@@ -127,6 +130,15 @@ def test_safe_load_equals_plain_sb3_load(tmp_path, overrides):
     assert list(safe.ep_info_buffer) == list(plain.ep_info_buffer) != []
     assert np.array_equal(safe._last_obs, plain._last_obs)
     assert sorted(vars(safe)) == sorted(vars(plain))
+    if "algo=td3" in overrides:  # rebuilt from algo.action_noise, not unpickled
+        assert "action_noise" in sb3_io.serialised_keys(path)
+        assert type(safe.action_noise) is type(plain.action_noise)
+        assert type(safe.action_noise).__name__ == "OrnsteinUhlenbeckActionNoise"
+        assert np.array_equal(safe.action_noise._sigma, plain.action_noise._sigma)
+        assert (safe.action_noise._theta, safe.action_noise._dt) == (0.15, 0.01)
+    if "algo=dqn" in overrides:  # the epsilon schedule: from the config
+        assert "exploration_schedule" in sb3_io.serialised_keys(path)
+        assert safe.exploration_schedule(0.5) == plain.exploration_schedule(0.5)
 
 
 def test_sbx_safe_load_restores_the_jax_state(tmp_path):
@@ -177,6 +189,20 @@ def test_poisoned_zip_entries_are_rebuilt_or_refused_never_run(tmp_path, capsys)
     trusted = load_model(dataclasses.replace(run, trust_pickles=True), path)
     assert marker.exists() and trusted.action_noise is None
     assert "rllab3: warning: trusting" in capsys.readouterr().err
+
+
+def test_a_poisoned_action_noise_is_rebuilt_from_the_config(tmp_path):
+    run, model = _trained(TINY_TD3, 32)
+    path, marker = tmp_path / "model.zip", tmp_path / "ran"
+    sb3_io.save_model(model, path)
+    poison_zip(path, "action_noise", marker)
+    assert type(load_model(run, path).action_noise).__name__ == "OrnsteinUhlenbeckActionNoise"
+    assert not marker.exists()
+    # without action noise in the config there is nothing to rebuild it from: refused
+    no_noise = _run([*TINY_TD3, "algo.action_noise=null"])
+    with pytest.raises(CheckpointError, match="data entry 'action_noise' is a pickle"):
+        load_model(no_noise, path)
+    assert not marker.exists()
 
 
 def test_sb3_reads_the_zips_tensors_weights_only(tmp_path, monkeypatch):
