@@ -255,3 +255,26 @@ def test_validating_reinforce_does_not_import_sb3():
     )
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "False"
+
+
+def test_report_has_a_hyperparameter_table_per_other_algorithm(runs, tmp_path):
+    from rllab3.report.build import build_report
+
+    out = tmp_path / "report"
+    report = build_report([runs], out, progress=False, figures=False)
+    names = [t.name for t in report.tables]
+    assert names == [f"table{i}" for i in range(1, 9)]  # 1-4 the study's; A2C, DDPG, DQN, TD3
+    captions = [t.caption.split(",")[0] for t in report.tables[4:]]
+    assert captions == [f"{a} hyperparameters" for a in ("A2C", "DDPG", "DQN", "TD3")]
+    assert report.tables[2].empty and report.tables[3].empty  # no PPO / SAC runs
+    a2c = pd.read_csv(out / "table5.csv", dtype=str, keep_default_na=False).set_index("key")
+    assert len([c for c in a2c.columns if c.startswith("A2C")]) == 2  # env=cartpole and not
+    assert a2c.loc["use_rms_prop", "hyperparameter"] == "RMSprop"
+    td3 = pd.read_csv(out / "table8.csv", dtype=str, keep_default_na=False).set_index("key")
+    assert "report" not in td3.columns and "Report" not in report.tables[7].header
+    assert td3.loc["action_noise.kind", "TD3"] == "normal"
+    assert td3.loc["action_noise.sigma", "TD3"] == "0.1"
+    assert td3.loc["policy_delay", "TD3"] == "2"
+    table2 = pd.read_csv(out / "table2.csv")
+    assert set(table2["algo"]) == {"a2c", "ddpg", "dqn", "td3"}
+    assert "$\\sigma$" in (out / "table8.tex").read_text()

@@ -13,6 +13,11 @@ labels:
     reinforce: REINFORCE
     ppo: PPO
     sac: SAC
+    # not in the lab report (Table 2 rows and their own hyperparameter tables, Table 5 on)
+    a2c: A2C
+    ddpg: DDPG
+    dqn: DQN
+    td3: TD3
   # str.format()ted with the run's baseline config node
   baselines:
     none: "no baseline"
@@ -48,6 +53,17 @@ labels:
     policy: "Policy"
     net_arch: "Network architecture"
     backend: "Backend"
+    n_envs: "Training envs"
+    action_noise: "Action noise"
+    kind: "Action noise"
+    sigma: "Action noise σ"
+    policy_delay: "Policy delay"
+    target_policy_noise: "Target policy noise"
+    target_noise_clip: "Target noise clip"
+    exploration_fraction: "Exploration fraction"
+    exploration_initial_eps: "Initial ε"
+    exploration_final_eps: "Final ε"
+    use_rms_prop: "RMSprop"
     device: "Device"
 
 # Table 1: test return of the best REINFORCE model, 100 test episodes, one run per baseline.

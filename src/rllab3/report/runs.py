@@ -137,7 +137,13 @@ def is_setting_key(key: str) -> bool:
 
 
 # Keys added after runs were made, with the value that older runs (without the key) ran.
-IMPLIED_WHEN_ABSENT = {("sac", "algo.backend"): "sb3"}
+IMPLIED_WHEN_ABSENT = {
+    ("sac", "algo.backend"): "sb3",
+    ("ppo", "algo.backend"): "sb3",
+    ("ppo", "algo.n_envs"): 1,
+    ("sac", "algo.n_envs"): 1,
+    ("sac", "algo.action_noise"): None,
+}
 
 
 def setting_key(config: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:

@@ -133,6 +133,7 @@ _TEX_UNICODE = {
     "τ": r"$\tau$",
     "γ": r"$\gamma$",
     "ε": r"$\varepsilon$",
+    "σ": r"$\sigma$",
     "≠": r"$\neq$",
     "×": r"$\times$",
     "–": "--",
@@ -472,10 +473,19 @@ def hyperparameters(group: Group) -> dict[str, list[Any]]:
 
 
 def hyperparameter_table(
-    name: str, groups: list[Group], reference: Mapping[str, Any], spec_key: str
+    name: str,
+    groups: list[Group],
+    reference: Mapping[str, Any],
+    spec_key: str | None = None,
+    spec: Mapping[str, Any] | None = None,
 ) -> Table:
-    """One row per hyperparameter, one column per group of ``spec.algo``, then the report's."""
-    spec = reference[spec_key]
+    """One row per hyperparameter, one column per group of ``spec.algo``, then the report's.
+
+    ``spec``: ``reference[spec_key]`` (Tables 3 and 4), or for an algorithm the report did not
+    run ``{"algo": name, "title": ...}`` (no report column).
+    """
+    spec = reference[spec_key] if spec is None else spec
+    has_report = "hyperparameters" in spec
     labels = reference["labels"]["hyperparameters"]
     ref_values: Mapping[str, Any] = spec.get("hyperparameters", {})
     algo_groups = sorted([g for g in groups if g.algo == spec["algo"]], key=lambda g: g.label)
@@ -497,7 +507,8 @@ def hyperparameter_table(
     header = ["Hyperparameter"] + [
         (g.label if multi else "rllab3") + f" ({len(g.runs)} runs)" for g in algo_groups
     ]
-    header.append("Report")
+    if has_report:
+        header.append("Report")
     rows, cells = [], []
     for key in keys:
         leaf = key.rsplit(".", 1)[-1]
@@ -507,16 +518,20 @@ def hyperparameter_table(
         row = {"key": key, "hyperparameter": label}
         for g, value in zip(algo_groups, shown, strict=True):
             row[g.label] = value
-        row["report"] = fmt_value(ref) if ref is not None else ""
+        if has_report:
+            row["report"] = fmt_value(ref) if ref is not None else ""
         differs = len({v for v in shown}) > 1 or any(" | " in v for v in shown)
         row["differs"] = differs
         rows.append(row)
-        cells.append([label + (" *" if differs else ""), *shown, row["report"]])
+        report_cell = [row["report"]] if has_report else []
+        cells.append([label + (" *" if differs else ""), *shown, *report_cell])
     title = spec.get("title", f"{spec['algo']} hyperparameters")
     caption = (
         f"{title}, read from the runs' resolved config.yaml (every key of the algo node); "
-        "one column per setting. Report: the lab report's value where it lists one."
+        "one column per setting."
     )
+    if has_report:
+        caption += " Report: the lab report's value where it lists one."
     table = Table(
         name,
         caption,
@@ -530,10 +545,28 @@ def hyperparameter_table(
     return table
 
 
+def other_algorithms(groups: list[Group], reference: Mapping[str, Any]) -> list[str]:
+    """The algorithms among the runs without a table of the study's (Tables 3 and 4: PPO,
+    SAC), in the labels' order, then by name."""
+    own = {"reinforce"} | {
+        spec["algo"] for spec in reference.values() if isinstance(spec, Mapping) and "algo" in spec
+    }
+    order = list(reference["labels"]["algos"])
+    present = {g.algo for g in groups} - own
+    return sorted(present, key=lambda a: (order.index(a) if a in order else len(order), a))
+
+
 def build_tables(groups: list[Group], reference: Mapping[str, Any]) -> list[Table]:
-    return [
+    """Tables 1-4 of the study, then one hyperparameter table per other algorithm present
+    (Table 5 on), as Tables 3 and 4 without a report column."""
+    tables = [
         table1(groups, reference),
         table2(groups, reference),
         hyperparameter_table("table3", groups, reference, "table3"),
         hyperparameter_table("table4", groups, reference, "table4"),
     ]
+    for number, algo in enumerate(other_algorithms(groups, reference), start=len(tables) + 1):
+        name = reference["labels"]["algos"].get(algo, algo)
+        spec = {"algo": algo, "title": f"{name} hyperparameters"}
+        tables.append(hyperparameter_table(f"table{number}", groups, reference, spec=spec))
+    return tables
