@@ -183,3 +183,61 @@ def test_interrupt_checkpoints_and_resume_completes(tmp_path):
     from sbx import SAC
 
     assert SAC.load(run / "final_model.zip").num_timesteps == summary["train_timesteps"]
+
+
+# ----------------------------------------------------------------------------- other algorithms
+@pytest.mark.parametrize(
+    ("overrides", "key", "message"),
+    [
+        (["algo=dqn", "env=cartpole"], "algo.max_grad_norm", "only inf"),
+        (["algo=ppo", "algo.use_sde=true"], "algo.use_sde", "gSDE"),
+        (["algo=td3", "algo.optimize_memory_usage=true"], "algo.optimize_memory_usage", "False"),
+        (["algo=ddpg", "algo.optimize_memory_usage=true"], "algo.optimize_memory_usage", "False"),
+        (
+            ["algo=ppo", "algo.policy_kwargs.activation_fn=Foo"],
+            "algo.policy_kwargs.activation_fn",
+            "flax",
+        ),
+    ],
+)
+def test_what_sbx_cannot_run_of_the_other_algorithms(compose_cfg, overrides, key, message):
+    with pytest.raises(ConfigError) as err:
+        validate(compose_cfg([*overrides, "algo.backend=sbx"]))
+    assert err.value.key == key, str(err.value)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+BUFFER = ["algo.learning_starts=1000", "algo.buffer_size=1000"]  # no gradient step
+SBX_TINY = {
+    "td3": ["algo=td3", *BUFFER, "algo.action_noise={kind:normal,sigma:0.1}"],
+    "ddpg": ["algo=ddpg", *BUFFER],
+    "dqn": ["algo=dqn", "env=cartpole", *BUFFER, "algo.max_grad_norm=inf"],
+    "ppo": ["algo=ppo", "algo.n_steps=16", "algo.batch_size=16", "algo.n_epochs=1"],
+}
+
+
+@pytest.mark.parametrize("algo", list(SBX_TINY))
+def test_sbx_zips_of_the_other_algorithms_load_without_pickles(compose_cfg, tmp_path, algo):
+    import jax
+
+    from rllab3.algorithms import sb3_io
+    from rllab3.algorithms.sb3 import build_model, load_model, make_train_env
+    from rllab3.algorithms.sb3_config import algo_class
+
+    run = validate(compose_cfg([*SBX_TINY[algo], "algo.backend=sbx"]))
+    model = build_model(run, make_train_env(run.env), seed=0)
+    model.learn(16)
+    path = tmp_path / "model.zip"
+    sb3_io.save_model(model, path)
+    assert "policy" in sb3_io.serialised_keys(path)  # sbx pickles the whole policy
+    safe, plain = load_model(run, path), algo_class(run.algo).load(path, device="cpu")
+    leaves = [jax.tree_util.tree_leaves(sb3_io._jax_tree(m)) for m in (plain, safe)]
+    assert len(leaves[0]) == len(leaves[1]) > 0
+    assert all(np.array_equal(a, b) for a, b in zip(*leaves, strict=True))
+    obs = np.random.default_rng(0).normal(size=(5, 4)).astype(np.float32)
+    for other in (model, plain):  # the trained weights, not a fresh reference's
+        np.testing.assert_array_equal(
+            other.predict(obs, deterministic=True)[0], safe.predict(obs, deterministic=True)[0]
+        )
+    if algo == "td3":
+        assert type(safe.action_noise).__name__ == "NormalActionNoise"
