@@ -22,7 +22,7 @@ logger:
 
 checkpoint:
   every_episodes: 500   # REINFORCE: checkpoint at every N-th episode boundary
-  every_steps: 10000    # PPO/SAC: SB3 model (and SAC's replay buffer) every N env steps
+  every_steps: 10000    # SB3 algorithms: model (and replay buffer) every N env steps
 
 resume: false           # continue the run in hydra.run.dir=<dir> from its last checkpoint
 overwrite: false        # allow starting into a directory that already holds a completed run
@@ -41,7 +41,8 @@ hydra:
   help:
     app_name: rllab3
     header: |-
-      rllab3: REINFORCE (4 baselines) vs Stable-Baselines3 PPO and SAC on a continuous CartPole.
+      rllab3: REINFORCE (4 baselines) vs Stable-Baselines3 PPO and SAC on a continuous CartPole
+      (and SB3's A2C, DDPG, DQN, TD3: algo=a2c|ddpg|dqn|td3).
 
       Usage: python -m rllab3 [group=option ...] [key=value ...]          one run
              python -m rllab3 -m key=a,b seed=0,1,2 ...                    a sweep

@@ -3,7 +3,8 @@
 # Every key below `n_envs` is an argument of stable_baselines3.DQN of the same name, with SB3's
 # default written out (rl-zoo's CartPole-v1 preset differs: see its hyperparams/dqn.yml).
 # Discrete actions only: env=cartpole.
-# losses.csv `loss`: SB3's train/loss, the Huber loss of the Q-values (its last gradient step).
+# losses.csv `loss`: SB3's train/loss, the Huber loss of the Q-values (mean over the last
+# train() call's gradient steps).
 defaults:
   # Baselines are REINFORCE's: DQN records baseline=none (an explicit baseline=... is an error).
   - override /baseline@_global_.baseline: none

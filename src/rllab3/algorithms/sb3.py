@@ -1,12 +1,15 @@
-"""PPO and SAC through Stable-Baselines3, as the lab ran them: build, attach callbacks, learn.
+"""Every SB3 algorithm (PPO, SAC, A2C, DDPG, DQN, TD3; sbx's where it has one): build,
+attach callbacks, learn.
 
 Training is plain SB3: ``PPO("MlpPolicy", Monitor(env), seed=seed, device="cpu", **algo)``
-(``SAC`` likewise) with the arguments of ``conf/algo/{ppo,sac}.yaml``, then ``model.learn``.
-rllab3 only listens, through callbacks that write the run directory (``rllab3.rundir``):
+(any other class likewise) with the arguments of ``conf/algo/<name>.yaml``, then
+``model.learn``; with ``algo.n_envs`` > 1 the env is SB3's ``make_vec_env`` of Monitor-wrapped
+envs. rllab3 only listens, through callbacks that write the run directory (``rllab3.rundir``):
 
 * :class:`EpisodeLog`: one ``rewards.csv`` row per training episode (Monitor's episode info);
   progress.
-* :class:`ModelSelection`: the lab's ``EvalCallback``: every ``algo.eval_freq`` steps,
+* :class:`ModelSelection`: the lab's ``EvalCallback``: every ``algo.eval_freq`` steps (with
+  several envs, at the first step past each multiple: :func:`reached_multiple`),
   ``algo.eval_episodes`` deterministic episodes on a separate env; a strictly better mean
   replaces ``best_model.zip``; one ``evaluations.csv`` row per evaluation.
 * :class:`Checkpointer`: every ``checkpoint.every_steps`` steps the model (and SAC's replay
@@ -20,9 +23,12 @@ rllab3 only listens, through callbacks that write the run directory (``rllab3.ru
 
   - PPO: SB3's ``train/loss``, the total minimised objective
     ``policy_gradient_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (last minibatch
-    of the update);
-  - SAC: ``actor_loss + critic_loss`` (SB3's means over the last ``train`` call), the sum of the
-    two networks' objectives; the temperature's ``ent_coef_loss`` is its own column.
+    of the update); DQN: SB3's ``train/loss`` (the Huber loss, mean over the gradient steps
+    of its last ``train`` call);
+  - SAC, TD3, DDPG: ``actor_loss + critic_loss`` (SB3's means over the last ``train`` call), the
+    sum of the two networks' objectives; SAC's temperature ``ent_coef_loss`` is its own column;
+  - A2C: ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (what its a2c.py
+    minimises; SB3 logs the three terms, not their sum).
 
 Timing: ``train_time_s`` is the wall time of ``learn`` minus the time spent in the model
 selection evaluations and checkpoint saves (learning alone); ``learn_time_s`` is all of
