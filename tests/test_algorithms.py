@@ -278,3 +278,23 @@ def test_report_has_a_hyperparameter_table_per_other_algorithm(runs, tmp_path):
     table2 = pd.read_csv(out / "table2.csv")
     assert set(table2["algo"]) == {"a2c", "ddpg", "dqn", "td3"}
     assert "$\\sigma$" in (out / "table8.tex").read_text()
+
+
+@pytest.mark.parametrize("algo", ["a2c", "ddpg", "dqn", "td3"])
+def test_the_new_yamls_write_out_sb3s_defaults(compose_cfg, algo):
+    import inspect
+
+    import stable_baselines3
+    from omegaconf import OmegaConf
+
+    from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG
+
+    cls = getattr(stable_baselines3, algo.upper())
+    written = OmegaConf.to_container(compose_cfg([f"algo={algo}"]).algo)
+    for name, param in inspect.signature(cls.__init__).parameters.items():
+        if name in NOT_FROM_CONFIG or name == "policy_kwargs":
+            continue
+        default = {} if name.endswith("_kwargs") and param.default is None else param.default
+        assert written[name] == default, (algo, name)
+    log_interval = inspect.signature(cls.learn).parameters["log_interval"].default
+    assert written["log_interval"] == log_interval and written["n_envs"] == 1
