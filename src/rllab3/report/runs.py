@@ -372,7 +372,7 @@ def _timestamp(text: str) -> float:
 def method_label(setting: Mapping[str, Any], labels: Mapping[str, Any]) -> str:
     """``REINFORCE, baseline b = 20`` / ``PPO`` from the reference file's label templates."""
     algo = str(setting.get("algo.name"))
-    name = labels.get("algos", {}).get(algo, algo)
+    name = labels.get("algos", {}).get(algo, algo.upper())  # an SB3 class by name
     backend = setting.get("algo.backend")
     if backend not in (None, "sb3"):  # SB3 is the default: only another backend is named
         name = f"{name} ({backend})"

@@ -566,7 +566,7 @@ def build_tables(groups: list[Group], reference: Mapping[str, Any]) -> list[Tabl
         hyperparameter_table("table4", groups, reference, "table4"),
     ]
     for number, algo in enumerate(other_algorithms(groups, reference), start=len(tables) + 1):
-        name = reference["labels"]["algos"].get(algo, algo)
+        name = reference["labels"]["algos"].get(algo, algo.upper())
         spec = {"algo": algo, "title": f"{name} hyperparameters"}
         tables.append(hyperparameter_table(f"table{number}", groups, reference, spec=spec))
     return tables
