@@ -298,3 +298,17 @@ def test_the_new_yamls_write_out_sb3s_defaults(compose_cfg, algo):
         assert written[name] == default, (algo, name)
     log_interval = inspect.signature(cls.learn).parameters["log_interval"].default
     assert written["log_interval"] == log_interval and written["n_envs"] == 1
+
+
+def test_runs_from_before_the_new_keys_group_with_new_ones():
+    from rllab3.report.runs import setting_key
+
+    base = {"baseline": {"name": "none"}}
+    old_ppo = {"algo": {"name": "ppo", "gamma": 0.99}, **base}
+    new_ppo = {"algo": {"name": "ppo", "gamma": 0.99, "backend": "sb3", "n_envs": 1}, **base}
+    assert setting_key(old_ppo) == setting_key(new_ppo)
+    old_sac = {"algo": {"name": "sac", "backend": "sb3"}, **base}
+    new_sac = {"algo": {"name": "sac", "backend": "sb3", "n_envs": 1, "action_noise": None}}
+    assert setting_key(old_sac) == setting_key({**new_sac, **base})
+    noisy = {"algo": {**new_sac["algo"], "action_noise": {"kind": "normal", "sigma": 0.1}}}
+    assert setting_key({**noisy, **base}) != setting_key(old_sac)
