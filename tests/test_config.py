@@ -8,7 +8,7 @@ import pytest
 
 from rllab3.cli import conf_dir
 from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig
-from rllab3.registry import validate
+from rllab3.registry import ALGORITHMS, validate
 
 GROUPS = ("algo", "baseline", "env")
 
@@ -38,6 +38,8 @@ def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
             overrides.append("baseline=none")
         if group == "env" and option == "gymnasium":  # the generic option: any id
             overrides.append("env.id=Acrobot-v1")
+        if group == "algo" and not ALGORITHMS[option].continuous_actions:
+            overrides.append("env=cartpole")  # DQN: discrete actions only
         run = validate(compose_cfg(overrides))
         assert getattr(run, group).name == option
 

@@ -25,10 +25,10 @@ from rllab3 import sweep
 from rllab3.algorithms.reinforce import Policy, load_policy, save_policy
 from rllab3.cli import conf_dir, load_run_config
 from rllab3.config import ConfigError, to_container
-from rllab3.registry import validate
 from rllab3.envs import env_spaces, make_env, return_reference
 from rllab3.evaluate import main as evaluate_main
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
+from rllab3.registry import validate
 
 TESTS = Path(__file__).resolve().parent
 TINY = ["algo.episodes=3", "eval.episodes=2", "progress=off"]

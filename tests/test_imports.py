@@ -27,8 +27,6 @@ import fnmatch
 from dataclasses import dataclass
 from pathlib import Path
 
-import pytest
-
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 # The layers, lowest first. A module may import its own layer and the layers below it.

@@ -5,13 +5,16 @@ Each entry names the algorithm's config schema, its learner (a class behind
 Targets are ``"module:name"`` strings resolved with Hydra's ``get_class``/``get_method`` when
 used, so composing or validating a REINFORCE run never imports Stable-Baselines3.
 
-To add an algorithm: its ``conf/algo/<name>.yaml`` and one entry here (see README,
+To add a Stable-Baselines3 algorithm: ``conf/algo/<name>.yaml`` (its constructor arguments
+written out) and one :func:`sb3_algorithm` line below; its schema comes from the SB3 class's
+signature. Any other algorithm: the YAML, its schema dataclass, a learner class (the protocol
+:class:`rllab3.runner.Learner`) with a ``load_actor`` function, and one entry here (README,
 "Contributing").
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +22,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
-from rllab3.algorithms.sb3_config import PPOConfig, SACConfig
+from rllab3.algorithms.sb3_config import SB3Spec, positive_above_one, sb3_schema
 from rllab3.config import (
     ConfigError,
     ReinforceConfig,
@@ -37,13 +40,19 @@ def _target(name: str) -> str:
 
 @dataclass(frozen=True)
 class Algorithm:
-    schema: type
+    schema_source: Any  # the config dataclass, or a function that builds it (SB3's: lazily)
     learner: str  # "module:Class": Class(run) is the learner the Runner drives
     actor_loader: str  # "module:function": (run, rundir, "best"|"final", trust) -> actor
     uses_baseline: bool
     discrete_actions: bool  # takes a Discrete action space
     continuous_actions: bool = True  # takes a Box action space (any shape)
     check: str | None = None  # "module:function": check(run) raises ConfigError (optional)
+
+    @property
+    def schema(self) -> type:
+        """The config dataclass of ``algo=<name>`` (an SB3 algorithm's imports SB3)."""
+        source = self.schema_source
+        return source if isinstance(source, type) else source()
 
     def make_learner(self, run: Any) -> Any:
         from hydra.utils import get_class
@@ -66,30 +75,66 @@ class Algorithm:
             get_method(_target(self.check))(run)
 
 
+def sb3_algorithm(
+    sb3: str,
+    sbx: str | None = None,
+    discrete_actions: bool = True,
+    continuous_actions: bool = True,
+    checks: Mapping[str, Any] | None = None,
+    sbx_fixed: Mapping[str, Any] | None = None,
+) -> Algorithm:
+    """An SB3 algorithm: ``sb3`` (and sbx's port ``sbx``) by dotted class name, named by the
+    class in lower case (``stable_baselines3.TD3``: ``algo=td3``, ``conf/algo/td3.yaml``); see
+    :class:`rllab3.algorithms.sb3_config.SB3Spec` for ``checks`` and ``sbx_fixed``. Its schema
+    is derived from the class's constructor signature when the algorithm is chosen."""
+    spec = SB3Spec(
+        sb3.rsplit(".", 1)[-1].lower(),
+        sb3,
+        sbx,
+        checks=tuple((checks or {}).items()),
+        sbx_fixed=tuple((sbx_fixed or {}).items()),
+    )
+    return Algorithm(
+        schema_source=lambda: sb3_schema(spec),
+        learner="rllab3.algorithms.sb3:SB3Learner",
+        actor_loader="rllab3.algorithms.sb3:load_actor",
+        uses_baseline=False,
+        discrete_actions=discrete_actions,
+        continuous_actions=continuous_actions,
+        check="rllab3.algorithms.sb3:check_config",
+    )
+
+
 ALGORITHMS: dict[str, Algorithm] = {
     "reinforce": Algorithm(
-        schema=ReinforceConfig,
+        schema_source=ReinforceConfig,
         learner="rllab3.algorithms.reinforce:Reinforce",
         actor_loader="rllab3.algorithms.reinforce:load_actor",
         uses_baseline=True,
         discrete_actions=True,
     ),
-    "ppo": Algorithm(
-        schema=PPOConfig,
-        learner="rllab3.algorithms.sb3:SB3Learner",
-        actor_loader="rllab3.algorithms.sb3:load_actor",
-        uses_baseline=False,
-        discrete_actions=True,
-        check="rllab3.algorithms.sb3:check_config",
+    # PPO asserts batch_size > 1 and n_steps * n_envs > 1: refused by key, not by SB3.
+    "ppo": sb3_algorithm(
+        "stable_baselines3.PPO",
+        sbx="sbx.PPO",
+        checks={"batch_size": positive_above_one(), "n_steps": positive_above_one()},
+        sbx_fixed={"use_sde": False},
     ),
-    "sac": Algorithm(
-        schema=SACConfig,
-        learner="rllab3.algorithms.sb3:SB3Learner",
-        actor_loader="rllab3.algorithms.sb3:load_actor",
-        uses_baseline=False,
+    "sac": sb3_algorithm(
+        "stable_baselines3.SAC",
+        sbx="sbx.SAC",
         discrete_actions=False,
-        check="rllab3.algorithms.sb3:check_config",
+        sbx_fixed={"use_sde": False},
     ),
+    "a2c": sb3_algorithm("stable_baselines3.A2C"),
+    "ddpg": sb3_algorithm("stable_baselines3.DDPG", sbx="sbx.DDPG", discrete_actions=False),
+    "dqn": sb3_algorithm(
+        "stable_baselines3.DQN",
+        sbx="sbx.DQN",
+        continuous_actions=False,
+        sbx_fixed={"max_grad_norm": float("inf")},  # sbx's DQN does not clip gradients
+    ),
+    "td3": sb3_algorithm("stable_baselines3.TD3", sbx="sbx.TD3", discrete_actions=False),
 }
 
 

@@ -160,6 +160,7 @@ class RunContext:
         self._tensorboard: Any = None
         self.progress: Progress | None = None
         self._shown_timesteps = 0  # env steps the progress display has counted
+        self._due_checked_at = 0  # env steps at the last checkpoint_due() (step learners)
 
     # ---- asked by the learner at its safe points
     @property
@@ -172,7 +173,9 @@ class RunContext:
         c, cfg = self.counters, self.run.checkpoint
         if self.learner.unit == "episode":
             return c.episodes % cfg.every_episodes == 0
-        return c.timesteps % cfg.every_steps == 0
+        # The first call at or past each multiple (steps advance by the number of envs).
+        before, self._due_checked_at = self._due_checked_at, c.timesteps
+        return c.timesteps // cfg.every_steps > before // cfg.every_steps
 
     def checkpoint(self) -> None:
         """Checkpoint now (its time is not training time)."""
@@ -266,7 +269,7 @@ class RunContext:
     def open_logs(self) -> None:
         unit = self.learner.unit
         start = self.counters.episodes if unit == "episode" else self.counters.timesteps
-        self._shown_timesteps = self.counters.timesteps
+        self._shown_timesteps = self._due_checked_at = self.counters.timesteps
         line_every = getattr(self.run.algo, "log_every", None) if unit == "episode" else None
         self.progress = Progress(
             self.learner.budget, unit, self.run.progress.value, line_every=line_every, start=start

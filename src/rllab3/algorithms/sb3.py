@@ -1,16 +1,19 @@
-"""PPO and SAC through Stable-Baselines3, as the lab ran them: build, attach callbacks, learn.
+"""Every SB3 algorithm (PPO, SAC, A2C, DDPG, DQN, TD3; sbx's where it has one): build,
+attach callbacks, learn.
 
 Training is plain SB3: ``PPO("MlpPolicy", Monitor(env), seed=seed, device="cpu", **algo)``
-(``SAC`` likewise) with the arguments of ``conf/algo/{ppo,sac}.yaml``, then ``model.learn``.
-rllab3 only listens, through callbacks that write the run directory (``rllab3.rundir``):
+(any other class likewise) with the arguments of ``conf/algo/<name>.yaml``, then
+``model.learn``; with ``algo.n_envs`` > 1 the env is SB3's ``make_vec_env`` of Monitor-wrapped
+envs. rllab3 only listens, through callbacks that write the run directory (``rllab3.rundir``):
 
 * :class:`EpisodeLog`: one ``rewards.csv`` row per training episode (Monitor's episode info);
   progress.
-* :class:`ModelSelection`: the lab's ``EvalCallback``: every ``algo.eval_freq`` steps,
+* :class:`ModelSelection`: the lab's ``EvalCallback``: every ``algo.eval_freq`` steps (with
+  several envs, at the first step past each multiple: :func:`reached_multiple`),
   ``algo.eval_episodes`` deterministic episodes on a separate env; a strictly better mean
   replaces ``best_model.zip``; one ``evaluations.csv`` row per evaluation.
-* :class:`Checkpointer`: every ``checkpoint.every_steps`` steps the model (and SAC's replay
-  buffer) into ``checkpoints/``, so ``resume=true`` can continue.
+* :class:`Checkpointer`: on the Runner's schedule (every ``checkpoint.every_steps`` steps) the
+  model (and an off-policy replay buffer) into ``checkpoints/``, so ``resume=true`` continues.
 * :class:`StopOnRequest`: SIGINT/SIGTERM ends ``learn`` at the next step; checkpoint, then
   status ``interrupted``.
 * :class:`TrainTimesteps`: the env step of SB3's last ``train()``, for ``losses.csv``.
@@ -20,9 +23,12 @@ rllab3 only listens, through callbacks that write the run directory (``rllab3.ru
 
   - PPO: SB3's ``train/loss``, the total minimised objective
     ``policy_gradient_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (last minibatch
-    of the update);
-  - SAC: ``actor_loss + critic_loss`` (SB3's means over the last ``train`` call), the sum of the
-    two networks' objectives; the temperature's ``ent_coef_loss`` is its own column.
+    of the update); DQN: SB3's ``train/loss`` (the Huber loss, mean over the gradient steps
+    of its last ``train`` call);
+  - SAC, TD3, DDPG: ``actor_loss + critic_loss`` (SB3's means over the last ``train`` call), the
+    sum of the two networks' objectives; SAC's temperature ``ent_coef_loss`` is its own column;
+  - A2C: ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (what its a2c.py
+    minimises; SB3 logs the three terms, not their sum).
 
 Timing: ``train_time_s`` is the wall time of ``learn`` minus the time spent in the model
 selection evaluations and checkpoint saves (learning alone); ``learn_time_s`` is all of
@@ -56,8 +62,10 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
@@ -66,6 +74,7 @@ from rllab3.algorithms.sb3_config import (
     algo_class,
     backend_of,
     confine_to_cpus,
+    make_action_noise,
     sb3_kwargs,
 )
 from rllab3.checkpoint import CheckpointError
@@ -81,15 +90,24 @@ CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
 
 # ----------------------------------------------------------------------------- the model
-def make_train_env(env_cfg: Any) -> Monitor:
-    """The training env as the lab had it: the env wrapped in SB3's ``Monitor``."""
-    return Monitor(make_env(env_cfg))
+def make_train_env(env_cfg: Any, n_envs: int = 1) -> Monitor | DummyVecEnv:
+    """The training env as the lab had it: the env wrapped in SB3's ``Monitor``; with
+    ``algo.n_envs`` > 1, SB3's ``make_vec_env``: a ``DummyVecEnv`` of ``n_envs`` Monitor-wrapped
+    envs, which the model's seed seeds as SB3 does (env ``i`` with ``seed + i``)."""
+    if n_envs == 1:
+        return Monitor(make_env(env_cfg))
+    return make_vec_env(lambda: make_env(env_cfg), n_envs=n_envs, vec_env_cls=DummyVecEnv)
 
 
 def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
-    """``PPO`` / ``SAC`` from the validated config (also used by validation, on a spare env)."""
-    cls = algo_class(run.algo, run.threads)
-    return cls(run.algo.policy, env, seed=seed, device="cpu", verbose=0, **sb3_kwargs(run.algo))
+    """The SB3 (or sbx) model of the validated config (also used by validation, on a spare
+    env); ``algo.action_noise`` becomes SB3's noise object for the env's action space."""
+    algo = run.algo
+    cls = algo_class(algo, run.threads)
+    kwargs = sb3_kwargs(algo)
+    if hasattr(algo, "action_noise"):
+        kwargs["action_noise"] = make_action_noise(algo.action_noise, env.action_space)
+    return cls(algo.policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
 
 
 def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
@@ -128,7 +146,7 @@ def fixed_batch_shapes(act: Callable[[np.ndarray], np.ndarray]) -> Callable:
 def reference_model(run: Any) -> BaseAlgorithm:
     """A model built from the validated config on a spare env: what a loaded zip's
     config-dependent entries are rebuilt from (``sb3_io``), instead of unpickling them."""
-    env = make_train_env(run.env)
+    env = make_train_env(run.env, run.algo.n_envs)
     try:
         return build_model(run, env, seed=None)
     finally:
@@ -160,7 +178,7 @@ def check_config(run: Any) -> None:
     names and class names, then the model built as training builds it, on a spare env."""
     algo_class(run.algo, run.threads)  # sbx: installed? JAX pinned before its first import
     sb3_kwargs(run.algo)  # names and class names, with the precise key in the message
-    env = make_train_env(run.env)
+    env = make_train_env(run.env, run.algo.n_envs)
     try:
         build_model(run, env, seed=None)
     except ConfigError:
@@ -170,7 +188,7 @@ def check_config(run: Any) -> None:
         library = "sbx" if backend_of(run.algo) is Backend.sbx else "stable-baselines3"
         raise ConfigError(
             "algo",
-            f"{library} refused these {run.algo.name.upper()} arguments: {first}",
+            f"{library} refused these {algo_class(run.algo).__name__} arguments: {first}",
         ) from None
     finally:
         env.close()
@@ -193,13 +211,35 @@ class TrainState:
     pending_train_values: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
+def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> float:
+    """``losses.csv``'s ``loss``: what the algorithm minimises, from SB3's ``train/*`` values.
+
+    SB3's own ``loss`` where it logs one (PPO, DQN); ``actor_loss + critic_loss`` (SAC, TD3,
+    DDPG; nan in a TD3 row whose dump saw no delayed actor update); A2C's
+    ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (its a2c.py's ``loss``,
+    with the config's coefficients, ``coefficient(name)``); nan for anything else.
+    """
+    if "loss" in train:
+        return float(train["loss"])
+    if "actor_loss" in train or "critic_loss" in train:
+        return float(train.get("actor_loss", math.nan)) + float(train.get("critic_loss", math.nan))
+    if {"policy_loss", "entropy_loss", "value_loss"} <= set(train):
+        return (
+            float(train["policy_loss"])
+            + coefficient("ent_coef") * float(train["entropy_loss"])
+            + coefficient("vf_coef") * float(train["value_loss"])
+        )
+    return math.nan
+
+
 class LossesWriter(KVWriter):
     """An SB3 logger output: ``losses.csv`` rows (through the Runner) from the dumps that
     carry ``train/*`` values.
 
     Columns: ``update`` (row number), ``timesteps`` (env steps when the logged ``train()`` ran),
-    ``loss`` (see the module docstring), then SB3's ``train/*`` keys without the prefix. The
-    columns are fixed by the first row (a resumed run keeps the file's header).
+    ``loss`` (:func:`total_loss`), then SB3's ``train/*`` keys without the prefix, whatever the
+    algorithm logs. The columns are fixed by the first row (a resumed run keeps the file's
+    header). The run's ``algo`` section gives A2C's loss coefficients.
 
     SB3 dumps PPO's values of update ``k`` at the end of rollout ``k + 1`` (and never the last
     update's: the learner dumps once more after ``learn``), so the step of the dump is not the
@@ -210,15 +250,16 @@ class LossesWriter(KVWriter):
         self.ctx, self.state = ctx, state
         self.train_timesteps = 0  # set by TrainTimesteps
 
+    def coefficient(self, name: str) -> float:
+        return float(getattr(self.ctx.run.algo, name))
+
     def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
         train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
         if not train or train.get("n_updates") == self.state.last_n_updates:
             return  # no update since the last row (e.g. PPO's first dump)
-        if "loss" in train:
-            loss = train.pop("loss")
-        else:
-            loss = float(train["actor_loss"]) + float(train["critic_loss"])
-        self.ctx.losses({"timesteps": self.train_timesteps, "loss": float(loss), **train})
+        loss = total_loss(train, self.coefficient)
+        train.pop("loss", None)
+        self.ctx.losses({"timesteps": self.train_timesteps, "loss": loss, **train})
         self.state.loss_rows = self.ctx.counters.loss_rows
         self.state.last_n_updates = train.get("n_updates")
 
@@ -256,6 +297,12 @@ class EpisodeLog(BaseCallback):
         return True
 
 
+def reached_multiple(num_timesteps: int, n_envs: int, every: int) -> bool:
+    """True at the step that passed a multiple of ``every``: ``num_timesteps`` advances by
+    ``n_envs`` per step (with one env: ``num_timesteps % every == 0``)."""
+    return num_timesteps // every > (num_timesteps - n_envs) // every
+
+
 class ModelSelection(BaseCallback):
     """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
 
@@ -264,7 +311,7 @@ class ModelSelection(BaseCallback):
         self.ctx, self.run, self.state = ctx, ctx.run, state
 
     def _on_step(self) -> bool:
-        if self.num_timesteps % self.run.algo.eval_freq:
+        if not reached_multiple(self.num_timesteps, self.model.n_envs, self.run.algo.eval_freq):
             return True
         with self.ctx.clock.paused("selection"):
             returns, lengths = evaluate_policy(
@@ -403,7 +450,7 @@ class SB3Learner:
         self.folder: Path | None = None
         if backend_of(run.algo) is Backend.sbx:  # JAX's thread pool on the job's cores
             confine_to_cpus(run.threads)
-        self.env = make_train_env(run.env)
+        self.env = make_train_env(run.env, run.algo.n_envs)
 
     def build(self, ctx: Any) -> None:
         self.model = build_model(self.run, self.env, seed=self.run.seed)

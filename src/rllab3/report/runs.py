@@ -138,7 +138,13 @@ def is_setting_key(key: str) -> bool:
 
 
 # Keys added after runs were made, with the value that older runs (without the key) ran.
-IMPLIED_WHEN_ABSENT = {("sac", "algo.backend"): "sb3"}
+IMPLIED_WHEN_ABSENT = {
+    ("sac", "algo.backend"): "sb3",
+    ("ppo", "algo.backend"): "sb3",
+    ("ppo", "algo.n_envs"): 1,
+    ("sac", "algo.n_envs"): 1,
+    ("sac", "algo.action_noise"): None,
+}
 
 
 def setting_key(config: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
@@ -367,7 +373,7 @@ def _timestamp(text: str) -> float:
 def method_label(setting: Mapping[str, Any], labels: Mapping[str, Any]) -> str:
     """``REINFORCE, baseline b = 20`` / ``PPO`` from the reference file's label templates."""
     algo = str(setting.get("algo.name"))
-    name = labels.get("algos", {}).get(algo, algo)
+    name = labels.get("algos", {}).get(algo, algo.upper())  # an SB3 class by name
     backend = setting.get("algo.backend")
     if backend not in (None, "sb3"):  # SB3 is the default: only another backend is named
         name = f"{name} ({backend})"

@@ -135,6 +135,7 @@ _TEX_UNICODE = {
     "τ": r"$\tau$",
     "γ": r"$\gamma$",
     "ε": r"$\varepsilon$",
+    "σ": r"$\sigma$",
     "≠": r"$\neq$",
     "×": r"$\times$",
     "–": "--",
@@ -324,7 +325,8 @@ _T1 = [
 
 # ----------------------------------------------------------------------------- Table 2
 def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_ENV) -> Table:
-    """PPO and SAC (every algorithm but REINFORCE), each followed by the report's row."""
+    """Every algorithm but REINFORCE (the study's PPO and SAC), each followed by the report's
+    row where it has one."""
     spec = reference["table2"]
     order = list(reference["labels"]["algos"])
     rows, cells = [], []
@@ -398,8 +400,10 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
                     fmt_num(ref.get("train_time_s")),
                 ]
             )
+    names = list(dict.fromkeys(g.algo.upper() for g in others)) or ["PPO", "SAC"]
+    algos = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
     caption = (
-        f"PPO and SAC on {env}: test return mean over seeds, the lab's std "
+        f"{algos} on {env}: test return mean over seeds, the lab's std "
         "(over one run's test episodes, averaged over seeds), the std across seeds, the 95% "
         "percentile-bootstrap CI of the mean over seeds, training timesteps and training time "
         "(mean ± std over seeds), each followed by the lab report's Table 2 row (one unseeded "
@@ -477,10 +481,19 @@ def hyperparameters(group: Group) -> dict[str, list[Any]]:
 
 
 def hyperparameter_table(
-    name: str, groups: list[Group], reference: Mapping[str, Any], spec_key: str
+    name: str,
+    groups: list[Group],
+    reference: Mapping[str, Any],
+    spec_key: str | None = None,
+    spec: Mapping[str, Any] | None = None,
 ) -> Table:
-    """One row per hyperparameter, one column per group of ``spec.algo``, then the report's."""
-    spec = reference[spec_key]
+    """One row per hyperparameter, one column per group of ``spec.algo``, then the report's.
+
+    ``spec``: ``reference[spec_key]`` (Tables 3 and 4), or for an algorithm the report did not
+    run ``{"algo": name, "title": ...}`` (no report column).
+    """
+    spec = reference[spec_key] if spec is None else spec
+    has_report = "hyperparameters" in spec
     labels = reference["labels"]["hyperparameters"]
     ref_values: Mapping[str, Any] = spec.get("hyperparameters", {})
     algo_groups = sorted([g for g in groups if g.algo == spec["algo"]], key=lambda g: g.label)
@@ -502,7 +515,8 @@ def hyperparameter_table(
     header = ["Hyperparameter"] + [
         (g.label if multi else "rllab3") + f" ({len(g.runs)} runs)" for g in algo_groups
     ]
-    header.append("Report")
+    if has_report:
+        header.append("Report")
     rows, cells = [], []
     for key in keys:
         leaf = key.rsplit(".", 1)[-1]
@@ -512,16 +526,20 @@ def hyperparameter_table(
         row = {"key": key, "hyperparameter": label}
         for g, value in zip(algo_groups, shown, strict=True):
             row[g.label] = value
-        row["report"] = fmt_value(ref) if ref is not None else ""
+        if has_report:
+            row["report"] = fmt_value(ref) if ref is not None else ""
         differs = len({v for v in shown}) > 1 or any(" | " in v for v in shown)
         row["differs"] = differs
         rows.append(row)
-        cells.append([label + (" *" if differs else ""), *shown, row["report"]])
+        report_cell = [row["report"]] if has_report else []
+        cells.append([label + (" *" if differs else ""), *shown, *report_cell])
     title = spec.get("title", f"{spec['algo']} hyperparameters")
     caption = (
         f"{title}, read from the runs' resolved config.yaml (every key of the algo node); "
-        "one column per setting. Report: the lab report's value where it lists one."
+        "one column per setting."
     )
+    if has_report:
+        caption += " Report: the lab report's value where it lists one."
     table = Table(
         name,
         caption,
@@ -535,11 +553,24 @@ def hyperparameter_table(
     return table
 
 
+def other_algorithms(groups: list[Group], reference: Mapping[str, Any]) -> list[str]:
+    """The algorithms among the runs without a table of the study's (Tables 3 and 4: PPO,
+    SAC), in the labels' order, then by name."""
+    own = {"reinforce"} | {
+        spec["algo"] for spec in reference.values() if isinstance(spec, Mapping) and "algo" in spec
+    }
+    order = list(reference["labels"]["algos"])
+    present = {g.algo for g in groups} - own
+    return sorted(present, key=lambda a: (order.index(a) if a in order else len(order), a))
+
+
 def build_tables(
     groups: list[Group], reference: Mapping[str, Any], env: str = "", suffix: str = ""
 ) -> list[Table]:
-    """Tables 1-4 of one env's groups (``env``: its label, named in the captions and titles
-    when the report has several; ``suffix``: the file names' then, ``table1_Pendulum-v1``)."""
+    """Tables 1-4 of one env's groups, then one hyperparameter table per other algorithm
+    present (Table 5 on, as Tables 3 and 4 without a report column). ``env``: the env's label,
+    named in the captions and titles when the report has several; ``suffix``: the file names'
+    then (``table1_Pendulum-v1``)."""
     from rllab3.envs import LAB_IDS
 
     in_env = STUDY_ENV if env in ("", *LAB_IDS) else env
@@ -552,4 +583,11 @@ def build_tables(
     for table in tables:
         table.name += suffix
         table.env = env if suffix else ""
+    for number, algo in enumerate(other_algorithms(groups, reference), start=len(tables) + 1):
+        name = reference["labels"]["algos"].get(algo, algo.upper())
+        spec = {"algo": algo, "title": f"{name} hyperparameters"}
+        table = hyperparameter_table(f"table{number}", groups, reference, spec=spec)
+        table.name += suffix
+        table.env = env if suffix else ""
+        tables.append(table)
     return tables
