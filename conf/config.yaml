@@ -41,8 +41,8 @@ hydra:
   help:
     app_name: rllab3
     header: |-
-      rllab3: REINFORCE (4 baselines) vs Stable-Baselines3 PPO and SAC on a continuous CartPole
-      (and SB3's A2C, DDPG, DQN, TD3: algo=a2c|ddpg|dqn|td3).
+      rllab3: REINFORCE (4 baselines) and every Stable-Baselines3 algorithm (PPO, SAC, A2C, DDPG,
+      DQN, TD3) on any gymnasium env; by default the lab's study on a continuous CartPole.
 
       Usage: python -m rllab3 [group=option ...] [key=value ...]          one run
              python -m rllab3 -m key=a,b seed=0,1,2 ...                    a sweep

@@ -10,6 +10,7 @@ subprocesses start in a temporary directory, where a relative one finds another 
 from __future__ import annotations
 
 import importlib.util
+import json
 import os
 from pathlib import Path
 
@@ -333,3 +334,31 @@ def test_runs_of_several_envs_get_one_table_each(tmp_path):
         t1 = pd.read_csv(tmp_path / "out" / f"table1_{env}.csv")
         assert t1["seeds"].tolist() == [1]  # never averaged with the other env's run
     assert "Table 1 (Pendulum-v1)" in report.report_md.read_text()
+
+
+def test_models_table_puts_both_models_and_rl_zoos_number_beside_ours(tmp_path):
+    from rllab3.report.build import build_report
+
+    for seed in (0, 1):
+        train_run(["env=pendulum", *TINY, f"seed={seed}"], tmp_path / "runs" / f"rf{seed}")
+    ppo = ["algo=ppo", "env=pendulum", "algo.total_timesteps=256", "algo.n_steps=128"]
+    train_run([*ppo, "algo.batch_size=64", "eval.episodes=2"], tmp_path / "runs" / "ppo")
+    report = build_report([tmp_path / "runs"], tmp_path / "out", progress=False, figures=False)
+    table = pd.read_csv(tmp_path / "out" / "models.csv").set_index("algo")
+    rf, ppo_row = table.loc["reinforce"], table.loc["ppo"]
+    runs = [json.loads((tmp_path / "runs" / f"rf{s}" / "summary.json").read_text()) for s in (0, 1)]
+    for which in ("best", "final"):
+        want = np.mean([r["eval_by_model"][which]["return_mean"] for r in runs])
+        assert rf[f"{which}_mean"] == pytest.approx(want)
+        assert rf[f"{which}_ci95_low"] <= want <= rf[f"{which}_ci95_high"]
+    rewards = [
+        pd.read_csv(tmp_path / "runs" / f"rf{s}" / "rewards.csv")["return"].tail(100).mean()
+        for s in (0, 1)
+    ]
+    assert rf["last100_train_mean"] == pytest.approx(np.mean(rewards)) and rf["seeds"] == 2
+    assert np.isnan(rf["published_mean"])  # rl-zoo has no REINFORCE
+    assert ppo_row["published_mean"] == pytest.approx(-172.225)  # rl-zoo's PPO Pendulum-v1
+    assert ppo_row["published_timesteps"] == 100000
+    md = report.report_md.read_text()
+    assert "-172.22 ± 104.16" in md and "rl-baselines3-zoo" in md
+    assert "## Best and final models" in md

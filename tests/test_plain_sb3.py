@@ -113,7 +113,14 @@ def _plain_sb3(algo: str, log_path: Path) -> dict[str, Any]:
     }
 
 
-@pytest.fixture(scope="module", params=list(CASES))
+# TD3 and DDPG share SAC's off-policy code path in SB3 and rllab3: checked with the slow tests.
+_SLOW = ("td3", "ddpg")
+
+
+@pytest.fixture(
+    scope="module",
+    params=[pytest.param(a, marks=pytest.mark.slow) if a in _SLOW else a for a in CASES],
+)
 def both_sides(request, tmp_path_factory):
     algo = request.param
     overrides, _, steps, eval_freq = CASES[algo]

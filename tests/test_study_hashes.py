@@ -20,7 +20,11 @@ import study_hashes
 RECORDED = json.loads(study_hashes.FIXTURE.read_text(encoding="utf-8"))
 
 
-@pytest.mark.parametrize("cell", study_hashes.CELLS)
+# The SAC cells take about a minute each: they run with the slow tests (CI runs both).
+CELLS = [pytest.param(c, marks=pytest.mark.slow) if "sac" in c else c for c in study_hashes.CELLS]
+
+
+@pytest.mark.parametrize("cell", CELLS)
 def test_study_cell_gives_the_recorded_csv_bytes(cell, tmp_path):
     if cell.endswith("sbx") and importlib.util.find_spec("sbx") is None:
         pytest.skip("sbx (the jax extra) is not installed")

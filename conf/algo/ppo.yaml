@@ -1,4 +1,4 @@
-# PPO through Stable-Baselines3 as the lab ran it (original-lab-setup.md); the trainer is
+# PPO through Stable-Baselines3 as the lab ran it (docs/lab-setup.md); the trainer is
 # src/rllab3/algorithms/sb3.py, the schema src/rllab3/algorithms/sb3_config.py.
 # Every key below `n_envs` is an argument of stable_baselines3.PPO of the same name: Table 3's
 # values, and SB3's defaults (which the lab kept) written out. Set any of them from the command

@@ -1,4 +1,4 @@
-# REINFORCE as the lab ran it (original-lab-setup.md), the trainer is
+# REINFORCE as the lab ran it (docs/lab-setup.md), the trainer is
 # src/rllab3/algorithms/reinforce.py.
 name: reinforce
 episodes: 10000         # training episodes, one policy update per episode

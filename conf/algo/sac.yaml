@@ -1,4 +1,4 @@
-# SAC through Stable-Baselines3 as the lab ran it (original-lab-setup.md); the trainer is
+# SAC through Stable-Baselines3 as the lab ran it (docs/lab-setup.md); the trainer is
 # src/rllab3/algorithms/sb3.py, the schema src/rllab3/algorithms/sb3_config.py.
 # Every key below `n_envs` is an argument of stable_baselines3.SAC of the same name: Table 4's
 # values, the lab's code for the rest, and SB3's defaults (which the lab kept) written out. Set

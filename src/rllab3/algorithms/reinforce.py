@@ -12,7 +12,7 @@ numpy from the current weights; after the episode, one batched forward of all it
 the log-probabilities with their graph, and one backward the gradient. It is the same gradient
 as building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
 
-The lab's choices kept here (see ``original-lab-setup.md``): Normal(mean, std=5) with the raw,
+The lab's choices kept here (see ``docs/lab-setup.md``): Normal(mean, std=5) with the raw,
 unclipped sample sent to the env (the env clips it) and its log-prob used; weights N(0, 1),
 biases 0; Adam lr 5e-3; gamma 0.98; the best model is the one right after the update of the
 episode with the strictly highest training return so far.

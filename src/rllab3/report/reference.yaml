@@ -1,7 +1,7 @@
-# The lab report's own numbers and names (shared/reference/lab3-report.md): the one place they
+# The lab report's own numbers and names (docs/lab-report.md): the one place they
 # live. The report code reads them from here (rllab3.report.reference) and never types them.
 #
-# Every number below is ONE unseeded run of the original lab (original-lab-setup.md). A
+# Every number below is ONE unseeded run of the original lab (docs/lab-setup.md). A
 # reference value is shown beside a group of runs only when the group's resolved config matches
 # the `match` keys (dotted config keys). Budgets are not matched: a group trained or tested on
 # another budget than `budget` still gets the number, marked with a dagger and a note.
@@ -86,7 +86,7 @@ table1:
     # the learned value baseline was discussed (report 2.1) but never run: no number
 
 # Table 2: PPO and SAC, 100 deterministic test episodes; "100000 episodes" in the report are
-# timesteps (original-lab-setup.md).
+# timesteps (docs/lab-setup.md).
 table2:
   match:
     env.name: continuous_cartpole
@@ -129,3 +129,39 @@ table4:
     tau: 0.005
     gamma: 0.99
     target_update_interval: 1
+
+# Published single-agent numbers of rl-baselines3-zoo (benchmark.md at commit 61a0d13, its
+# hyperparams/*.yml settings; docs/envs-reference.md): ONE trained agent each, mean +- std over
+# its evaluation episodes, of its last model (deterministic actions). Shown beside the
+# "models" table of runs on the same env id (never for the lab's continuous CartPole).
+published:
+  source: "rl-baselines3-zoo benchmark.md (one agent; std over its evaluation episodes; final model)"
+  rows:
+    - match: {algo.name: ppo, env.id: Pendulum-v1}
+      return_mean: -172.225
+      return_std: 104.159
+      timesteps: 100000
+    - match: {algo.name: sac, env.id: Pendulum-v1}
+      return_mean: -156.995
+      return_std: 88.714
+      timesteps: 20000
+    - match: {algo.name: ppo, env.id: CartPole-v1}
+      return_mean: 500.0
+      return_std: 0.0
+      timesteps: 100000
+    - match: {algo.name: dqn, env.id: CartPole-v1}
+      return_mean: 500.0
+      return_std: 0.0
+      timesteps: 50000
+    - match: {algo.name: ppo, env.id: MountainCarContinuous-v0}
+      return_mean: 88.343
+      return_std: 2.572
+      timesteps: 20000
+    - match: {algo.name: sac, env.id: MountainCarContinuous-v0}
+      return_mean: 94.679
+      return_std: 1.134
+      timesteps: 50000
+    - match: {algo.name: ppo, env.id: Acrobot-v1}
+      return_mean: -73.506
+      return_std: 18.201
+      timesteps: 1000000

@@ -33,7 +33,8 @@ class Table:
     @property
     def title(self) -> str:
         number = self.name.removeprefix("table").split("_", 1)[0]
-        return f"Table {number}" + (f" ({self.env})" if self.env else "")
+        head = f"Table {number}" if number.isdigit() else "Best and final models"
+        return head + (f" ({self.env})" if self.env else "")
 
     @property
     def empty(self) -> bool:
@@ -461,6 +462,89 @@ def _reference_row(groups: list[Group], algo: str, spec: Mapping[str, Any]) -> A
     return None
 
 
+# ----------------------------------------------------------------------------- both models
+def model_scores(group: Group, which: str) -> np.ndarray:
+    """One score per seed: the run's mean test return of its ``which`` model (summary.json's
+    ``eval_by_model``; every run tests both)."""
+    out = []
+    for r in group.runs:
+        by_model = r.summary.get("eval_by_model") or {}
+        value = (by_model.get(which) or {}).get("return_mean")
+        out.append(float(value) if _is_number(value) else np.nan)
+    return np.array(out)
+
+
+def last_training_scores(group: Group, window: int = 100) -> np.ndarray:
+    """One score per seed: the mean return of its last ``window`` training episodes (what
+    rl-zoo and CleanRL report as training performance)."""
+    return np.array(
+        [float(r.rewards["return"].to_numpy(dtype=float)[-window:].mean()) for r in group.runs]
+    )
+
+
+def _ci_cell(values: np.ndarray) -> tuple[str, stats.SeedStats]:
+    s = stats.seed_stats(values[np.isfinite(values)])
+    return f"{fmt_num(s.mean)} {fmt_ci(s.ci_low, s.ci_high)}", s
+
+
+def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) -> Table:
+    """Every method on one env: the test return of the best model (the lab's rule) and of the
+    final model, and the mean of the last 100 training episodes, each the mean over seeds with
+    its 95% bootstrap CI; the published rl-zoo number (one agent, its final model) beside it."""
+    spec = reference.get("published", {})
+    order = list(reference["labels"]["algos"])
+    rows, cells = [], []
+    for g in _order(groups, "algo.name", order):
+        best, s_best = _ci_cell(model_scores(g, "best"))
+        final, s_final = _ci_cell(model_scores(g, "final"))
+        train, s_train = _ci_cell(last_training_scores(g))
+        ref = next((r for r in spec.get("rows", []) if matches(g.setting, r["match"])), None)
+        published = (
+            f"{fmt_pm(ref['return_mean'], ref['return_std'])} ({fmt_count(ref['timesteps'])})"
+            if ref
+            else NA
+        )
+        cells.append([g.label, str(s_best.n), best, final, train, published])
+        rows.append(
+            {
+                "method": g.label,
+                "algo": g.algo,
+                "seeds": s_best.n,
+                "seed_list": _seed_list(g),
+                "budget": _budget(g),
+                "best_mean": s_best.mean,
+                "best_ci95_low": s_best.ci_low,
+                "best_ci95_high": s_best.ci_high,
+                "final_mean": s_final.mean,
+                "final_ci95_low": s_final.ci_low,
+                "final_ci95_high": s_final.ci_high,
+                "last100_train_mean": s_train.mean,
+                "last100_train_ci95_low": s_train.ci_low,
+                "last100_train_ci95_high": s_train.ci_high,
+                "published_mean": ref["return_mean"] if ref else np.nan,
+                "published_std_episodes": ref["return_std"] if ref else np.nan,
+                "published_timesteps": ref["timesteps"] if ref else np.nan,
+            }
+        )
+    caption = (
+        f"Every method on {env}: test return (deterministic actions) of the best model (the "
+        "lab's selection rule) and of the final model, and the mean return of the last 100 "
+        "training episodes; each the mean over seeds of the per-seed score with its 95% "
+        "percentile-bootstrap CI. Published: "
+        f"{spec.get('source', 'none')}, mean ± std over that one agent's evaluation episodes "
+        "(its training timesteps): compare it with the final model's column."
+    )
+    header = [
+        "Method",
+        "Seeds",
+        "Best model [95% CI]",
+        "Final model [95% CI]",
+        "Last 100 training episodes [95% CI]",
+        "Published (rl-zoo)",
+    ]
+    return Table("models", caption, header, cells, pd.DataFrame(rows), "lrcccc")
+
+
 # ----------------------------------------------------------------------------- Tables 3 and 4
 def hyperparameters(group: Group) -> dict[str, list[Any]]:
     """Every key of the runs' algo node (flattened, ``name`` aside) -> its distinct values.
@@ -586,8 +670,10 @@ def build_tables(
     for number, algo in enumerate(other_algorithms(groups, reference), start=len(tables) + 1):
         name = reference["labels"]["algos"].get(algo, algo.upper())
         spec = {"algo": algo, "title": f"{name} hyperparameters"}
-        table = hyperparameter_table(f"table{number}", groups, reference, spec=spec)
+        tables.append(hyperparameter_table(f"table{number}", groups, reference, spec=spec))
+    if in_env != STUDY_ENV:  # the envs beyond the study: both models and rl-zoo's numbers
+        tables.append(models_table(groups, reference, in_env))
+    for table in tables[4:]:
         table.name += suffix
         table.env = env if suffix else ""
-        tables.append(table)
     return tables
