@@ -7,7 +7,7 @@ TORCH  := torch==2.13.0
 STAMP  := $(VENV)/.installed
 ARGS   ?=
 
-.PHONY: setup run test test-slow test-all lint format bench report reproduce clean help
+.PHONY: setup run test test-slow test-all lint format bench report reproduce envs clean help
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -80,6 +80,14 @@ reproduce: setup  ## the whole study (5 seeds per cell), then its report; QUICK=
 	$(PY) -m rllab3.report $(SWEEP_DIR) --out $(REPORT_DIR) && \
 	echo "reproduce: $(EXPERIMENT) took $$(( $$(date +%s) - start )) s on $$(nproc) CPUs" \
 		"($(LAUNCHER) launcher); report: $(REPORT_DIR)/report.md"
+
+# make envs: the new envs (experiments/envs.yaml: 85 runs, rl-zoo's settings for PPO/SAC/DQN,
+# REINFORCE with each baseline on three gymnasium envs; about an hour on 2 cores), then its report.
+ENVS_DIR ?= outputs/multirun/envs/$(shell date +%Y-%m-%d_%H-%M-%S)
+
+envs: setup  ## the envs experiment (5 seeds per cell, conf/cell/envs/), then its report
+	$(PY) -m rllab3 -m +experiment=envs hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(ENVS_DIR) $(ARGS) && \
+	$(PY) -m rllab3.report $(ENVS_DIR) --out outputs/report/envs
 
 clean:  ## remove the venv and caches (not outputs/)
 	rm -rf $(VENV) .pytest_cache .ruff_cache build dist src/*.egg-info

@@ -20,7 +20,7 @@ from rllab3.registry import ALGORITHMS, validate
 from rllab3.report import build_report
 from rllab3.rundir import find_runs
 
-EXPERIMENTS = ("table1", "table2", "study", "study_sb3", "quick")
+EXPERIMENTS = ("table1", "table2", "study", "study_sb3", "quick", "envs")
 SEEDS = {0, 1, 2, 3, 4}
 BASELINES = ("none", "constant", "normalized", "value")
 # The study runs SAC through sbx (cell sac_sbx); study_sb3 is the same grid with SB3's SAC.
@@ -84,6 +84,28 @@ def test_experiment_file_is_global_and_named(name):
     text = path.read_text()
     assert text.startswith("# @package _global_\n")
     assert f"experiment_name: {name}\n" in text
+
+
+def test_envs_is_seventeen_cells_times_five_seeds_on_their_envs():
+    composed = _composed("envs")
+    assert len(composed) == 85
+    got = {(r.algo.name, r.baseline.name, r.env.id) for _, r in composed}
+    reinforce = {
+        ("reinforce", b, e) for b in BASELINES for e in ("Pendulum-v1", "CartPole-v1", "Acrobot-v1")
+    }
+    sb3 = {
+        ("ppo", "none", "Pendulum-v1"),
+        ("sac", "none", "Pendulum-v1"),
+        ("ppo", "none", "MountainCarContinuous-v0"),
+        ("ppo", "none", "Acrobot-v1"),
+        ("dqn", "none", "CartPole-v1"),
+    }
+    assert got == reinforce | sb3
+    by_cell = {(r.algo.name, r.env.id): r.algo for _, r in composed}
+    sac = by_cell[("sac", "Pendulum-v1")]  # rl-zoo's: 20k steps, lr 1e-3, SB3's batch 256
+    assert (sac.total_timesteps, sac.learning_rate, sac.batch_size) == (20000, 1e-3, 256)
+    assert by_cell[("ppo", "Pendulum-v1")].n_envs == 4  # rl-zoo's
+    assert {r.seed for _, r in composed} == SEEDS
 
 
 def test_table1_is_reinforce_baselines_times_five_seeds():
