@@ -487,6 +487,13 @@ def _ci_cell(values: np.ndarray) -> tuple[str, stats.SeedStats]:
     return f"{fmt_num(s.mean)} {fmt_ci(s.ci_low, s.ci_high)}", s
 
 
+def _budget_text(g: Group) -> str:
+    episodes = g.get("algo.episodes")
+    if episodes is not None:
+        return f"{fmt_count(episodes)} episodes"
+    return f"{fmt_count(_budget(g))} steps"
+
+
 def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) -> Table:
     """Every method on one env: the test return of the best model (the lab's rule) and of the
     final model, and the mean of the last 100 training episodes, each the mean over seeds with
@@ -511,7 +518,7 @@ def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) ->
                 "algo": g.algo,
                 "seeds": s_best.n,
                 "seed_list": _seed_list(g),
-                "budget": _budget(g),
+                "budget": _budget_text(g),
                 "best_mean": s_best.mean,
                 "best_ci95_low": s_best.ci_low,
                 "best_ci95_high": s_best.ci_high,
