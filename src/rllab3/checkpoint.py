@@ -52,10 +52,6 @@ def guard_finite_params(module: torch.nn.Module, where: str) -> None:
             raise NumericalError(f"parameter {name} holds NaN/inf at {where}; the run was stopped")
 
 
-def checkpoint_every(run: Any) -> int:
-    return int(run.checkpoint.every_episodes)
-
-
 def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dict[str, Any]:
     """``torch.load(weights_only=True)`` with one clear error for every way a file can be bad."""
     import torch

@@ -84,7 +84,6 @@ from rllab3.evaluation import evaluate_policy
 from rllab3.runner import Counters
 
 SELECTION_SEED = 2_000_000
-TENSORBOARD_DIR = "tensorboard"
 CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
 CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
