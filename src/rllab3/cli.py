@@ -25,6 +25,7 @@ import os
 import shlex
 import signal
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -170,6 +171,8 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
         raise ConfigError("", _one_line(err)) from None
     if sweeping:
         _check_sweep(controller, composed)
+        for overrides, (_, run_cfg) in zip(jobs, composed, strict=True):
+            GROUP_KEYS[tuple(overrides)] = group_key(run_cfg)
     return plan
 
 
@@ -473,6 +476,33 @@ def _notice(text: str, in_sweep: bool) -> None:
 
 
 def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[str, Any]:
+    started = _start_job(run_cfg, rundir, in_sweep)
+    if not isinstance(started, RunConfig):
+        return started
+    from rllab3.runner import Runner  # numpy, torch, gymnasium: only once a run starts
+
+    runner = Runner(
+        started, rundir, ALGORITHMS[started.algo.name].make_learner(started), started.resume
+    )
+    scheduled = in_sweep and sweep.in_submitit_job()
+    # In a SLURM job, the scheduler's warning before the time limit: checkpoint and stop too.
+    extra = [sweep.time_limit_signal()] if scheduled else []
+    try:
+        outcome: dict[str, Any] | Exception = runner.execute(extra)
+    except (CheckpointError, rd.ResumeError) as err:  # bad input, not a failure of the run
+        outcome = err
+    sweep_dir = str(HydraConfig.get().sweep.dir) if in_sweep else ""
+    summary, status = _job_result(outcome, runner.stop.signum, rundir.path, in_sweep, sweep_dir)
+    if status is not None and not scheduled:
+        sys.exit(status)
+    return summary
+
+
+def _start_job(
+    run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool, meta: dict[str, Any] | None = None
+) -> RunConfig | dict[str, Any]:
+    """Prepare the (locked) directory and write the run's start files: the config to run,
+    or the summary of a job that has nothing to do (skipped, refused)."""
     out = rundir.path
     prepared = _prepare(run_cfg, rundir, in_sweep)
     if prepared is None:
@@ -489,25 +519,27 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
     config.pop("resume", None)
     config.pop("trust_pickles", None)  # trust is given per command, never read from a run dir
     if not run_cfg.resume:
-        rundir.write_start(config, _command(out, in_sweep))
+        rundir.write_start(config, _command(out, in_sweep), meta)
+    return run_cfg
 
-    from rllab3.runner import Runner  # numpy, torch, gymnasium: only once a run starts
 
-    runner = Runner(
-        run_cfg, rundir, ALGORITHMS[run_cfg.algo.name].make_learner(run_cfg), run_cfg.resume
-    )
-    scheduled = in_sweep and sweep.in_submitit_job()
-    # In a SLURM job, the scheduler's warning before the time limit: checkpoint and stop too.
-    extra = [sweep.time_limit_signal()] if scheduled else []
-    try:
-        summary = runner.execute(extra)
-    except (CheckpointError, rd.ResumeError) as err:  # bad input, not a failure of the run
+def _job_result(
+    outcome: dict[str, Any] | Exception,
+    signum: int | None,
+    out: Path,
+    in_sweep: bool,
+    sweep_dir: str,
+) -> tuple[dict[str, Any], int | None]:
+    """Say how a run ended; its summary and, for an interrupted run, the exit status the
+    process should end with (a sweep's jobs: only if the scheduler did not stop it)."""
+    if isinstance(outcome, Exception):  # CheckpointError / ResumeError: refused, untouched
         if not in_sweep:
-            error_exit(str(err))
+            error_exit(str(outcome))
         # One job's refusal leaves its directory as it was and the sweep goes on; the sweep's
         # last line counts the job as not completed.
-        print(f"rllab3: job refused: {err}", file=sys.stderr, flush=True)
-        return {}
+        print(f"rllab3: job refused: {outcome}", file=sys.stderr, flush=True)
+        return {}, None
+    summary = outcome
     if summary["status"] == "failed":
         where = summary.pop("where")
         if in_sweep:  # one line, and the sweep goes on; its last line counts the failures
@@ -516,24 +548,156 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
                 file=sys.stderr,
                 flush=True,
             )
-            return summary
+            return summary, None
         error_exit(f"run failed: {sweep.first_line(summary['error'])} ({where})", EXIT_FAILED)
     if summary["status"] == "interrupted":
-        sig = runner.stop.signum or signal.SIGINT
         how = f"python -m rllab3 resume=true {shlex.quote(f'hydra.run.dir={out}')}"
         if in_sweep:
-            how = f"the same sweep command with hydra.sweep.dir={HydraConfig.get().sweep.dir}"
+            how = f"the same sweep command with hydra.sweep.dir={sweep_dir}"
         print(
             f"rllab3: interrupted after {summary.get('train_episodes', '?')} episodes / "
             f"{summary.get('train_timesteps', '?')} steps; resume with: {how}",
             file=sys.stderr,
             flush=True,
         )
-        if scheduled:  # one job of many stopped by its scheduler: the sweep's tally counts it
-            return summary
-        sys.exit(128 + int(sig))
+        return summary, 128 + int(signum or signal.SIGINT)
     _print_result(summary, out)
-    return summary
+    return summary, None
+
+
+# ----------------------------------------------------------------------------- groups
+# hydra/launcher=vectorized (hydra_plugins.rllab3_launcher) trains the jobs of a sweep whose
+# validated configs differ only in the seed, for an algorithm with a group learner, together.
+GROUP_KEYS: dict[tuple[str, ...], str | None] = {}  # job overrides -> group key (prevalidate)
+
+
+def group_key(run_cfg: RunConfig) -> str | None:
+    """What jobs must share to train as one group (None: this job runs alone)."""
+    import json
+
+    if ALGORITHMS[run_cfg.algo.name].group_learner is None:
+        return None
+    config = sweep.comparable(to_container(run_cfg))
+    config.pop("seed", None)
+    return json.dumps(config, sort_keys=True, default=str)
+
+
+def job_group_key(overrides: list[str], compose: Callable[[], DictConfig]) -> str | None:
+    """:func:`group_key` of a sweep job, from what :func:`prevalidate` validated, else from
+    its config (``compose()``: Hydra's node too) validated here."""
+    key = tuple(overrides)
+    if key not in GROUP_KEYS:
+        try:
+            cfg = compose()
+            GROUP_KEYS[key] = group_key(
+                validate(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]))
+            )
+        except ConfigError:
+            GROUP_KEYS[key] = None  # its own job says what is wrong
+    return GROUP_KEYS[key]
+
+
+class _GroupJob:
+    def __init__(self, run_cfg: RunConfig, rundir: rd.RunDir, sweep_dir: str, scheduled: bool):
+        self.run_cfg, self.rundir, self.sweep_dir, self.scheduled = (
+            run_cfg,
+            rundir,
+            sweep_dir,
+            scheduled,
+        )
+
+
+def run_group(hydra_context: Any, configs: list[DictConfig]) -> list[Any]:
+    """Run sweep jobs that differ only in their seed as one group in this process; a Hydra
+    ``JobReturn`` per job, in order. Each job's directory is set up by Hydra's ``run_job``
+    (its ``.hydra/`` files, callbacks) and locked for the whole group."""
+    from hydra.core.utils import JobStatus, run_job
+
+    seeds = [int(c.seed) for c in configs]
+    meta = {
+        "group": {
+            "launcher": "vectorized",
+            "size": len(configs),
+            "seeds": seeds,
+            "jobs": [str(c.hydra.sweep.subdir) for c in configs],
+        }
+    }
+    returns, jobs = [], []
+    with contextlib.ExitStack() as locks:
+        for cfg in configs:
+            found: list[_GroupJob] = []
+
+            def enter(task_cfg: DictConfig, found: list[_GroupJob] = found) -> dict[str, Any]:
+                return _enter_group_job(task_cfg, locks, meta, found)
+
+            ret = run_job(
+                hydra_context=hydra_context,
+                config=cfg,
+                task_function=enter,
+                job_dir_key="hydra.sweep.dir",
+                job_subdir_key="hydra.sweep.subdir",
+            )
+            returns.append(ret)
+            jobs.append(found[0] if found else None)
+        training = [(i, j) for i, j in enumerate(jobs) if j is not None]
+        if training:
+            results, status = _train_group([j for _, j in training])
+            for (i, _), summary in zip(training, results, strict=True):
+                returns[i].return_value, returns[i].status = summary, JobStatus.COMPLETED
+            if status is not None:
+                sys.exit(status)
+    return returns
+
+
+def _enter_group_job(
+    cfg: DictConfig, locks: contextlib.ExitStack, meta: dict[str, Any], found: list[_GroupJob]
+) -> dict[str, Any]:
+    """``run``'s start for one job of a group: validate, lock, prepare; a job to train goes
+    into ``found`` (its summary comes later), one with nothing to do returns its summary."""
+    out = Path(HydraConfig.get().runtime.output_dir)
+    try:
+        run_cfg = validate(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]))
+    except ConfigError as err:
+        print(f"rllab3: job refused: {err}", file=sys.stderr, flush=True)
+        return {}
+    try:
+        locks.enter_context(rd.locked(out))
+    except rd.RunDirError as err:
+        print(f"rllab3: job refused: {err}", file=sys.stderr, flush=True)
+        return {}
+    started = _start_job(run_cfg, rd.RunDir(out), True, meta)
+    if not isinstance(started, RunConfig):
+        return started
+    found.append(
+        _GroupJob(
+            started, rd.RunDir(out), str(HydraConfig.get().sweep.dir), sweep.in_submitit_job()
+        )
+    )
+    return {}
+
+
+def _train_group(jobs: list[_GroupJob]) -> tuple[list[dict[str, Any]], int | None]:
+    from rllab3.runner import GroupRunner, Runner
+
+    algorithm = ALGORITHMS[jobs[0].run_cfg.algo.name]
+    runners = [
+        Runner(j.run_cfg, j.rundir, algorithm.make_learner(j.run_cfg), j.run_cfg.resume)
+        for j in jobs
+    ]
+    group = algorithm.make_group([r.learner for r in runners])
+    scheduled = jobs[0].scheduled
+    extra = [sweep.time_limit_signal()] if scheduled else []
+    group_runner = GroupRunner(runners, group.learn)
+    outcomes = group_runner.execute(extra)
+    results, exit_status = [], None
+    for job, outcome in zip(jobs, outcomes, strict=True):
+        summary, status = _job_result(
+            outcome, group_runner.stop.signum, job.rundir.path, True, job.sweep_dir
+        )
+        results.append(summary)
+        if status is not None and not scheduled:
+            exit_status = status
+    return results, exit_status
 
 
 def _command(out: Path, in_sweep: bool) -> list[str]:

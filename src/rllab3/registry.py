@@ -47,6 +47,9 @@ class Algorithm:
     discrete_actions: bool  # takes a Discrete action space
     continuous_actions: bool = True  # takes a Box action space (any shape)
     check: str | None = None  # "module:function": check(run) raises ConfigError (optional)
+    # "module:Class": Class(learners).learn(ctxs, fail) trains runs that differ only in their
+    # seed together in one process (hydra/launcher=vectorized); None: one run per process
+    group_learner: str | None = None
 
     @property
     def schema(self) -> type:
@@ -58,6 +61,12 @@ class Algorithm:
         from hydra.utils import get_class
 
         return get_class(_target(self.learner))(run)
+
+    def make_group(self, learners: list[Any]) -> Any:
+        from hydra.utils import get_class
+
+        assert self.group_learner is not None
+        return get_class(_target(self.group_learner))(learners)
 
     def load_actor(
         self, run: Any, rundir: Any, which: str, trust: bool = False
@@ -112,6 +121,7 @@ ALGORITHMS: dict[str, Algorithm] = {
         actor_loader="rllab3.algorithms.reinforce:load_actor",
         uses_baseline=True,
         discrete_actions=True,
+        group_learner="rllab3.algorithms.reinforce_group:ReinforceGroup",
     ),
     # PPO asserts batch_size > 1 and n_steps * n_envs > 1: refused by key, not by SB3.
     "ppo": sb3_algorithm(

@@ -508,7 +508,10 @@ class RunDir:
         probe.write_text("ok")
         probe.unlink()
 
-    def write_start(self, config: dict[str, Any], command: list[str]) -> None:
+    def write_start(
+        self, config: dict[str, Any], command: list[str], meta: dict[str, Any] | None = None
+    ) -> None:
+        """config.yaml, command.txt and meta.json (``meta``: more fields, e.g. the group)."""
         atomic_write_text(self.file(CONFIG), yaml.safe_dump(config, sort_keys=False))
         atomic_write_text(self.file(COMMAND), " ".join(_shell_quote(a) for a in command) + "\n")
         atomic_write_json(
@@ -520,6 +523,7 @@ class RunDir:
                 "machine": machine_info(),
                 "argv": command,
                 "cwd": os.getcwd(),
+                **(meta or {}),
             },
         )
 

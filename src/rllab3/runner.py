@@ -160,6 +160,7 @@ class RunContext:
         self._tensorboard: Any = None
         self.progress: Progress | None = None
         self._shown_timesteps = 0  # env steps the progress display has counted
+        self.show_progress = True  # False: a group's runs share one display
         self._due_checked_at = 0  # env steps at the last checkpoint_due() (step learners)
 
     # ---- asked by the learner at its safe points
@@ -271,8 +272,9 @@ class RunContext:
         start = self.counters.episodes if unit == "episode" else self.counters.timesteps
         self._shown_timesteps = self._due_checked_at = self.counters.timesteps
         line_every = getattr(self.run.algo, "log_every", None) if unit == "episode" else None
+        mode = self.run.progress.value if self.show_progress else "off"
         self.progress = Progress(
-            self.learner.budget, unit, self.run.progress.value, line_every=line_every, start=start
+            self.learner.budget, unit, mode, line_every=line_every, start=start
         )
         self._rewards = self.rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
         if self.learner.selects_by_evaluation:  # the file exists even before its first row
@@ -366,17 +368,29 @@ class Runner:
 
     def train(self) -> dict[str, Any]:
         """Train, save the models and test them; the summary's fields (no identity)."""
-        ctx, learner, run = self.ctx, self.learner, self.run
-        seed_everything(run.seed)
-        self._start()
-        ctx.open_logs()
+        self.begin()
         try:
-            ctx.clock.start()
-            learner.learn(ctx)
-            if ctx.stopping and not ctx.checkpointed_now:
-                ctx.checkpoint()
+            self.learner.learn(self.ctx)
+            self.end_learning()
         finally:
-            ctx.close_logs()
+            self.ctx.close_logs()
+        return self.finish()
+
+    def begin(self) -> None:
+        """Seed, build or restore the learner, open the logs, start the clock."""
+        seed_everything(self.run.seed)
+        self._start()
+        self.ctx.open_logs()
+        self.ctx.clock.start()
+
+    def end_learning(self) -> None:
+        """After ``learn``: a stopped run checkpoints (unless it just did)."""
+        if self.ctx.stopping and not self.ctx.checkpointed_now:
+            self.ctx.checkpoint()
+
+    def finish(self) -> dict[str, Any]:
+        """After ``learn`` (logs closed): save the models, test them, the summary's fields."""
+        ctx, learner, run = self.ctx, self.learner, self.run
         c = ctx.counters
         c.train_time_s = ctx.clock.elapsed()
         counts = {
@@ -446,7 +460,6 @@ class Runner:
         or ``failed`` (the message there, the traceback in ``error.log``; the returned
         summary's ``where`` says so). ``CheckpointError``/``ResumeError`` (a checkpoint that
         cannot be resumed: bad input, not a failed run) propagate with nothing written."""
-        identity = self.identity()
         stop = StopFlag()
         self.ctx._stop_requested = stop
         self.stop = stop
@@ -457,16 +470,89 @@ class Runner:
             except (CheckpointError, rd.ResumeError):
                 raise
             except Exception as err:
-                failed = {
-                    "status": "failed",
-                    **identity,
-                    "error": f"{type(err).__name__}: {err}",
-                    "wall_time_s": time.perf_counter() - t0,
-                }
-                return {**failed, "where": record_failure(self.rundir, failed)}
-        summary = {"status": summary.pop("status"), **identity, **summary}
+                return self.failed(err, t0)
+        return self.completed(summary)
+
+    def failed(self, err: BaseException, t0: float) -> dict[str, Any]:
+        """Record ``err`` as the run's failure (call it inside the ``except``: the traceback
+        goes to error.log); the summary, with ``where`` saying where the traceback is."""
+        failed = {
+            "status": "failed",
+            **self.identity(),
+            "error": f"{type(err).__name__}: {err}",
+            "wall_time_s": time.perf_counter() - t0,
+        }
+        return {**failed, "where": record_failure(self.rundir, failed)}
+
+    def completed(self, summary: dict[str, Any]) -> dict[str, Any]:
+        """``train``'s fields with the identity, written to summary.json."""
+        summary = {"status": summary.pop("status"), **self.identity(), **summary}
         self.rundir.write_summary(summary)
         return summary
+
+
+class GroupRunner:
+    """Runs S runs whose learners train together (``learn_group``, e.g. REINFORCE's seeds in
+    lockstep): each run is still its own :class:`Runner` (directory, logs, checkpoints,
+    models, test, summary); only ``learn`` is shared.
+
+    ``learn_group(ctxs, fail)`` trains every context's learner; ``fail(k)``, called inside the
+    ``except`` of run ``k``'s error, records that run as failed and the others go on. A stop
+    request (one stop flag for the group) stops and checkpoints every run.
+    """
+
+    def __init__(
+        self,
+        runners: list[Runner],
+        learn_group: Callable[[list[RunContext], Callable[[int], None]], None],
+    ) -> None:
+        self.runners, self.learn_group = runners, learn_group
+
+    def execute(self, extra_signals: list[int] = ()) -> list[dict[str, Any] | Exception]:
+        """Each run's outcome, in order: its summary (``completed``, ``interrupted`` or
+        ``failed``, as :meth:`Runner.execute`), or the ``CheckpointError``/``ResumeError``
+        that refused it (its directory left as it was)."""
+        stop = StopFlag()
+        self.stop = stop
+        outcomes: list[dict[str, Any] | Exception | None] = [None] * len(self.runners)
+        t0 = time.perf_counter()
+        with stop.installed([signal.SIGINT, signal.SIGTERM, *extra_signals]):
+            live: list[int] = []
+            for i, r in enumerate(self.runners):
+                r.stop, r.ctx._stop_requested, r.ctx.show_progress = stop, stop, False
+                try:
+                    r.begin()
+                    live.append(i)
+                except (CheckpointError, rd.ResumeError) as err:
+                    outcomes[i] = err
+                except Exception as err:
+                    outcomes[i] = r.failed(err, t0)
+
+            def fail(k: int) -> None:
+                i = live[k]
+                outcomes[i] = self.runners[i].failed(sys.exc_info()[1], t0)
+                self.runners[i].ctx.close_logs()
+
+            try:
+                if live:
+                    self.learn_group([self.runners[i].ctx for i in live], fail)
+                for i in live:
+                    if outcomes[i] is None:
+                        self.runners[i].end_learning()
+            except Exception as err:  # the group's own failure: every run still in it failed
+                for i in live:
+                    if outcomes[i] is None:
+                        outcomes[i] = self.runners[i].failed(err, t0)
+            finally:
+                for i in live:
+                    self.runners[i].ctx.close_logs()
+            for i in live:
+                if outcomes[i] is None:
+                    try:
+                        outcomes[i] = self.runners[i].completed(self.runners[i].finish())
+                    except Exception as err:
+                        outcomes[i] = self.runners[i].failed(err, t0)
+        return outcomes
 
 
 def record_failure(rundir: rd.RunDir, failed: dict[str, Any]) -> str:

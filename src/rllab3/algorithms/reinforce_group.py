@@ -1,0 +1,452 @@
+"""REINFORCE for a group of seeds in one process, in lockstep (``hydra/launcher=vectorized``).
+
+S runs that differ only in their seed train together, one round at a time::
+
+    every seed plays one episode with its own policy, env and noise     (acting: numpy / numba)
+    one batched forward and backward over the S padded episodes          (weights shaped (S, ...))
+    one Adam step over the stacked parameters                            (elementwise: each
+                                                                          seed's own Adam)
+    each seed's rows, best model and checkpoints, as a single run's      (its own RunContext)
+
+Each seed is still a :class:`~rllab3.algorithms.reinforce.Reinforce` learner behind its own
+Runner: it builds (the same initial weights as alone), restores, checkpoints, saves its models
+and is tested exactly as a single run, so every seed's run directory is a complete run. This
+module only replaces ``learn``: it stacks the seeds' parameters and optimiser states, trains,
+and writes each seed's slice back before a checkpoint and at the end.
+
+What is and is not the same as training each seed alone:
+
+* the same maths, initial weights, env transitions and random streams per seed (the lab
+  CartPole's episodes run in a numba kernel whose physics is the env's bit for bit, its noise
+  drawn from the seed's own generator exactly as the single run draws it);
+* not the same bits: batched float32 sums round differently from one episode's, so a seed's
+  trajectory drifts from its single-run twin after some episodes; the same group gives the
+  same bytes every time, and over seeds the two are statistically indistinguishable
+  (``benchmarks/group_fidelity.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from rllab3.algorithms.reinforce import Reinforce
+from rllab3.baselines import baseline_weights
+from rllab3.checkpoint import NumericalError
+from rllab3.envs import is_lab_cartpole
+from rllab3.progress import Progress
+
+LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+# ----------------------------------------------------------------------------- stacking
+def stack_mlp(layers: Sequence[tuple[torch.nn.Linear, torch.nn.Linear]]) -> list[torch.Tensor]:
+    """S two-layer MLPs as four leaf tensors: W1 (S, h, in), b1 (S, h), W2 (S, out, h), b2."""
+    return [
+        torch.stack(
+            [getattr(pair[i // 2], "weight" if i % 2 == 0 else "bias").detach() for pair in layers]
+        ).requires_grad_(True)
+        for i in range(4)
+    ]
+
+
+def mlp_forward(params: Sequence[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+    """Linear -> ReLU -> Linear for each seed: ``x`` (S, T, in) -> (S, T, out)."""
+    w1, b1, w2, b2 = params
+    hidden = torch.relu(torch.baddbmm(b1.unsqueeze(1), x, w1.transpose(1, 2)))
+    return torch.baddbmm(b2.unsqueeze(1), hidden, w2.transpose(1, 2))
+
+
+def stack_adam(
+    params: list[torch.Tensor], optimizers: Sequence[torch.optim.Adam], singles: Sequence[list]
+) -> torch.optim.Adam:
+    """One Adam over the stacked ``params`` carrying each seed's moments and step count (the
+    seeds of a lockstep set have made the same number of updates)."""
+    group = optimizers[0].param_groups[0]
+    stacked = torch.optim.Adam(
+        params, lr=group["lr"], betas=group["betas"], eps=group["eps"], foreach=False
+    )
+    for j, p in enumerate(params):
+        states = [opt.state.get(ps[j]) for opt, ps in zip(optimizers, singles, strict=True)]
+        if all(states):
+            steps = {float(s["step"]) for s in states}
+            assert len(steps) == 1, f"seeds in lockstep at different Adam steps {steps}"
+            stacked.state[p] = {
+                "step": states[0]["step"].clone(),
+                "exp_avg": torch.stack([s["exp_avg"] for s in states]),
+                "exp_avg_sq": torch.stack([s["exp_avg_sq"] for s in states]),
+            }
+    return stacked
+
+
+def unstack(
+    params: list[torch.Tensor], opt: torch.optim.Adam, k: int, single: list, single_opt: Any
+) -> None:
+    """Seed ``k``'s slice of the stacked parameters and Adam state into its own module."""
+    with torch.no_grad():
+        for p, ps in zip(params, single, strict=True):
+            ps.copy_(p[k])
+            state = opt.state.get(p)
+            if state:
+                single_opt.state[ps] = {
+                    "step": state["step"].clone(),
+                    "exp_avg": state["exp_avg"][k].clone(),
+                    "exp_avg_sq": state["exp_avg_sq"][k].clone(),
+                }
+
+
+# ----------------------------------------------------------------------------- acting
+def _lab_rollout_kernel() -> Callable[..., None]:
+    """The numba kernel playing one episode per seed on the lab CartPole (compiled once)."""
+    import numba
+
+    from rllab3.envs import cartpole_jit
+
+    @numba.njit(cache=True)
+    def rollout(start, w1t, b1, w2, b2, std, squash, noise, limit, states, actions, lengths):
+        n_seeds, hidden = b1.shape
+        h = np.empty(hidden, np.float32)
+        for s in range(n_seeds):
+            x, x_dot, theta, theta_dot = start[s, 0], start[s, 1], start[s, 2], start[s, 3]
+            for t in range(limit):
+                obs = states[s, t]
+                obs[0], obs[1], obs[2], obs[3] = x, x_dot, theta, theta_dot  # float32, as the env
+                for j in range(hidden):
+                    v = b1[s, j]
+                    for i in range(4):
+                        v += obs[i] * w1t[s, i, j]
+                    h[j] = max(v, np.float32(0.0))
+                acc = np.float32(0.0)
+                for j in range(hidden):
+                    acc += h[j] * w2[s, j]
+                mean = float(acc) + float(b2[s])
+                if squash:
+                    mean = math.tanh(mean)
+                action = mean + std * noise[s, t]
+                actions[s, t] = action
+                x, x_dot, theta, theta_dot, failed = cartpole_jit.step(
+                    x, x_dot, theta, theta_dot, action
+                )
+                if failed or t + 1 == limit:
+                    lengths[s] = t + 1
+                    break
+
+    return rollout
+
+
+_KERNEL: Callable[..., None] | None = None
+
+
+class Episodes:
+    """One round's S episodes, padded to the longest: states (S, T, obs), actions, rewards."""
+
+    def __init__(
+        self, states: np.ndarray, actions: np.ndarray, rewards: np.ndarray, lengths: np.ndarray
+    ) -> None:
+        self.states, self.actions, self.rewards, self.lengths = states, actions, rewards, lengths
+
+
+# ----------------------------------------------------------------------------- the group
+class ReinforceGroup:
+    """``learn`` for S :class:`Reinforce` learners whose configs differ only in the seed."""
+
+    def __init__(self, members: Sequence[Reinforce]) -> None:
+        self.members = list(members)
+        self.run = self.members[0].run
+
+    def learn(self, ctxs: Sequence[Any], fail: Callable[[int], None]) -> None:
+        """Train every seed to its budget (or a stop request). ``fail(k)``, called inside the
+        ``except`` of seed ``k``'s error, ends that seed's run; the others go on. Seeds resumed
+        at different episodes (a group killed while it wrote its checkpoints) train in lockstep
+        sets of equal episode counts, one set after the other."""
+        by_count: dict[int, list[int]] = {}
+        for k, ctx in enumerate(ctxs):
+            by_count.setdefault(ctx.counters.episodes, []).append(k)
+        for _, ks in sorted(by_count.items()):
+            _Lockstep(self, ks, ctxs, fail).train()
+            if ctxs[0].stopping:
+                return
+
+
+class _Lockstep:
+    """Seeds at the same episode count, trained round by round."""
+
+    def __init__(
+        self, group: ReinforceGroup, ks: list[int], ctxs: Sequence[Any], fail: Callable[[int], None]
+    ) -> None:
+        self.group, self.fail = group, fail
+        self.run = group.run
+        self.ks = list(ks)  # indices into group.members / ctxs, the live seeds
+        self.ctxs = ctxs
+        self.lab = is_lab_cartpole(self.run.env)
+        self._stack()
+
+    # ---- stacked state <-> the members' own modules
+    def _stack(self) -> None:
+        members = [self.group.members[k] for k in self.ks]
+        self.policies = [m.policy for m in members]
+        self.params = stack_mlp([(p.fc1, p.fc2) for p in self.policies])
+        self.opt = stack_adam(
+            self.params,
+            [m.optimizer for m in members],
+            [list(p.parameters()) for p in self.policies],
+        )
+        self.critic_params = self.critic_opt = None
+        if members[0].critic is not None:
+            nets = [m.critic.net for m in members]
+            self.critic_params = stack_mlp([(n[0], n[2]) for n in nets])
+            self.critic_opt = stack_adam(
+                self.critic_params,
+                [m.critic.optimizer for m in members],
+                [list(n.parameters()) for n in nets],
+            )
+
+    def _unstack(self, params_only: bool = False) -> None:
+        for k_local, k in enumerate(self.ks):
+            m = self.group.members[k]
+            if params_only:
+                with torch.no_grad():
+                    for p, ps in zip(self.params, m.policy.parameters(), strict=True):
+                        ps.copy_(p[k_local])
+                continue
+            unstack(self.params, self.opt, k_local, list(m.policy.parameters()), m.optimizer)
+            if self.critic_params is not None:
+                unstack(
+                    self.critic_params,
+                    self.critic_opt,
+                    k_local,
+                    list(m.critic.net.parameters()),
+                    m.critic.optimizer,
+                )
+
+    def _drop(self, failed: list[int]) -> None:
+        """End the failed seeds' runs (inside their errors' ``except``) and restack the rest."""
+        self._unstack()
+        for k in failed:
+            self.ks.remove(k)
+        if self.ks:
+            self._stack()
+
+    # ---- the loop
+    def train(self) -> None:
+        algo = self.run.algo
+        first = self.ctxs[self.ks[0]]
+        progress = Progress(
+            algo.episodes,
+            "episode",
+            first.run.progress.value,
+            desc=f"{len(self.ks)} seeds: ",
+            line_every=algo.log_every,
+            start=first.counters.episodes,
+        )
+        try:
+            while self.ks and self.ctxs[self.ks[0]].counters.episodes < algo.episodes:
+                episodes = self._play()
+                steps = int(episodes.lengths.sum())
+                self._update(episodes)
+                if not self.ks:
+                    break
+                recent = [np.mean(self.ctxs[k].counters.recent_returns) for k in self.ks]
+                progress.update(1, env_steps=steps, mean_return=float(np.mean(recent)))
+                lead = self.ctxs[self.ks[0]]
+                if lead.checkpoint_due():  # the seeds share their episode count
+                    self._unstack()
+                    for k in self.ks:
+                        self.ctxs[k].checkpoint()
+                if lead.stopping:
+                    break  # the Runner checkpoints each seed (after the unstack below)
+        finally:
+            progress.close()
+            if self.ks:
+                self._unstack()
+
+    def _noise(self, limit: int) -> tuple[np.ndarray, list[dict]]:
+        """Each seed's next ``limit`` N(0, 1) draws, and its generator's state before them
+        (:meth:`_advance` then moves it on by exactly the draws the episode used)."""
+        rngs = [self.group.members[k].rng for k in self.ks]
+        before = [r.bit_generator.state for r in rngs]
+        return np.stack([r.standard_normal(limit) for r in rngs]), before
+
+    def _advance(self, before: list[dict], lengths: np.ndarray) -> None:
+        for k, state, n in zip(self.ks, before, lengths, strict=True):
+            rng = self.group.members[k].rng
+            rng.bit_generator.state = state
+            rng.standard_normal(int(n))  # one draw per step, as a single run draws them
+
+    def _play(self) -> Episodes:
+        return self._play_lab() if self.lab else self._play_envs()
+
+    def _play_lab(self) -> Episodes:
+        """The lab CartPole: every seed's episode in one compiled kernel call."""
+        global _KERNEL
+        if _KERNEL is None:
+            _KERNEL = _lab_rollout_kernel()
+        members = [self.group.members[k] for k in self.ks]
+        env0 = members[0].env.unwrapped
+        limit, n = env0.max_episode_steps, len(self.ks)
+        for m in members:  # each env draws its start state from its own RNG
+            m.env.reset()
+        start = np.stack([m.env.unwrapped.state for m in members])  # float64, as the env keeps
+        w1, b1, w2, b2 = (p.detach().numpy() for p in self.params)
+        noise, before = self._noise(limit)
+        states = np.zeros((n, limit, 4), np.float32)
+        actions = np.zeros((n, limit), np.float64)
+        lengths = np.zeros(n, np.int64)
+        _KERNEL(
+            start,
+            np.ascontiguousarray(w1.transpose(0, 2, 1)),
+            b1,
+            np.ascontiguousarray(w2[:, 0]),
+            b2[:, 0].copy(),
+            float(members[0].policy.std),
+            members[0].policy.squash == "tanh",
+            noise,
+            limit,
+            states,
+            actions,
+            lengths,
+        )
+        self._advance(before, lengths)
+        rewards = (np.arange(limit) < lengths[:, None]).astype(np.float64)  # +1 per step
+        return self._trim(states, actions, rewards, lengths)
+
+    def _play_envs(self) -> Episodes:
+        """Any env: each seed's episode with its own env and sampler (the single run's loop);
+        the batching is in the update."""
+        members = [self.group.members[k] for k in self.ks]
+        self._unstack(params_only=True)  # each member's policy acts with its current weights
+        runs = []
+        for m in members:
+            obs, _ = m.env.reset()
+            act = m.policy.actor(m.rng, scalar=False)
+            states, actions, rewards, done = [], [], [], False
+            while not done:
+                action = act(obs)
+                states.append(np.asarray(obs, np.float32).reshape(-1))
+                actions.append(action)
+                obs, reward, terminated, truncated, _ = m.env.step(action)
+                rewards.append(float(reward))
+                done = terminated or truncated
+            runs.append((states, actions, rewards))
+        n, t_max = len(runs), max(len(r[2]) for r in runs)
+        obs_dim = len(runs[0][0][0])
+        discrete = members[0].policy.discrete
+        act_shape = () if discrete else (members[0].policy.action_dim,)
+        states = np.zeros((n, t_max, obs_dim), np.float32)
+        actions = np.zeros((n, t_max, *act_shape), np.int64 if discrete else np.float64)
+        rewards = np.zeros((n, t_max), np.float64)
+        lengths = np.array([len(r[2]) for r in runs], np.int64)
+        for i, (s, a, r) in enumerate(runs):
+            states[i, : len(r)] = s
+            actions[i, : len(r)] = np.asarray(a).reshape(len(r), *act_shape)
+            rewards[i, : len(r)] = r
+        return Episodes(states, actions, rewards, lengths)
+
+    @staticmethod
+    def _trim(
+        states: np.ndarray, actions: np.ndarray, rewards: np.ndarray, lengths: np.ndarray
+    ) -> Episodes:
+        t_max = int(lengths.max())
+        return Episodes(states[:, :t_max], actions[:, :t_max], rewards[:, :t_max], lengths)
+
+    # ---- the update
+    def _update(self, ep: Episodes) -> None:
+        algo, base = self.run.algo, self.run.baseline
+        policy0 = self.group.members[self.ks[0]].policy
+        n, t_max = ep.rewards.shape
+        mask = np.arange(t_max) < ep.lengths[:, None]
+        returns = np.zeros((n, t_max), np.float64)
+        running = np.zeros(n, np.float64)
+        for t in range(t_max - 1, -1, -1):  # G_t = r_t + gamma G_{t+1}, as returns_to_go
+            running = ep.rewards[:, t] + algo.gamma * running
+            returns[:, t] = running
+        states = torch.from_numpy(np.ascontiguousarray(ep.states))
+        weights = np.zeros((n, t_max), np.float64)
+        values_loss = None
+        if self.critic_params is not None:
+            with torch.no_grad():
+                values = mlp_forward(self.critic_params, states).squeeze(-1).double().numpy()
+            weights = np.where(mask, returns - values, 0.0)
+        else:
+            for i, length in enumerate(ep.lengths):
+                g = returns[i, :length]
+                weights[i, :length] = baseline_weights(base, g, None, None)
+        weights_t = torch.from_numpy(weights.astype(np.float32))
+        lengths_t = torch.from_numpy(ep.lengths.astype(np.float32))
+
+        out = mlp_forward(self.params, states)
+        if policy0.discrete:
+            actions = torch.from_numpy(ep.actions.astype(np.int64))
+            log_probs = torch.log_softmax(out, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+        else:
+            mean = torch.tanh(out) if policy0.squash == "tanh" else out
+            actions = torch.from_numpy(ep.actions.astype(np.float32)).reshape(mean.shape)
+            std = policy0.std
+            log_probs = (
+                -((actions - mean) ** 2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI
+            ).sum(-1)
+        losses = -(log_probs * weights_t).sum(1) / lengths_t  # each seed's -(1/T) sum_t ...
+        loss_values = losses.detach().numpy().astype(np.float64)
+        bad = [k for k, v in zip(self.ks, loss_values, strict=True) if not math.isfinite(v)]
+        if bad:
+            keep = [i for i, k in enumerate(self.ks) if k not in bad]
+            for k, v in zip(self.ks, loss_values, strict=True):
+                if k in bad:
+                    try:
+                        episode = self.ctxs[k].counters.episodes
+                        raise NumericalError(
+                            f"loss became {v} at episode {episode}; the run was stopped"
+                        )
+                    except NumericalError:
+                        self.fail(k)
+            self._drop(bad)
+            if not self.ks:
+                return
+            ep = Episodes(ep.states[keep], ep.actions[keep], ep.rewards[keep], ep.lengths[keep])
+            return self._update(ep)
+        self.opt.zero_grad()
+        losses.sum().backward()
+        self.opt.step()
+        if self.critic_params is not None:
+            values_loss = self._update_critic(states, returns, mask, ep.lengths)
+
+        for i, k in enumerate(self.ks):
+            m, ctx, length = self.group.members[k], self.ctxs[k], int(ep.lengths[i])
+            episode_return = float(ep.rewards[i, :length].sum())
+            c = ctx.counters
+            if episode_return > m.best_return:
+                m.best_return, m.best_episode = episode_return, c.episodes
+                m.best_state = {
+                    name: p[i].detach().clone()
+                    for name, p in zip(
+                        ("fc1.weight", "fc1.bias", "fc2.weight", "fc2.bias"),
+                        self.params,
+                        strict=True,
+                    )
+                }
+            timesteps = c.timesteps + length
+            row = {"timesteps": timesteps, "loss": float(loss_values[i])}
+            if values_loss is not None:
+                row["value_loss"] = float(values_loss[i])
+            ctx.losses(row)
+            ctx.episode(episode_return, length, timesteps, loss=float(loss_values[i]))
+
+    def _update_critic(
+        self, states: torch.Tensor, returns: np.ndarray, mask: np.ndarray, lengths: np.ndarray
+    ) -> np.ndarray:
+        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t."""
+        target = torch.from_numpy(returns.astype(np.float32))
+        mask_t = torch.from_numpy(mask.astype(np.float32))
+        lengths_t = torch.from_numpy(lengths.astype(np.float32))
+        mse = torch.zeros(len(lengths))
+        for _ in range(self.run.baseline.epochs):
+            values = mlp_forward(self.critic_params, states).squeeze(-1)
+            mse = (((values - target) ** 2) * mask_t).sum(1) / lengths_t
+            self.critic_opt.zero_grad()
+            mse.sum().backward()
+            self.critic_opt.step()
+        return mse.detach().numpy().astype(np.float64)
