@@ -1,0 +1,256 @@
+"""hydra/launcher=vectorized: REINFORCE seeds trained in lockstep, each still a complete run.
+
+Grouping (which jobs group, which do not), the compiled CartPole against the scalar env seed by
+seed, a group's run directories against a single run's, determinism, kill + resume of a group,
+a failing seed inside a group, and a mixed sweep (REINFORCE + PPO).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from hydra_plugins.rllab3_launcher.vectorized_launcher import plan_units
+from inprocess import without_wall_time
+from rllab3 import sweep
+from rllab3.algorithms.reinforce import Reinforce
+from rllab3.cli import conf_dir, group_key
+from rllab3.envs.cartpole import ContinuousCartPoleEnv
+from rllab3.registry import ALGORITHMS, validate
+from rllab3.rundir import RunDir
+from rllab3.runner import GroupRunner, Runner
+
+TINY = ["algo.episodes=30", "eval.episodes=3", "progress=off"]
+VECTORIZED = ["hydra/launcher=vectorized", "hydra.launcher.n_jobs=1"]
+CSVS = ("rewards.csv", "losses.csv", "eval.csv")
+# REINFORCE (constant baseline) and PPO on the quick study's budgets (conf/cell/quick/)
+MIXED = [
+    "+cell=quick/reinforce_constant,quick/ppo",
+    "seed=0,1,2",
+    "eval.episodes=3",
+    "progress=off",
+]
+QUICK_EPISODES = 30
+
+
+def _run_cfg(*overrides: str):
+    with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="test"):
+        return validate(compose("config", overrides=list(overrides)))
+
+
+def _jobs(sweep_dir: Path) -> dict[str, RunDir]:
+    dirs = [p for p in sorted(sweep_dir.iterdir()) if p.is_dir() and not p.name.startswith(".")]
+    return {p.name: RunDir(p) for p in dirs}
+
+
+def _csvs(run: Path) -> dict[str, str]:
+    return {name: without_wall_time(run / name) for name in CSVS}
+
+
+# ----------------------------------------------------------------------------- grouping
+def test_configs_that_differ_only_in_the_seed_share_a_group_key():
+    a, b = _run_cfg("seed=0"), _run_cfg("seed=7", "progress=off", "overwrite=true")
+    assert group_key(a) is not None and group_key(a) == group_key(b)
+    assert group_key(_run_cfg("seed=0", "baseline=none")) != group_key(a)
+    assert group_key(_run_cfg("seed=0", "algo.lr=0.001")) != group_key(a)
+    assert group_key(_run_cfg("algo=ppo")) is None  # SB3 algorithms run one per process
+
+
+def test_units_group_equal_keys_and_spread_them_over_the_workers():
+    keys = ["a"] * 6 + [None, "b", "b", None]
+    assert plan_units(keys, n_workers=1, max_group=None) == [
+        (list(range(6)), True), ([7, 8], True), ([6], False), ([9], False),
+    ]  # fmt: skip
+    # null max_group: the 8 grouped jobs spread over 2 processes, at most 4 seeds a group
+    assert plan_units(keys, n_workers=2, max_group=None)[:3] == [
+        ([0, 1, 2], True), ([3, 4, 5], True), ([7, 8], True),
+    ]  # fmt: skip
+    # max_group splits evenly: 6 seeds, at most 4 -> 3 + 3
+    assert [u for u, _ in plan_units(["a"] * 6, n_workers=8, max_group=4)] == [[0, 1, 2], [3, 4, 5]]
+    assert plan_units([None, None], 2, None) == [([0], False), ([1], False)]
+
+
+# ----------------------------------------------------------------------------- the env
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed):
+    """Random policies (std 5: forces inside and beyond +-1 N), one seed per lane: every
+    state the kernel produced is the scalar env's after the kernel's own actions."""
+    from rllab3.algorithms.reinforce_group import _lab_rollout_kernel
+
+    kernel = _lab_rollout_kernel()
+    rng = np.random.default_rng(seed)
+    n, hidden, limit = 3, 8, 500
+    w1t = rng.normal(0, 1, (n, 4, hidden)).astype(np.float32)
+    b1 = rng.normal(0, 1, (n, hidden)).astype(np.float32)
+    w2 = rng.normal(0, 0.3, (n, hidden)).astype(np.float32)
+    b2 = np.zeros(n, np.float32)
+    envs = [ContinuousCartPoleEnv() for _ in range(n)]
+    for lane, env in enumerate(envs):
+        env.reset(seed=seed * 10 + lane)
+    start = np.stack([env.state for env in envs])
+    noise = rng.standard_normal((n, limit))
+    states = np.zeros((n, limit, 4), np.float32)
+    actions = np.zeros((n, limit))
+    lengths = np.zeros(n, np.int64)
+    kernel(start, w1t, b1, w2, b2, 5.0, False, noise, limit, states, actions, lengths)
+    assert np.all(np.abs(actions[lengths > 1, 0]) > 0)
+    for lane, env in enumerate(envs):
+        length = int(lengths[lane])
+        assert length >= 1
+        assert np.array_equal(states[lane, 0], env.state.astype(np.float32))
+        for t in range(length):
+            obs, _, terminated, truncated, _ = env.step(float(actions[lane, t]))
+            done = terminated or truncated
+            assert done == (t == length - 1), (lane, t)
+            if not done:
+                assert np.array_equal(obs, states[lane, t + 1]), (lane, t)
+    assert any(abs(a) < 1 for a in actions[0, : lengths[0]])  # forces inside +-1 N too
+
+
+# ----------------------------------------------------------------------------- in-process
+def _runners(tmp_path: Path, seeds: list[int], *overrides: str, learner=Reinforce):
+    runners = []
+    for seed in seeds:
+        run = _run_cfg(f"seed={seed}", *TINY, *overrides)
+        rundir = RunDir(tmp_path / f"seed={seed}")
+        rundir.ensure_writable()
+        rundir.write_start({}, [])
+        runners.append(Runner(run, rundir, learner(run) if seed != 1 else _NaN(run)))
+    return runners
+
+
+class _NaN(Reinforce):
+    """Seed 1's learner in the failing-seed test: a NaN weight, so its first loss is NaN."""
+
+    poison = False
+
+    def build(self, ctx):
+        super().build(ctx)
+        if self.poison:
+            with torch.no_grad():
+                self.policy.fc2.bias.fill_(float("nan"))
+
+
+def _train_group(runners):
+    group = ALGORITHMS["reinforce"].make_group([r.learner for r in runners])
+    return GroupRunner(runners, group.learn).execute()
+
+
+def test_a_failing_seed_is_recorded_and_the_others_finish(tmp_path, monkeypatch):
+    monkeypatch.setattr(_NaN, "poison", True)
+    outcomes = _train_group(_runners(tmp_path, [0, 1, 2]))
+    assert [o["status"] for o in outcomes] == ["completed", "failed", "completed"]
+    failed = RunDir(tmp_path / "seed=1")
+    assert failed.read_summary()["error"].startswith("NumericalError: loss became nan at episode 0")
+    assert "Traceback" in failed.file("error.log").read_text()
+    for seed in (0, 2):
+        run = RunDir(tmp_path / f"seed={seed}")
+        assert run.is_completed()
+        assert len(run.file("rewards.csv").read_text().splitlines()) == 31
+
+
+@pytest.mark.parametrize("baseline", ["none", "constant", "normalized", "value"])
+def test_a_group_gives_the_same_bytes_every_time(tmp_path, baseline):
+    first = _train_group(_runners(tmp_path / "a", [0, 2, 3], f"baseline={baseline}"))
+    again = _train_group(_runners(tmp_path / "b", [0, 2, 3], f"baseline={baseline}"))
+    assert [o["status"] for o in first + again] == ["completed"] * 6
+    for seed in (0, 2, 3):
+        assert _csvs(tmp_path / "a" / f"seed={seed}") == _csvs(tmp_path / "b" / f"seed={seed}")
+    # each seed trains its own policy: no two seeds' rewards are the same
+    assert len({_csvs(tmp_path / "a" / f"seed={s}")["rewards.csv"] for s in (0, 2, 3)}) == 3
+
+
+def test_a_grouped_seed_starts_as_its_single_run(tmp_path, cli):
+    """Same initial weights, env and noise: the first episodes are the single run's (the
+    batched update's rounding then lets the two drift apart, as the module says)."""
+    _train_group(_runners(tmp_path / "g", [0, 2]))
+    res = cli("seed=2", *TINY, "hydra.run.dir=single")
+    assert res.returncode == 0, res.stderr
+    grouped = (tmp_path / "g" / "seed=2" / "rewards.csv").read_text().splitlines()[:6]
+    single = (tmp_path / "single" / "rewards.csv").read_text().splitlines()[:6]
+    cut = (
+        [",".join(line.split(",")[:4]) for line in grouped],
+        [",".join(line.split(",")[:4]) for line in single],
+    )
+    assert cut[0] == cut[1]
+
+
+# ----------------------------------------------------------------------------- the CLI
+def test_a_mixed_sweep_groups_reinforce_and_runs_ppo_alone(cli, tmp_path):
+    res = cli(
+        "-m", *MIXED, *VECTORIZED, "hydra.sweep.dir=sweep", timeout=600,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "6 jobs in 4 processes (1 groups)" in res.stdout
+    jobs = _jobs(tmp_path / "sweep")
+    assert len(jobs) == 6 and all(run.is_completed() for run in jobs.values())
+    single = cli("+cell=quick/reinforce_constant", "seed=0", *MIXED[2:], "hydra.run.dir=single")
+    assert single.returncode == 0, single.stderr
+    reference = sorted(p.name for p in (tmp_path / "single").iterdir() if p.name != "rllab3.log")
+    for name, run in jobs.items():
+        meta = json.loads(run.file("meta.json").read_text())
+        if "reinforce" in name:
+            assert meta["group"]["seeds"] == [0, 1, 2] and meta["group"]["size"] == 3
+            files = sorted(p.name for p in run.path.iterdir() if not p.name.endswith(".log"))
+            assert files == reference, name  # the same files as a single run
+            summary = run.read_summary()
+            assert summary["train_episodes"] == QUICK_EPISODES and summary["eval_episodes"] == 3
+        else:
+            assert "group" not in meta
+    assert sweep.SweepTally.scan(tmp_path / "sweep").all_completed
+    # a re-run skips every completed job, grouped or not
+    again = cli("-m", *MIXED, *VECTORIZED, "hydra.sweep.dir=sweep")
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.count("already completed with the same config") == 6, again.stdout
+
+
+def _wait_for_checkpoints(dirs: list[Path], proc: subprocess.Popen, limit: float = 180) -> None:
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline and proc.poll() is None:
+        if all((d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir()) for d in dirs):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"no checkpoints in {dirs}")
+
+
+def test_a_killed_group_resumes_to_the_uninterrupted_results(tmp_path):
+    budget = ["algo.episodes=400", "eval.episodes=3", "progress=off"]
+    budget.append("checkpoint.every_episodes=25")
+    cmd = [sys.executable, "-m", "rllab3", "-m", "seed=0,1,2", *budget, *VECTORIZED]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    ref = subprocess.run(
+        [*cmd, "hydra.sweep.dir=ref"], cwd=tmp_path, env=env, capture_output=True, text=True,
+        timeout=600,
+    )  # fmt: skip
+    assert ref.returncode == 0, ref.stderr
+
+    proc = subprocess.Popen(
+        [*cmd, "hydra.sweep.dir=sweep"], cwd=tmp_path, env=env, start_new_session=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    dirs = [tmp_path / "sweep" / f"seed={s}" for s in range(3)]
+    _wait_for_checkpoints(dirs, proc)
+    os.killpg(proc.pid, signal.SIGKILL)  # the launcher and its worker: no chance to clean up
+    proc.wait(timeout=60)
+    assert not any(RunDir(d).is_completed() for d in dirs)
+
+    res = subprocess.run(
+        [*cmd, "hydra.sweep.dir=sweep"], cwd=tmp_path, env=env, capture_output=True, text=True,
+        timeout=600,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count("resuming from its checkpoint") == 3, res.stdout
+    for seed in range(3):
+        assert _csvs(tmp_path / "sweep" / f"seed={seed}") == _csvs(
+            tmp_path / "ref" / f"seed={seed}"
+        )
