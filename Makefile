@@ -53,12 +53,14 @@ bench: setup  ## speed ratios against plain references -> benchmarks/results.md 
 # ----------------------------------------------------------------------------- the study
 # make reproduce: the study's 30 runs (experiments/study.yaml), then their report;
 # QUICK=1: the same grid on smoke-test budgets (experiments/quick.yaml), a couple of minutes.
-# LAUNCHER=joblib (the default) runs the jobs in parallel on the local cores (hydra-joblib-launcher,
+# LAUNCHER=vectorized (the default) trains the REINFORCE seeds of each cell together, one group per
+# process, and the other jobs one per process, on every core (rllab3's launcher); LAUNCHER=joblib runs
+# every job in its own process (hydra-joblib-launcher,
 # in the dev and cluster extras); LAUNCHER=basic runs them one after another.
 # SAC_BACKEND=sbx (the default) runs the SAC cell through sbx (JAX, about 2x SB3's steps/s, the
 # same returns; experiments/study.yaml); SAC_BACKEND=sb3 through Stable-Baselines3 as the lab did
 # (experiments/study_sb3.yaml, about twice the wall time). QUICK=1 always uses the study's grid.
-LAUNCHER    ?= joblib
+LAUNCHER    ?= vectorized
 SAC_BACKEND ?= sbx
 ifeq ($(filter $(SAC_BACKEND),sbx sb3),)
 $(error SAC_BACKEND: got '$(SAC_BACKEND)', expected sbx or sb3)

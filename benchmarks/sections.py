@@ -13,7 +13,7 @@ HERE = Path(__file__).resolve().parent
 SECTIONS = HERE / "sections"
 RESULTS = HERE / "results.md"
 # make bench's ratio table, then the SAC backends, the whole study, how cost grows.
-ORDER = ("ratios", "startup", "sac_backends", "study_time", "scaling")
+ORDER = ("ratios", "startup", "vectorized", "sac_backends", "study_time", "scaling")
 
 
 def write_section(name: str, text: str) -> Path:

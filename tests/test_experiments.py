@@ -231,3 +231,13 @@ def test_make_reproduce_runs_the_experiment_then_its_report(quick, backend, expe
     assert sweep, out
     assert f"-m rllab3 -m +experiment={experiment} hydra/launcher=joblib" in out
     assert f"-m rllab3.report {sweep.group(1)} --out outputs/report/{experiment}" in out
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_make_reproduce_trains_the_reinforce_seeds_with_the_vectorized_launcher():
+    repo = Path(__file__).resolve().parents[1]
+    res = subprocess.run(
+        ["make", "-n", "-C", str(repo), "reproduce"], capture_output=True, text=True, timeout=60
+    )
+    assert res.returncode == 0, res.stderr
+    assert "-m rllab3 -m +experiment=study hydra/launcher=vectorized" in res.stdout

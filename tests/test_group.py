@@ -69,11 +69,11 @@ def test_configs_that_differ_only_in_the_seed_share_a_group_key():
 def test_units_group_equal_keys_and_spread_them_over_the_workers():
     keys = ["a"] * 6 + [None, "b", "b", None]
     assert plan_units(keys, n_workers=1, max_group=None) == [
-        (list(range(6)), True), ([7, 8], True), ([6], False), ([9], False),
+        (list(range(6)), True), ([6], False), ([7, 8], True), ([9], False),
     ]  # fmt: skip
     # null max_group: the 8 grouped jobs spread over 2 processes, at most 4 seeds a group
-    assert plan_units(keys, n_workers=2, max_group=None)[:3] == [
-        ([0, 1, 2], True), ([3, 4, 5], True), ([7, 8], True),
+    assert plan_units(keys, n_workers=2, max_group=None) == [
+        ([0, 1, 2], True), ([3, 4, 5], True), ([6], False), ([7, 8], True), ([9], False),
     ]  # fmt: skip
     # max_group splits evenly: 6 seeds, at most 4 -> 3 + 3
     assert [u for u, _ in plan_units(["a"] * 6, n_workers=8, max_group=4)] == [[0, 1, 2], [3, 4, 5]]
@@ -85,9 +85,8 @@ def test_units_group_equal_keys_and_spread_them_over_the_workers():
 def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed):
     """Random policies (std 5: forces inside and beyond +-1 N), one seed per lane: every
     state the kernel produced is the scalar env's after the kernel's own actions."""
-    from rllab3.algorithms.reinforce_group import _lab_rollout_kernel
+    from rllab3.algorithms.reinforce_group_jit import lab_rollout as kernel
 
-    kernel = _lab_rollout_kernel()
     rng = np.random.default_rng(seed)
     n, hidden, limit = 3, 8, 500
     w1t = rng.normal(0, 1, (n, 4, hidden)).astype(np.float32)
@@ -251,6 +250,42 @@ def test_a_killed_group_resumes_to_the_uninterrupted_results(tmp_path):
     assert res.returncode == 0, res.stderr
     assert res.stdout.count("resuming from its checkpoint") == 3, res.stdout
     for seed in range(3):
+        assert _csvs(tmp_path / "sweep" / f"seed={seed}") == _csvs(
+            tmp_path / "ref" / f"seed={seed}"
+        )
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_group_with_checkpoints_and_the_sweep_continues_it(tmp_path):
+    budget = ["algo.episodes=1500", "eval.episodes=3", "progress=off"]
+    budget.append("checkpoint.every_episodes=50")
+    cmd = [sys.executable, "-m", "rllab3", "-m", "seed=0,1", *budget, *VECTORIZED]
+    cmd.append("hydra.sweep.dir=sweep")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen(
+        cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    rewards = tmp_path / "sweep" / "seed=1" / "rewards.csv"
+    deadline = time.monotonic() + 180
+    while not (rewards.exists() and rewards.read_text().count("\n") > 120):
+        assert time.monotonic() < deadline and proc.poll() is None, "the group never started"
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)  # to the launching process: it passes it on
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    runs = [RunDir(tmp_path / "sweep" / f"seed={s}") for s in (0, 1)]
+    assert [r.status() for r in runs] == ["interrupted", "interrupted"], err
+    assert all(any(r.checkpoint_dir.iterdir()) for r in runs)
+
+    res = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count("resuming from its checkpoint") == 2, res.stdout
+    ref = subprocess.run(
+        [*cmd[:-1], "hydra.sweep.dir=ref"], cwd=tmp_path, env=env, capture_output=True,
+        text=True, timeout=900,
+    )  # fmt: skip
+    assert ref.returncode == 0, ref.stderr
+    for seed in (0, 1):
         assert _csvs(tmp_path / "sweep" / f"seed={seed}") == _csvs(
             tmp_path / "ref" / f"seed={seed}"
         )

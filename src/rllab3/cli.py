@@ -644,8 +644,8 @@ def run_group(hydra_context: Any, configs: list[DictConfig]) -> list[Any]:
             results, status = _train_group([j for _, j in training])
             for (i, _), summary in zip(training, results, strict=True):
                 returns[i].return_value, returns[i].status = summary, JobStatus.COMPLETED
-            if status is not None:
-                sys.exit(status)
+                # an interrupted group: the launching process exits with 128 + the signal
+                returns[i].rllab3_exit_status = status  # (a worker must not exit itself)
     return returns
 
 

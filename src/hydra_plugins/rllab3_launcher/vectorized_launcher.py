@@ -13,8 +13,12 @@ size (null: the grouped jobs spread evenly over the processes).
 
 # No ``from __future__ import annotations``: Hydra executes plugin modules before they are in
 # sys.modules, where dataclasses look string annotations up.
+import contextlib
 import logging
 import math
+import os
+import signal
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +27,14 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.singleton import Singleton
-from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job, setup_globals
+from hydra.core.utils import (
+    JobReturn,
+    JobStatus,
+    configure_log,
+    filter_overrides,
+    run_job,
+    setup_globals,
+)
 from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, open_dict
@@ -67,13 +78,17 @@ def _execute(
     configs = [_job_config(hydra_context, config, idx, overrides) for idx, overrides in unit]
     if not grouped:
         HydraConfig.instance().set_config(configs[0])
-        ret = run_job(
-            hydra_context=hydra_context,
-            config=configs[0],
-            task_function=task_function,
-            job_dir_key="hydra.sweep.dir",
-            job_subdir_key="hydra.sweep.subdir",
-        )
+        try:
+            ret = run_job(
+                hydra_context=hydra_context,
+                config=configs[0],
+                task_function=task_function,
+                job_dir_key="hydra.sweep.dir",
+                job_subdir_key="hydra.sweep.subdir",
+            )
+        except SystemExit as stop:  # an interrupted job (128 + signal): the launcher exits so,
+            ret = JobReturn(status=JobStatus.COMPLETED)  # once the other jobs have returned
+            ret.rllab3_exit_status = stop.code
         return [ret]
     from rllab3.cli import run_group
 
@@ -85,7 +100,8 @@ def plan_units(
 ) -> list[tuple[list[int], bool]]:
     """Job indices per unit of work, and whether the unit is a group: jobs with the same key
     form a group (split into groups of at most ``max_group``; None: the grouped jobs spread
-    evenly over ``n_workers``); a None key runs alone. Groups first, in order of appearance."""
+    evenly over ``n_workers``); a None key runs alone. Units start in the sweep's order (of
+    their first job), so an experiment that lists its longest jobs first keeps them first."""
     groups: dict[str, list[int]] = {}
     alone: list[int] = []
     for i, key in enumerate(keys):
@@ -98,7 +114,46 @@ def plan_units(
         n_parts = math.ceil(len(members) / max_group)
         size = math.ceil(len(members) / n_parts)  # even parts: 20 seeds, at most 8 -> 7, 7, 6
         units += [(members[i : i + size], True) for i in range(0, len(members), size)]
-    return units + [([i], False) for i in alone]
+    units += [([i], False) for i in alone]
+    return sorted(units, key=lambda unit: unit[0][0])
+
+
+def _workers() -> list[int]:
+    """This process's loky workers (Linux: /proc), not joblib's resource tracker."""
+    pids = []
+    for children in Path("/proc/self/task").glob("*/children"):
+        for pid in children.read_text().split():
+            try:
+                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"popen_loky" in cmdline:
+                pids.append(int(pid))
+    return pids
+
+
+class _StopRelay:
+    """While the workers run: SIGTERM is passed on to them, SIGINT (a terminal sends it to
+    every worker already) is not; either way this process waits for the workers, which
+    checkpoint and return. A second signal stops this process at once."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def handler(self, signum: int, _frame: Any) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+        if signum == signal.SIGTERM:
+            for pid in _workers():
+                with contextlib.suppress(ProcessLookupError):  # it has just ended
+                    os.kill(pid, signal.SIGTERM)
+        print(
+            f"rllab3: {signal.Signals(signum).name} received: every job checkpoints and "
+            "stops; waiting for them...",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 class VectorizedLauncher(Launcher):
@@ -143,19 +198,31 @@ class VectorizedLauncher(Launcher):
             shown = [" ".join(filter_overrides(job_overrides[i])) for i in members]
             log.info(f"\t{'group' if grouped else 'job'} of {len(members)}: {shown[0]}, ...")
         state = Singleton.get_state()
-        results = Parallel(n_jobs=self.n_jobs, backend="loky")(
-            delayed(_execute)(
-                [(initial_job_idx + i, job_overrides[i]) for i in members],
-                grouped,
-                self.hydra_context,
-                self.config,
-                self.task_function,
-                state,
+        relay = _StopRelay()
+        previous = {s: signal.signal(s, relay.handler) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            results = Parallel(n_jobs=self.n_jobs, backend="loky")(
+                delayed(_execute)(
+                    [(initial_job_idx + i, job_overrides[i]) for i in members],
+                    grouped,
+                    self.hydra_context,
+                    self.config,
+                    self.task_function,
+                    state,
+                )
+                for members, grouped in units
             )
-            for members, grouped in units
-        )
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
         returns: list[JobReturn | None] = [None] * len(job_overrides)
         for (members, _), rets in zip(units, results, strict=True):
             for i, ret in zip(members, rets, strict=True):
                 returns[i] = ret
+        statuses = [getattr(r, "rllab3_exit_status", None) for r in returns]
+        status = next((s for s in statuses if s is not None), None)
+        if status is None and relay.signum is not None:
+            status = 128 + relay.signum
+        if status is not None:  # interrupted jobs: as a single run, exit 128 + the signal
+            sys.exit(status)
         return returns

@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from rllab3.algorithms.reinforce import Reinforce
+from rllab3.algorithms.reinforce_group_jit import discounted_returns
 from rllab3.baselines import baseline_weights
 from rllab3.checkpoint import NumericalError
 from rllab3.envs import is_lab_cartpole
@@ -100,45 +101,6 @@ def unstack(
 
 
 # ----------------------------------------------------------------------------- acting
-def _lab_rollout_kernel() -> Callable[..., None]:
-    """The numba kernel playing one episode per seed on the lab CartPole (compiled once)."""
-    import numba
-
-    from rllab3.envs import cartpole_jit
-
-    @numba.njit(cache=True)
-    def rollout(start, w1t, b1, w2, b2, std, squash, noise, limit, states, actions, lengths):
-        n_seeds, hidden = b1.shape
-        h = np.empty(hidden, np.float32)
-        for s in range(n_seeds):
-            x, x_dot, theta, theta_dot = start[s, 0], start[s, 1], start[s, 2], start[s, 3]
-            for t in range(limit):
-                obs = states[s, t]
-                obs[0], obs[1], obs[2], obs[3] = x, x_dot, theta, theta_dot  # float32, as the env
-                for j in range(hidden):
-                    v = b1[s, j]
-                    for i in range(4):
-                        v += obs[i] * w1t[s, i, j]
-                    h[j] = max(v, np.float32(0.0))
-                acc = np.float32(0.0)
-                for j in range(hidden):
-                    acc += h[j] * w2[s, j]
-                mean = float(acc) + float(b2[s])
-                if squash:
-                    mean = math.tanh(mean)
-                action = mean + std * noise[s, t]
-                actions[s, t] = action
-                x, x_dot, theta, theta_dot, failed = cartpole_jit.step(
-                    x, x_dot, theta, theta_dot, action
-                )
-                if failed or t + 1 == limit:
-                    lengths[s] = t + 1
-                    break
-
-    return rollout
-
-
-_KERNEL: Callable[..., None] | None = None
 
 
 class Episodes:
@@ -282,9 +244,8 @@ class _Lockstep:
 
     def _play_lab(self) -> Episodes:
         """The lab CartPole: every seed's episode in one compiled kernel call."""
-        global _KERNEL
-        if _KERNEL is None:
-            _KERNEL = _lab_rollout_kernel()
+        from rllab3.algorithms.reinforce_group_jit import lab_rollout
+
         members = [self.group.members[k] for k in self.ks]
         env0 = members[0].env.unwrapped
         limit, n = env0.max_episode_steps, len(self.ks)
@@ -296,7 +257,7 @@ class _Lockstep:
         states = np.zeros((n, limit, 4), np.float32)
         actions = np.zeros((n, limit), np.float64)
         lengths = np.zeros(n, np.int64)
-        _KERNEL(
+        lab_rollout(
             start,
             np.ascontiguousarray(w1.transpose(0, 2, 1)),
             b1,
@@ -359,11 +320,7 @@ class _Lockstep:
         policy0 = self.group.members[self.ks[0]].policy
         n, t_max = ep.rewards.shape
         mask = np.arange(t_max) < ep.lengths[:, None]
-        returns = np.zeros((n, t_max), np.float64)
-        running = np.zeros(n, np.float64)
-        for t in range(t_max - 1, -1, -1):  # G_t = r_t + gamma G_{t+1}, as returns_to_go
-            running = ep.rewards[:, t] + algo.gamma * running
-            returns[:, t] = running
+        returns = discounted_returns(ep.rewards, algo.gamma)
         states = torch.from_numpy(np.ascontiguousarray(ep.states))
         weights = np.zeros((n, t_max), np.float64)
         values_loss = None
