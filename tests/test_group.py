@@ -169,6 +169,18 @@ def test_a_group_gives_the_same_bytes_every_time(tmp_path, baseline):
     assert len({_csvs(tmp_path / "a" / f"seed={s}")["rewards.csv"] for s in (0, 2, 3)}) == 3
 
 
+@pytest.mark.parametrize("env", ["cartpole", "pendulum"])
+def test_a_group_trains_on_any_env(tmp_path, env):
+    """Discrete (softmax) and Box actions: each seed's env in turn, the update batched."""
+    first = _train_group(_runners(tmp_path / "a", [0, 2], f"env={env}", "algo.episodes=4"))
+    again = _train_group(_runners(tmp_path / "b", [0, 2], f"env={env}", "algo.episodes=4"))
+    assert [o["status"] for o in first + again] == ["completed"] * 4
+    for seed in (0, 2):
+        rows = (tmp_path / "a" / f"seed={seed}" / "rewards.csv").read_text().splitlines()
+        assert len(rows) == 5
+        assert _csvs(tmp_path / "a" / f"seed={seed}") == _csvs(tmp_path / "b" / f"seed={seed}")
+
+
 def test_a_grouped_seed_starts_as_its_single_run(tmp_path, cli):
     """Same initial weights, env and noise: the first episodes are the single run's (the
     batched update's rounding then lets the two drift apart, as the module says)."""
