@@ -68,6 +68,39 @@ def is_failure(state: np.ndarray) -> np.ndarray | bool:
     )
 
 
+def euler_step(
+    x: float, x_dot: float, theta: float, theta_dot: float, action: float
+) -> tuple[float, float, float, float, bool]:
+    """One step of the lab env on python floats: the force is the action clipped to +-1 N (the
+    lab's env clipped the raw policy sample); the next state and whether it failed.
+
+    The scalar copy of :func:`cartpole_dynamics` that ``ContinuousCartPoleEnv.step`` runs:
+    math's libm functions give the same values as numpy's scalar ufuncs at a fraction of the
+    call cost. ``rllab3.envs.cartpole_jit`` compiles this very function (numba) for the grouped
+    trainer. Known deviation (tests/test_env_forces.py, xfail strict): theta_dot * theta_dot *
+    sintheta and costheta * costheta associate left to right here, where gymnasium squares
+    first, so at forces inside (-1, 1) N a state can differ from CartPole-v1's in the last bit
+    (at +-1 N, all the tests see, they agree bit for bit). Kept as is: the study's numbers were
+    produced by this arithmetic; changing it is a regression-fixture change.
+    """
+    force = min(max(action, -MAX_FORCE), MAX_FORCE)
+    costheta = math.cos(theta)
+    sintheta = math.sin(theta)
+    temp = (force + POLEMASS_LENGTH * theta_dot * theta_dot * sintheta) / TOTAL_MASS
+    thetaacc = (GRAVITY * sintheta - costheta * temp) / (
+        HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * costheta * costheta / TOTAL_MASS)
+    )
+    xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
+    x = x + TAU * x_dot
+    x_dot = x_dot + TAU * xacc
+    theta = theta + TAU * theta_dot
+    theta_dot = theta_dot + TAU * thetaacc
+    failed = (
+        x < -X_THRESHOLD or x > X_THRESHOLD or theta < -THETA_THRESHOLD or theta > THETA_THRESHOLD
+    )
+    return x, x_dot, theta, theta_dot, failed
+
+
 class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
     """CartPole with a continuous force in [-1, 1] N (see the module docstring)."""
 
@@ -123,36 +156,9 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
             raise RuntimeError("call reset() before step()")
         # Lab behaviour: the raw policy sample goes in, the env clips it to +-1 N.
         force = action if isinstance(action, float) else float(np.asarray(action).reshape(-1)[0])
-        force = min(max(force, -MAX_FORCE), MAX_FORCE)
-
-        # Scalar copy of cartpole_dynamics on python floats: math's libm functions give the
-        # same values as numpy's scalar ufuncs at a fraction of the call cost. Known deviation
-        # (tests/test_env_forces.py, xfail strict): theta_dot * theta_dot * sintheta and
-        # costheta * costheta associate left to right here, where gymnasium squares first, so
-        # at forces inside (-1, 1) N a state can differ from CartPole-v1's in the last bit (at
-        # +-1 N, all the tests see, they agree bit for bit). Kept as is: the study's numbers
-        # were produced by this arithmetic; changing it is a regression-fixture change.
-        x, x_dot, theta, theta_dot = self._state
-        costheta = math.cos(theta)
-        sintheta = math.sin(theta)
-        temp = (force + POLEMASS_LENGTH * theta_dot * theta_dot * sintheta) / TOTAL_MASS
-        thetaacc = (GRAVITY * sintheta - costheta * temp) / (
-            HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * costheta * costheta / TOTAL_MASS)
-        )
-        xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
-        x = x + TAU * x_dot
-        x_dot = x_dot + TAU * xacc
-        theta = theta + TAU * theta_dot
-        theta_dot = theta_dot + TAU * thetaacc
+        x, x_dot, theta, theta_dot, terminated = euler_step(*self._state, force)
         self._state = (x, x_dot, theta, theta_dot)
         self.elapsed_steps += 1
-
-        terminated = bool(
-            x < -X_THRESHOLD
-            or x > X_THRESHOLD
-            or theta < -THETA_THRESHOLD
-            or theta > THETA_THRESHOLD
-        )
         truncated = False
         if self.elapsed_steps >= self.max_episode_steps and not terminated:
             if self.time_limit_terminal:
