@@ -20,6 +20,7 @@ episode with the strictly highest training return so far.
 
 from __future__ import annotations
 
+import functools
 import math
 import random
 from collections import deque
@@ -56,6 +57,30 @@ def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
 def reinforce_loss(log_probs: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
     """-(1/T) sum_t log pi(a_t|s_t) G'_t: minimising it is the report's gradient ascent."""
     return -(log_probs * weights).mean()
+
+
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+@functools.cache
+def _normal_constants(std: float) -> tuple[float, float]:
+    """2 * var and log(std) as ``Normal(loc, std).log_prob`` computes them: in float32 torch ops
+    on a broadcast vector of ``std`` (exactly representable as python floats)."""
+    scale = torch.full((64,), std)
+    return float((2 * scale**2)[0]), float(scale.log()[0])
+
+
+def normal_log_prob(mean: torch.Tensor, std: float, actions: torch.Tensor) -> torch.Tensor:
+    """log N(actions; mean, std^2) elementwise: ``torch.distributions.Normal.log_prob``'s own
+    expression, op for op, so the same bits and gradient without a distribution object."""
+    two_var, log_scale = _normal_constants(float(std))
+    return -((actions - mean) ** 2) / two_var - log_scale - _LOG_SQRT_2PI
+
+
+def categorical_log_prob(logits: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """log softmax(logits)[a] per row: ``Categorical(logits=...).log_prob``'s ops, in one call."""
+    log_pmf = logits - logits.logsumexp(dim=-1, keepdim=True)
+    return log_pmf.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
 
 
 # ----------------------------------------------------------------------------- the policy
@@ -115,11 +140,15 @@ class Policy(nn.Module):
         return Normal(out, self.std, validate_args=False)
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """log pi(a_t|s_t) per step, ``(T,)``: a vector action's dimensions summed."""
-        dist = self.distribution(obs)
+        """log pi(a_t|s_t) per step, ``(T,)``: a vector action's dimensions summed.
+
+        The same values (bit for bit) and graph as ``self.distribution(obs).log_prob(actions)``,
+        in closed form: no distribution object per update (the trainer's hot path).
+        """
+        out = self(obs)
         if self.discrete:
-            return dist.log_prob(actions)
-        log_probs = dist.log_prob(actions.reshape(dist.mean.shape))
+            return categorical_log_prob(out, actions)
+        log_probs = normal_log_prob(out, self.std, actions.reshape(out.shape))
         return log_probs if self.scalar else log_probs.sum(-1)
 
     def numpy_forward(self, obs: np.ndarray) -> np.ndarray:
@@ -392,7 +421,8 @@ class Reinforce:
 
         algo, base, c = self.run.algo, self.run.baseline, ctx.counters
         env, policy, optimizer, critic = self.env, self.policy, self.optimizer, self.critic
-        action_dtype = torch.int64 if self.n_actions else torch.float32
+        action_dtype = np.int64 if self.n_actions else np.float32
+        params = list(policy.parameters())
         scalar = is_lab_cartpole(self.run.env)  # its actions are plain floats (the fast path)
         episode_states: list[np.ndarray] = []
         episode_actions: list[float | int | np.ndarray] = []
@@ -416,17 +446,20 @@ class Reinforce:
             rewards = np.asarray(episode_rewards, dtype=np.float64)  # the env's, failing step too
 
             # ---- one update: a batched forward gives every log-prob with its graph
+            # (np.array casts in the same round-to-nearest as the tensors' own casts; from_numpy
+            # shares the memory: the cheapest way in for these tiny per-episode arrays)
             returns = returns_to_go(rewards, algo.gamma)
-            states_t = torch.as_tensor(
-                np.stack(episode_states).reshape(length, -1).astype(np.float32, copy=False)
+            states_t = torch.from_numpy(
+                np.array(episode_states, dtype=np.float32).reshape(length, -1)
             )
-            actions_t = torch.as_tensor(np.asarray(episode_actions), dtype=action_dtype)
+            actions_t = torch.from_numpy(np.array(episode_actions, dtype=action_dtype))
             weights = baseline_weights(base, returns, states_t, critic)
             log_probs = policy.log_prob(states_t, actions_t)
-            loss = reinforce_loss(log_probs, torch.as_tensor(weights, dtype=torch.float32))
+            loss = reinforce_loss(log_probs, torch.from_numpy(weights.astype(np.float32)))
             loss_value = loss.item()
             guard_finite(loss_value, "loss", f"episode {c.episodes}")
-            optimizer.zero_grad()
+            for p in params:  # optimizer.zero_grad() (set_to_none) without its per-call overhead
+                p.grad = None
             loss.backward()
             optimizer.step()
             value_loss = critic.update(states_t, returns) if critic is not None else None
