@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 import torch
 
-from rllab3.algorithms.reinforce import Policy, reinforce_loss, returns_to_go
+from rllab3.algorithms.reinforce import (
+    Policy,
+    reinforce_loss,
+    reinforce_loss_and_grads,
+    returns_to_go,
+)
 from rllab3.baselines import (
     ValueBaseline,
     baseline_weights,
@@ -132,3 +137,41 @@ def test_batched_log_probs_equal_per_step_log_probs():
     reinforce_loss(per_step, w).backward()
     for g1, p in zip(batched, policy.parameters(), strict=False):
         torch.testing.assert_close(g1, p.grad)
+
+
+@pytest.mark.parametrize(
+    ("n_actions", "action_shape", "squash", "std"),
+    [
+        (None, (1,), "none", 5.0),  # the lab's policy
+        (None, (1,), "none", math.sqrt(5)),
+        (None, (1,), "tanh", 2.0),
+        (None, (3,), "none", 0.7),
+        (None, (2, 2), "tanh", 5.0),
+        (3, (), "none", 5.0),
+    ],
+)
+def test_trainer_gradient_is_autograd_of_the_distribution_bit_for_bit(
+    n_actions, action_shape, squash, std
+):
+    """The trainer's written-out backward (and closed-form log-prob) against torch.distributions
+    and autograd: equal bits, for episode lengths on either side of the SIMD widths."""
+    gen = torch.Generator().manual_seed(0)
+    for length in [*range(1, 20), 31, 32, 33, 64, 129, 500]:
+        torch.manual_seed(length)
+        policy = Policy(4, n_actions, 16, "normal", std, squash, action_shape)
+        states = torch.randn(length, 4, generator=gen) * 2
+        if n_actions:
+            actions = torch.randint(0, n_actions, (length,), generator=gen)
+        else:
+            actions = torch.randn(length, policy.action_dim, generator=gen) * 6
+        weights = torch.randn(length, generator=gen) * 10
+        dist = policy.distribution(states)
+        log_probs = dist.log_prob(actions if n_actions else actions.reshape(dist.mean.shape))
+        if not (n_actions or policy.scalar):
+            log_probs = log_probs.sum(-1)
+        want = reinforce_loss(log_probs, weights)
+        want.backward()
+        loss, grads = reinforce_loss_and_grads(policy, states, actions, weights)
+        assert torch.equal(loss, want.detach())
+        for p, grad in zip(policy.parameters(), grads, strict=True):
+            assert torch.equal(grad, p.grad) and grad.stride() == p.grad.stride()

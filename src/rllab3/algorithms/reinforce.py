@@ -9,8 +9,9 @@ The maths mirrors the report's equations:
 
 Speed: acting needs no autograd. The policy's mean (or logits) for each step is computed in
 numpy from the current weights; after the episode, one batched forward of all its states gives
-the log-probabilities with their graph, and one backward the gradient. It is the same gradient
-as building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
+the log-probabilities, and one backward the gradient (``reinforce_loss_and_grads``: autograd's
+backward pass written out for a Normal policy, the same bits). It is the same gradient as
+building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
 
 The lab's choices kept here (see ``docs/lab-setup.md``): Normal(mean, std=5) with the raw,
 unclipped sample sent to the env (the env clips it) and its log-prob used; weights N(0, 1),
@@ -228,6 +229,50 @@ class Policy(nn.Module):
             "std": self.std,
             "squash": self.squash,
         }
+
+
+def reinforce_loss_and_grads(
+    policy: Policy, states: torch.Tensor, actions: torch.Tensor, weights: torch.Tensor
+) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """``reinforce_loss(policy.log_prob(states, actions), weights)`` and its gradient, one per
+    ``policy.parameters()``: the trainer's update.
+
+    A Normal policy's gradient is written out: the backward pass autograd runs for that loss,
+    node by node with the same ops, so the same bits (``tests/test_reinforce_math.py``
+    compares them), at a third of the cost on an episode's tiny batch (no graph to record and
+    walk). A softmax policy goes through autograd.
+    """
+    if policy.discrete:
+        loss = reinforce_loss(policy.log_prob(states, actions), weights)
+        return loss.detach(), list(torch.autograd.grad(loss, list(policy.parameters())))
+    fc1, fc2 = policy.fc1, policy.fc2
+    with torch.no_grad():
+        # forward: Policy.forward, then normal_log_prob and reinforce_loss
+        h = torch.relu(nn.functional.linear(states, fc1.weight, fc1.bias))
+        out = nn.functional.linear(h, fc2.weight, fc2.bias)
+        out_ = out.squeeze(-1) if policy.scalar else out
+        mean = torch.tanh(out_) if policy.squash == "tanh" else out_
+        diff = actions.reshape(mean.shape) - mean
+        two_var, log_scale = _normal_constants(float(policy.std))
+        log_probs = -(diff**2) / two_var - log_scale - _LOG_SQRT_2PI
+        if not policy.scalar:
+            log_probs = log_probs.sum(-1)
+        loss = -(log_probs * weights).mean()
+        # backward, from d loss = 1: neg, mean, mul, (two subtractions pass it on), div, neg
+        g = torch.full_like(log_probs, -1.0) / log_probs.numel()
+        g = -((g * weights) / two_var)
+        if not policy.scalar:  # sum(-1)
+            g = g.unsqueeze(-1).expand(mean.shape)
+        g = -(g * (2.0 * diff))  # pow 2 (x.pow(1) is x), then (actions - mean)
+        if policy.squash == "tanh":
+            g = torch.ops.aten.tanh_backward(g, mean)
+        if policy.scalar:  # squeeze(-1)
+            g = g.unsqueeze(-1)
+        # the two Linear layers (addmm's backward) and the ReLU between them
+        grad_w2, grad_b2 = g.t().mm(h), g.sum(0)
+        g = torch.ops.aten.threshold_backward(g.mm(fc2.weight), h, 0)
+        grad_w1, grad_b1 = g.t().mm(states), g.sum(0)
+    return loss, [grad_w1, grad_b1, grad_w2, grad_b2]
 
 
 def save_policy(
@@ -454,13 +499,13 @@ class Reinforce:
             )
             actions_t = torch.from_numpy(np.array(episode_actions, dtype=action_dtype))
             weights = baseline_weights(base, returns, states_t, critic)
-            log_probs = policy.log_prob(states_t, actions_t)
-            loss = reinforce_loss(log_probs, torch.from_numpy(weights.astype(np.float32)))
+            loss, grads = reinforce_loss_and_grads(
+                policy, states_t, actions_t, torch.from_numpy(weights.astype(np.float32))
+            )
             loss_value = loss.item()
             guard_finite(loss_value, "loss", f"episode {c.episodes}")
-            for p in params:  # optimizer.zero_grad() (set_to_none) without its per-call overhead
-                p.grad = None
-            loss.backward()
+            for p, grad in zip(params, grads, strict=True):  # what loss.backward() would leave
+                p.grad = grad
             optimizer.step()
             value_loss = critic.update(states_t, returns) if critic is not None else None
 
