@@ -47,12 +47,13 @@ CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
 # ----------------------------------------------------------------------------- the maths
 def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
     """G_t = r_t + gamma * G_{t+1}, computed backwards in float64."""
-    out = np.empty(len(rewards), dtype=np.float64)
+    values = np.asarray(rewards, dtype=np.float64).tolist()  # python floats: a cheap loop
+    out = [0.0] * len(values)
     running = 0.0
-    for t in range(len(rewards) - 1, -1, -1):
-        running = float(rewards[t]) + gamma * running
+    for t in range(len(values) - 1, -1, -1):
+        running = values[t] + gamma * running
         out[t] = running
-    return out
+    return np.array(out, dtype=np.float64)
 
 
 def reinforce_loss(log_probs: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
@@ -258,12 +259,15 @@ def reinforce_loss_and_grads(
         if not policy.scalar:
             log_probs = log_probs.sum(-1)
         loss = -(log_probs * weights).mean()
-        # backward, from d loss = 1: neg, mean, mul, (two subtractions pass it on), div, neg
-        g = torch.full_like(log_probs, -1.0) / log_probs.numel()
-        g = -((g * weights) / two_var)
+        # backward from d loss = 1, in float32 as autograd: neg and mean give -1/T, mul times
+        # the weights, the two subtractions pass it on, div by 2 var; then neg, pow 2 (times
+        # 2 diff: x.pow(1) is x) and (actions - mean)'s negation: the two negations cancel
+        # exactly, so they are left out
+        minus_one_over_t = float(np.float32(-1.0) / np.float32(log_probs.numel()))
+        g = (weights * minus_one_over_t) / two_var
         if not policy.scalar:  # sum(-1)
             g = g.unsqueeze(-1).expand(mean.shape)
-        g = -(g * (2.0 * diff))  # pow 2 (x.pow(1) is x), then (actions - mean)
+        g = g * (2.0 * diff)
         if policy.squash == "tanh":
             g = torch.ops.aten.tanh_backward(g, mean)
         if policy.scalar:  # squeeze(-1)
