@@ -67,14 +67,14 @@ class Progress:
             return
         elapsed = max(time.perf_counter() - self._t0, 1e-9)
         sps = self._steps / elapsed
-        shown = {k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in stats.items()}
         if self._bar is not None:
             self._bar.update(n)
             if self._bar.n == self.total or self.count >= self._next_line:
                 self._next_line = self.count + max(1, self.line_every // 10)
-                self._bar.set_postfix({**shown, "steps/s": f"{sps:,.0f}"}, refresh=False)
+                self._bar.set_postfix({**_shown(stats), "steps/s": f"{sps:,.0f}"}, refresh=False)
         elif self.mode == "lines" and (self.count >= self._next_line or self.count == self.total):
             self._next_line = self.count + self.line_every
+            shown = _shown(stats)
             done = self.count - self.start_count
             eta = (self.total - self.count) * elapsed / max(done, 1)
             parts = " | ".join(f"{k} {v}" for k, v in shown.items())
@@ -95,3 +95,8 @@ class Progress:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _shown(stats: dict[str, Any]) -> dict[str, Any]:
+    """The stats as displayed (formatted only when a line or the bar's postfix is drawn)."""
+    return {k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in stats.items()}

@@ -215,6 +215,11 @@ class CsvLog:
 
 
 def _cell(v: Any) -> str:
+    # the common cells first (``_fmt``'s text for them, which needs no quoting)
+    if type(v) is float:
+        return repr(v)
+    if type(v) is int:
+        return str(v)
     v = _fmt(v)
     if v is None:
         return ""

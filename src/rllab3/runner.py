@@ -203,7 +203,9 @@ class RunContext:
         )
         c.episodes += 1
         c.recent_returns.append(episode_return)
-        mean_return = float(np.mean(c.recent_returns))
+        # np.mean over the deque costs more than the row: only for a display that shows it
+        shown_anywhere = self.progress.mode != "off" or self._tensorboard is not None
+        mean_return = float(np.mean(c.recent_returns)) if shown_anywhere else None
         if self.learner.unit == "episode":
             self.progress.update(1, env_steps=steps, mean_return=mean_return, **shown)
         else:
