@@ -172,6 +172,6 @@ def test_trainer_gradient_is_autograd_of_the_distribution_bit_for_bit(
         want = reinforce_loss(log_probs, weights)
         want.backward()
         loss, grads = reinforce_loss_and_grads(policy, states, actions, weights)
-        assert torch.equal(loss, want.detach())
+        assert loss == want.item()  # the same float32 value (NaN aside)
         for p, grad in zip(policy.parameters(), grads, strict=True):
             assert torch.equal(grad, p.grad) and grad.stride() == p.grad.stride()

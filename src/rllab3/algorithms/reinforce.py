@@ -234,18 +234,18 @@ class Policy(nn.Module):
 
 def reinforce_loss_and_grads(
     policy: Policy, states: torch.Tensor, actions: torch.Tensor, weights: torch.Tensor
-) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """``reinforce_loss(policy.log_prob(states, actions), weights)`` and its gradient, one per
-    ``policy.parameters()``: the trainer's update.
+) -> tuple[float, list[torch.Tensor]]:
+    """``reinforce_loss(policy.log_prob(states, actions), weights)`` (its value) and its
+    gradient, one per ``policy.parameters()``: the trainer's update.
 
     A Normal policy's gradient is written out: the backward pass autograd runs for that loss,
-    node by node with the same ops, so the same bits (``tests/test_reinforce_math.py``
-    compares them), at a third of the cost on an episode's tiny batch (no graph to record and
-    walk). A softmax policy goes through autograd.
+    node by node with the same float32 ops (but two negations that cancel exactly), so the
+    same bits (``tests/test_reinforce_math.py`` compares them), at half the cost on an
+    episode's tiny batch: no graph to record and walk. A softmax policy goes through autograd.
     """
     if policy.discrete:
         loss = reinforce_loss(policy.log_prob(states, actions), weights)
-        return loss.detach(), list(torch.autograd.grad(loss, list(policy.parameters())))
+        return loss.item(), list(torch.autograd.grad(loss, list(policy.parameters())))
     fc1, fc2 = policy.fc1, policy.fc2
     with torch.no_grad():
         # forward: Policy.forward, then normal_log_prob and reinforce_loss
@@ -258,7 +258,7 @@ def reinforce_loss_and_grads(
         log_probs = -(diff**2) / two_var - log_scale - _LOG_SQRT_2PI
         if not policy.scalar:
             log_probs = log_probs.sum(-1)
-        loss = -(log_probs * weights).mean()
+        loss = -(log_probs * weights).mean().item()  # -x is exact: negated in python
         # backward from d loss = 1, in float32 as autograd: neg and mean give -1/T, mul times
         # the weights, the two subtractions pass it on, div by 2 var; then neg, pow 2 (times
         # 2 diff: x.pow(1) is x) and (actions - mean)'s negation: the two negations cancel
@@ -503,10 +503,9 @@ class Reinforce:
             )
             actions_t = torch.from_numpy(np.array(episode_actions, dtype=action_dtype))
             weights = baseline_weights(base, returns, states_t, critic)
-            loss, grads = reinforce_loss_and_grads(
+            loss_value, grads = reinforce_loss_and_grads(
                 policy, states_t, actions_t, torch.from_numpy(weights.astype(np.float32))
             )
-            loss_value = loss.item()
             guard_finite(loss_value, "loss", f"episode {c.episodes}")
             for p, grad in zip(params, grads, strict=True):  # what loss.backward() would leave
                 p.grad = grad
