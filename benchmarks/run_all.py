@@ -4,7 +4,8 @@ Each ratio compares rllab3 against a plain reference measured in the same run of
 one after the other on the same machine (nothing here asserts a time):
 
 1. REINFORCE trainer vs a naive per-step-autograd REINFORCE (``reinforce_throughput.py``), from
-   scratch (short early episodes) and after a warm-up (the long episodes of later training).
+   scratch (short early episodes: the first 300, where the per-episode update dominates, and
+   the first 2000) and after a warm-up (the long episodes of later training).
 2. ``python -m rllab3 algo=ppo`` / ``algo=sac`` vs ``plain_sb3.py`` with identical
    hyperparameters, seed and threads: wall time of ``learn`` (lab's EvalCallback included on
    both sides). Target <= 1.05x.
@@ -65,15 +66,17 @@ def _rllab3_summary(work: Path, run_dir: Path, *overrides: str) -> dict:
     return json.loads((run_dir / "summary.json").read_text())
 
 
-def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0) -> dict:
+def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0, regime: str = "") -> dict:
     import reinforce_throughput
 
     r = reinforce_throughput.main(
         ["--episodes", str(episodes), "--rounds", str(rounds), "--warmup", str(warmup)]
     )
-    regime = f"{episodes} episodes after {warmup} warm-up" if warmup else f"first {episodes}"
+    if not regime:
+        regime = f"{episodes} episodes after {warmup} warm-up" if warmup else f"first {episodes}"
+        regime += " episodes"
     return {
-        "name": f"REINFORCE trainer vs naive per-step autograd ({regime} episodes)",
+        "name": f"REINFORCE trainer vs naive per-step autograd ({regime})",
         "ours": f"{r['rllab3_steps_per_s']:,.0f} steps/s",
         "reference": f"{r['naive_steps_per_s']:,.0f} steps/s",
         "ratio": r["ratio"],
@@ -233,6 +236,12 @@ def main() -> None:
     )
     parser.add_argument("--reinforce-episodes", type=int, default=2000)
     parser.add_argument(
+        "--scratch-episodes",
+        type=int,
+        default=300,
+        help="REINFORCE from scratch, short episodes: the per-episode update's cost (3 rounds)",
+    )
+    parser.add_argument(
         "--quick",
         action="store_true",
         help="tiny budgets, a smoke test (prints; results.md keeps the measured numbers)",
@@ -240,9 +249,15 @@ def main() -> None:
     args = parser.parse_args()
     if args.quick:
         args.ppo_steps, args.sac_steps, args.reinforce_episodes = 4096, 500, 100
+        args.scratch_episodes = 30
         args.backend_steps = 500
     t0 = time.perf_counter()
     rows = [
+        reinforce_ratio(
+            args.scratch_episodes,
+            rounds=3,
+            regime=f"{args.scratch_episodes} episodes from scratch",
+        ),
         reinforce_ratio(args.reinforce_episodes, rounds=2),
         reinforce_ratio(
             max(args.reinforce_episodes // 10, 10),
