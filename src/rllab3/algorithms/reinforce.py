@@ -476,6 +476,8 @@ class Reinforce:
         episode_states: list[np.ndarray] = []
         episode_actions: list[float | int | np.ndarray] = []
         episode_rewards: list[float] = []
+        add_state, add_action = episode_states.append, episode_actions.append
+        add_reward, env_step = episode_rewards.append, env.step
         while c.episodes < algo.episodes:
             # ---- one episode, acting without autograd
             obs, _ = env.reset()
@@ -484,17 +486,17 @@ class Reinforce:
             episode_rewards.clear()
             act = policy.actor(self.rng, scalar=scalar)
             done = False
-            while not done:
+            while not done:  # the hot loop: bound methods, no attribute look-ups
                 action = act(obs)
-                episode_states.append(obs)
-                episode_actions.append(action)
-                obs, reward, terminated, truncated, _ = env.step(action)
-                episode_rewards.append(reward)
+                add_state(obs)
+                add_action(action)
+                obs, reward, terminated, truncated, _ = env_step(action)
+                add_reward(reward)
                 done = terminated or truncated
             length = len(episode_actions)
             rewards = np.asarray(episode_rewards, dtype=np.float64)  # the env's, failing step too
 
-            # ---- one update: a batched forward gives every log-prob with its graph
+            # ---- one update: one batched forward of the episode, its gradient written out
             # (np.array casts in the same round-to-nearest as the tensors' own casts; from_numpy
             # shares the memory: the cheapest way in for these tiny per-episode arrays)
             returns = returns_to_go(rewards, algo.gamma)
