@@ -171,7 +171,15 @@ def test_trainer_gradient_is_autograd_of_the_distribution_bit_for_bit(
             log_probs = log_probs.sum(-1)
         want = reinforce_loss(log_probs, weights)
         want.backward()
+        want_grads = [p.grad for p in policy.parameters()]
         loss, grads = reinforce_loss_and_grads(policy, states, actions, weights)
         assert loss == want.item()  # the same float32 value (NaN aside)
-        for p, grad in zip(policy.parameters(), grads, strict=True):
-            assert torch.equal(grad, p.grad) and grad.stride() == p.grad.stride()
+        for grad, want_grad in zip(grads, want_grads, strict=True):
+            assert torch.equal(grad, want_grad) and grad.stride() == want_grad.stride()
+        # Policy.log_prob (closed form) with autograd: the same values and gradient too
+        policy.zero_grad()
+        closed = policy.log_prob(states, actions)
+        assert torch.equal(closed, log_probs)
+        reinforce_loss(closed, weights).backward()
+        for p, want_grad in zip(policy.parameters(), want_grads, strict=True):
+            assert torch.equal(p.grad, want_grad)

@@ -65,17 +65,17 @@ _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
 @functools.cache
-def _normal_constants(std: float) -> tuple[float, float]:
-    """2 * var and log(std) as ``Normal(loc, std).log_prob`` computes them: in float32 torch ops
-    on a broadcast vector of ``std`` (exactly representable as python floats)."""
-    scale = torch.full((64,), std)
+def _normal_constants(std: float, dtype: torch.dtype) -> tuple[float, float]:
+    """2 * var and log(std) as ``Normal(loc, std).log_prob`` computes them: in torch ops of the
+    mean's dtype on a broadcast vector of ``std`` (exactly representable as python floats)."""
+    scale = torch.full((64,), std, dtype=dtype)
     return float((2 * scale**2)[0]), float(scale.log()[0])
 
 
 def normal_log_prob(mean: torch.Tensor, std: float, actions: torch.Tensor) -> torch.Tensor:
     """log N(actions; mean, std^2) elementwise: ``torch.distributions.Normal.log_prob``'s own
     expression, op for op, so the same bits and gradient without a distribution object."""
-    two_var, log_scale = _normal_constants(float(std))
+    two_var, log_scale = _normal_constants(float(std), mean.dtype)
     return -((actions - mean) ** 2) / two_var - log_scale - _LOG_SQRT_2PI
 
 
@@ -241,12 +241,13 @@ def reinforce_loss_and_grads(
     A Normal policy's gradient is written out: the backward pass autograd runs for that loss,
     node by node with the same float32 ops (but two negations that cancel exactly), so the
     same bits (``tests/test_reinforce_math.py`` compares them), at half the cost on an
-    episode's tiny batch: no graph to record and walk. A softmax policy goes through autograd.
+    episode's tiny batch: no graph to record and walk. A softmax policy (or one not in
+    float32) goes through autograd.
     """
-    if policy.discrete:
+    fc1, fc2 = policy.fc1, policy.fc2
+    if policy.discrete or fc1.weight.dtype != torch.float32:
         loss = reinforce_loss(policy.log_prob(states, actions), weights)
         return loss.item(), list(torch.autograd.grad(loss, list(policy.parameters())))
-    fc1, fc2 = policy.fc1, policy.fc2
     with torch.no_grad():
         # forward: Policy.forward, then normal_log_prob and reinforce_loss
         h = torch.relu(nn.functional.linear(states, fc1.weight, fc1.bias))
@@ -254,7 +255,7 @@ def reinforce_loss_and_grads(
         out_ = out.squeeze(-1) if policy.scalar else out
         mean = torch.tanh(out_) if policy.squash == "tanh" else out_
         diff = actions.reshape(mean.shape) - mean
-        two_var, log_scale = _normal_constants(float(policy.std))
+        two_var, log_scale = _normal_constants(float(policy.std), torch.float32)
         log_probs = -(diff**2) / two_var - log_scale - _LOG_SQRT_2PI
         if not policy.scalar:
             log_probs = log_probs.sum(-1)
