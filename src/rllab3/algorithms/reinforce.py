@@ -9,8 +9,9 @@ The maths mirrors the report's equations:
 
 Speed: acting needs no autograd. The policy's mean (or logits) for each step is computed in
 numpy from the current weights; after the episode, one batched forward of all its states gives
-the log-probabilities with their graph, and one backward the gradient. It is the same gradient
-as building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
+the log-probabilities, and one backward the gradient (``reinforce_loss_and_grads``: autograd's
+backward pass written out for a Normal policy, the same bits). It is the same gradient as
+building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
 
 The lab's choices kept here (see ``docs/lab-setup.md``): Normal(mean, std=5) with the raw,
 unclipped sample sent to the env (the env clips it) and its log-prob used; weights N(0, 1),
@@ -20,6 +21,7 @@ episode with the strictly highest training return so far.
 
 from __future__ import annotations
 
+import functools
 import math
 import random
 from collections import deque
@@ -45,17 +47,42 @@ CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
 # ----------------------------------------------------------------------------- the maths
 def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
     """G_t = r_t + gamma * G_{t+1}, computed backwards in float64."""
-    out = np.empty(len(rewards), dtype=np.float64)
+    values = np.asarray(rewards, dtype=np.float64).tolist()  # python floats: a cheap loop
+    out = [0.0] * len(values)
     running = 0.0
-    for t in range(len(rewards) - 1, -1, -1):
-        running = float(rewards[t]) + gamma * running
+    for t in range(len(values) - 1, -1, -1):
+        running = values[t] + gamma * running
         out[t] = running
-    return out
+    return np.array(out, dtype=np.float64)
 
 
 def reinforce_loss(log_probs: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
     """-(1/T) sum_t log pi(a_t|s_t) G'_t: minimising it is the report's gradient ascent."""
     return -(log_probs * weights).mean()
+
+
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+@functools.cache
+def _normal_constants(std: float, dtype: torch.dtype) -> tuple[float, float]:
+    """2 * var and log(std) as ``Normal(loc, std).log_prob`` computes them: in torch ops of the
+    mean's dtype on a broadcast vector of ``std`` (exactly representable as python floats)."""
+    scale = torch.full((64,), std, dtype=dtype)
+    return float((2 * scale**2)[0]), float(scale.log()[0])
+
+
+def normal_log_prob(mean: torch.Tensor, std: float, actions: torch.Tensor) -> torch.Tensor:
+    """log N(actions; mean, std^2) elementwise: ``torch.distributions.Normal.log_prob``'s own
+    expression, op for op, so the same bits and gradient without a distribution object."""
+    two_var, log_scale = _normal_constants(float(std), mean.dtype)
+    return -((actions - mean) ** 2) / two_var - log_scale - _LOG_SQRT_2PI
+
+
+def categorical_log_prob(logits: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """log softmax(logits)[a] per row: ``Categorical(logits=...).log_prob``'s ops, in one call."""
+    log_pmf = logits - logits.logsumexp(dim=-1, keepdim=True)
+    return log_pmf.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
 
 
 # ----------------------------------------------------------------------------- the policy
@@ -115,11 +142,15 @@ class Policy(nn.Module):
         return Normal(out, self.std, validate_args=False)
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """log pi(a_t|s_t) per step, ``(T,)``: a vector action's dimensions summed."""
-        dist = self.distribution(obs)
+        """log pi(a_t|s_t) per step, ``(T,)``: a vector action's dimensions summed.
+
+        The same values (bit for bit) and graph as ``self.distribution(obs).log_prob(actions)``,
+        in closed form: no distribution object per update (the trainer's hot path).
+        """
+        out = self(obs)
         if self.discrete:
-            return dist.log_prob(actions)
-        log_probs = dist.log_prob(actions.reshape(dist.mean.shape))
+            return categorical_log_prob(out, actions)
+        log_probs = normal_log_prob(out, self.std, actions.reshape(out.shape))
         return log_probs if self.scalar else log_probs.sum(-1)
 
     def numpy_forward(self, obs: np.ndarray) -> np.ndarray:
@@ -199,6 +230,54 @@ class Policy(nn.Module):
             "std": self.std,
             "squash": self.squash,
         }
+
+
+def reinforce_loss_and_grads(
+    policy: Policy, states: torch.Tensor, actions: torch.Tensor, weights: torch.Tensor
+) -> tuple[float, list[torch.Tensor]]:
+    """``reinforce_loss(policy.log_prob(states, actions), weights)`` (its value) and its
+    gradient, one per ``policy.parameters()``: the trainer's update.
+
+    A Normal policy's gradient is written out: the backward pass autograd runs for that loss,
+    node by node with the same float32 ops (but two negations that cancel exactly), so the
+    same bits (``tests/test_reinforce_math.py`` compares them), at half the cost on an
+    episode's tiny batch: no graph to record and walk. A softmax policy (or one not in
+    float32) goes through autograd.
+    """
+    fc1, fc2 = policy.fc1, policy.fc2
+    if policy.discrete or fc1.weight.dtype != torch.float32:
+        loss = reinforce_loss(policy.log_prob(states, actions), weights)
+        return loss.item(), list(torch.autograd.grad(loss, list(policy.parameters())))
+    with torch.no_grad():
+        # forward: Policy.forward, then normal_log_prob and reinforce_loss
+        h = torch.relu(nn.functional.linear(states, fc1.weight, fc1.bias))
+        out = nn.functional.linear(h, fc2.weight, fc2.bias)
+        out_ = out.squeeze(-1) if policy.scalar else out
+        mean = torch.tanh(out_) if policy.squash == "tanh" else out_
+        diff = actions.reshape(mean.shape) - mean
+        two_var, log_scale = _normal_constants(float(policy.std), torch.float32)
+        log_probs = -(diff**2) / two_var - log_scale - _LOG_SQRT_2PI
+        if not policy.scalar:
+            log_probs = log_probs.sum(-1)
+        loss = -(log_probs * weights).mean().item()  # -x is exact: negated in python
+        # backward from d loss = 1, in float32 as autograd: neg and mean give -1/T, mul times
+        # the weights, the two subtractions pass it on, div by 2 var; then neg, pow 2 (times
+        # 2 diff: x.pow(1) is x) and (actions - mean)'s negation: the two negations cancel
+        # exactly, so they are left out
+        minus_one_over_t = float(np.float32(-1.0) / np.float32(log_probs.numel()))
+        g = (weights * minus_one_over_t) / two_var
+        if not policy.scalar:  # sum(-1)
+            g = g.unsqueeze(-1).expand(mean.shape)
+        g = g * (2.0 * diff)
+        if policy.squash == "tanh":
+            g = torch.ops.aten.tanh_backward(g, mean)
+        if policy.scalar:  # squeeze(-1)
+            g = g.unsqueeze(-1)
+        # the two Linear layers (addmm's backward) and the ReLU between them
+        grad_w2, grad_b2 = g.t().mm(h), g.sum(0)
+        g = torch.ops.aten.threshold_backward(g.mm(fc2.weight), h, 0)
+        grad_w1, grad_b1 = g.t().mm(states), g.sum(0)
+    return loss, [grad_w1, grad_b1, grad_w2, grad_b2]
 
 
 def save_policy(
@@ -392,11 +471,14 @@ class Reinforce:
 
         algo, base, c = self.run.algo, self.run.baseline, ctx.counters
         env, policy, optimizer, critic = self.env, self.policy, self.optimizer, self.critic
-        action_dtype = torch.int64 if self.n_actions else torch.float32
+        action_dtype = np.int64 if self.n_actions else np.float32
+        params = list(policy.parameters())
         scalar = is_lab_cartpole(self.run.env)  # its actions are plain floats (the fast path)
         episode_states: list[np.ndarray] = []
         episode_actions: list[float | int | np.ndarray] = []
         episode_rewards: list[float] = []
+        add_state, add_action = episode_states.append, episode_actions.append
+        add_reward, env_step = episode_rewards.append, env.step
         while c.episodes < algo.episodes:
             # ---- one episode, acting without autograd
             obs, _ = env.reset()
@@ -405,29 +487,31 @@ class Reinforce:
             episode_rewards.clear()
             act = policy.actor(self.rng, scalar=scalar)
             done = False
-            while not done:
+            while not done:  # the hot loop: bound methods, no attribute look-ups
                 action = act(obs)
-                episode_states.append(obs)
-                episode_actions.append(action)
-                obs, reward, terminated, truncated, _ = env.step(action)
-                episode_rewards.append(reward)
+                add_state(obs)
+                add_action(action)
+                obs, reward, terminated, truncated, _ = env_step(action)
+                add_reward(reward)
                 done = terminated or truncated
             length = len(episode_actions)
             rewards = np.asarray(episode_rewards, dtype=np.float64)  # the env's, failing step too
 
-            # ---- one update: a batched forward gives every log-prob with its graph
+            # ---- one update: one batched forward of the episode, its gradient written out
+            # (np.array casts in the same round-to-nearest as the tensors' own casts; from_numpy
+            # shares the memory: the cheapest way in for these tiny per-episode arrays)
             returns = returns_to_go(rewards, algo.gamma)
-            states_t = torch.as_tensor(
-                np.stack(episode_states).reshape(length, -1).astype(np.float32, copy=False)
+            states_t = torch.from_numpy(
+                np.array(episode_states, dtype=np.float32).reshape(length, -1)
             )
-            actions_t = torch.as_tensor(np.asarray(episode_actions), dtype=action_dtype)
+            actions_t = torch.from_numpy(np.array(episode_actions, dtype=action_dtype))
             weights = baseline_weights(base, returns, states_t, critic)
-            log_probs = policy.log_prob(states_t, actions_t)
-            loss = reinforce_loss(log_probs, torch.as_tensor(weights, dtype=torch.float32))
-            loss_value = loss.item()
+            loss_value, grads = reinforce_loss_and_grads(
+                policy, states_t, actions_t, torch.from_numpy(weights.astype(np.float32))
+            )
             guard_finite(loss_value, "loss", f"episode {c.episodes}")
-            optimizer.zero_grad()
-            loss.backward()
+            for p, grad in zip(params, grads, strict=True):  # what loss.backward() would leave
+                p.grad = grad
             optimizer.step()
             value_loss = critic.update(states_t, returns) if critic is not None else None
 
