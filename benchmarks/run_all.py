@@ -12,6 +12,9 @@ one after the other on the same machine (nothing here asserts a time):
 3. The test phase (100 deterministic episodes of a trained PPO policy): rllab3's batched
    evaluation vs SB3's ``evaluate_policy``. Target >= 10x; the returns must be equal.
 4. SAC backends: SB3 and, if the optional ``sbx-rl`` package is installed, sbx (steps/s).
+5. ``hydra/launcher=vectorized``: env steps/s on one core of a 20-seed REINFORCE group against
+   single runs (``vectorized.py throughput``; its Table 1 timing and the grouped-vs-single
+   statistics are ``vectorized.py table1``, a longer run of its own).
 
     python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--backend-steps 20000]
         [--quick]
@@ -81,6 +84,21 @@ def reinforce_ratio(episodes: int, rounds: int, warmup: int = 0, regime: str = "
         "reference": f"{r['naive_steps_per_s']:,.0f} steps/s",
         "ratio": r["ratio"],
         "target": ">= 20x faster",
+    }
+
+
+def group_ratio(seeds: int, episodes: int) -> dict:
+    """hydra/launcher=vectorized: a group of seeds in one process vs one seed per process."""
+    import vectorized
+
+    r = vectorized.throughput(seeds, episodes, write=False)
+    return {
+        "name": f"a {seeds}-seed REINFORCE group (`hydra/launcher=vectorized`) vs one seed per "
+        f"process, {episodes} episodes from scratch, env steps/s per core",
+        "ours": f"{r['group_steps_per_s']:,.0f} steps/s",
+        "reference": f"{r['single_steps_per_s']:,.0f} steps/s",
+        "ratio": r["ratio"],
+        "target": ">= 10x (goal 30x)",
     }
 
 
@@ -242,6 +260,12 @@ def main() -> None:
         help="REINFORCE from scratch, short episodes: the per-episode update's cost (3 rounds)",
     )
     parser.add_argument(
+        "--group-episodes",
+        type=int,
+        default=2000,
+        help="the vectorized-launcher row: episodes per seed of a 20-seed group",
+    )
+    parser.add_argument(
         "--quick",
         action="store_true",
         help="tiny budgets, a smoke test (prints; results.md keeps the measured numbers)",
@@ -249,7 +273,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.quick:
         args.ppo_steps, args.sac_steps, args.reinforce_episodes = 4096, 500, 100
-        args.scratch_episodes = 30
+        args.scratch_episodes, args.group_episodes = 30, 30
         args.backend_steps = 500
     t0 = time.perf_counter()
     rows = [
@@ -264,6 +288,7 @@ def main() -> None:
             rounds=2,
             warmup=3 * args.reinforce_episodes // 2,
         ),
+        group_ratio(20, args.group_episodes),
     ]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)

@@ -73,7 +73,7 @@ def _runners(root: Path, seeds: list[int], episodes: int):
     return runners
 
 
-def throughput(seeds: int, episodes: int, write: bool) -> str:
+def throughput(seeds: int, episodes: int, write: bool) -> dict:
     import torch
 
     from rllab3.registry import ALGORITHMS
@@ -107,7 +107,7 @@ def throughput(seeds: int, episodes: int, write: bool) -> str:
     print(text)
     if write:
         _write("throughput", text)
-    return text
+    return {"group_steps_per_s": group_sps, "single_steps_per_s": single_sps, "ratio": ratio}
 
 
 # ----------------------------------------------------------------------------- table 1
