@@ -49,7 +49,7 @@ METRICS = {
 
 
 # ----------------------------------------------------------------------------- throughput
-def _runners(root: Path, seeds: list[int], episodes: int):
+def _runners(root: Path, seeds: list[int], episodes: int, *overrides: str):
     from hydra import compose, initialize_config_dir
 
     from rllab3.cli import conf_dir
@@ -63,7 +63,7 @@ def _runners(root: Path, seeds: list[int], episodes: int):
             cfg = compose(
                 "config",
                 overrides=[f"algo.episodes={episodes}", f"seed={seed}", "eval.episodes=1",
-                           "progress=off", f"checkpoint.every_episodes={episodes}"],
+                           "progress=off", f"checkpoint.every_episodes={episodes}", *overrides],
             )  # fmt: skip
             run = validate(cfg)
             rundir = RunDir(root / f"seed={seed}")

@@ -67,14 +67,16 @@ def test_configs_that_differ_only_in_the_seed_share_a_group_key():
 
 
 def test_units_group_equal_keys_and_spread_them_over_the_workers():
-    keys = ["a"] * 6 + [None, "b", "b", None]
+    keys = ["a"] * 20 + [None, "b", "b", None]
     assert plan_units(keys, n_workers=1, max_group=None) == [
-        (list(range(6)), True), ([6], False), ([7, 8], True), ([9], False),
+        (list(range(20)), True), ([20], False), ([21, 22], True), ([23], False),
     ]  # fmt: skip
-    # null max_group: the 8 grouped jobs spread over 2 processes, at most 4 seeds a group
+    # null max_group: each group spread over the 2 processes, no part under 8 seeds
     assert plan_units(keys, n_workers=2, max_group=None) == [
-        ([0, 1, 2], True), ([3, 4, 5], True), ([6], False), ([7, 8], True), ([9], False),
+        (list(range(10)), True), (list(range(10, 20)), True), ([20], False), ([21, 22], True),
+        ([23], False),
     ]  # fmt: skip
+    assert [len(u) for u, _ in plan_units(["a"] * 20, n_workers=8, max_group=None)] == [7, 7, 6]
     # max_group splits evenly: 6 seeds, at most 4 -> 3 + 3
     assert [u for u, _ in plan_units(["a"] * 6, n_workers=8, max_group=4)] == [[0, 1, 2], [3, 4, 5]]
     assert plan_units([None, None], 2, None) == [([0], False), ([1], False)]

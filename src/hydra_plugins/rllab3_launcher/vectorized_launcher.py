@@ -42,6 +42,9 @@ from omegaconf import DictConfig, open_dict
 log = logging.getLogger(__name__)
 
 
+MIN_PART = 8  # null max_group: seeds in a group part at least (a group's per-round cost is shared)
+
+
 @dataclass
 class VectorizedLauncherConf:
     _target_: str = "hydra_plugins.rllab3_launcher.vectorized_launcher.VectorizedLauncher"
@@ -99,19 +102,21 @@ def plan_units(
     keys: list[str | None], n_workers: int, max_group: int | None
 ) -> list[tuple[list[int], bool]]:
     """Job indices per unit of work, and whether the unit is a group: jobs with the same key
-    form a group (split into groups of at most ``max_group``; None: the grouped jobs spread
-    evenly over ``n_workers``); a None key runs alone. Units start in the sweep's order (of
+    form a group, split into even parts of at most ``max_group`` seeds (None: each group in
+    ``n_workers`` parts, but none smaller than ``MIN_PART`` seeds, so a sweep of groups that
+    cost differently, e.g. the value baseline's, still keeps every process busy until the end);
+    a None key runs alone. Units start in the sweep's order (of
     their first job), so an experiment that lists its longest jobs first keeps them first."""
     groups: dict[str, list[int]] = {}
     alone: list[int] = []
     for i, key in enumerate(keys):
         (alone if key is None else groups.setdefault(key, [])).append(i)
-    if max_group is None:
-        grouped = sum(len(g) for g in groups.values())
-        max_group = max(1, math.ceil(grouped / max(1, n_workers)))
     units: list[tuple[list[int], bool]] = []
     for members in groups.values():
-        n_parts = math.ceil(len(members) / max_group)
+        bound = max_group
+        if bound is None:  # every group spread over the processes, parts of >= MIN_PART seeds
+            bound = max(MIN_PART, math.ceil(len(members) / max(1, n_workers)))
+        n_parts = math.ceil(len(members) / bound)
         size = math.ceil(len(members) / n_parts)  # even parts: 20 seeds, at most 8 -> 7, 7, 6
         units += [(members[i : i + size], True) for i in range(0, len(members), size)]
     units += [([i], False) for i in alone]

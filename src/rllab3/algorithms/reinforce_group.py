@@ -39,6 +39,7 @@ from rllab3.algorithms.reinforce_group_jit import discounted_returns
 from rllab3.baselines import baseline_weights
 from rllab3.checkpoint import NumericalError
 from rllab3.envs import is_lab_cartpole
+from rllab3.envs.cartpole import RESET_BOUND
 from rllab3.progress import Progress
 
 LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -249,9 +250,11 @@ class _Lockstep:
         members = [self.group.members[k] for k in self.ks]
         env0 = members[0].env.unwrapped
         limit, n = env0.max_episode_steps, len(self.ks)
-        for m in members:  # each env draws its start state from its own RNG
-            m.env.reset()
-        start = np.stack([m.env.unwrapped.state for m in members])  # float64, as the env keeps
+        # Each env's start state from its own RNG, as its reset() draws it (the float64 state;
+        # the env object itself is not stepped: the kernel plays the episode)
+        start = np.stack(
+            [m.env.unwrapped.np_random.uniform(-RESET_BOUND, RESET_BOUND, size=4) for m in members]
+        )
         w1, b1, w2, b2 = (p.detach().numpy() for p in self.params)
         noise, before = self._noise(limit)
         states = np.zeros((n, limit, 4), np.float32)
@@ -324,9 +327,11 @@ class _Lockstep:
         states = torch.from_numpy(np.ascontiguousarray(ep.states))
         weights = np.zeros((n, t_max), np.float64)
         values_loss = None
+        critic_values = None
         if self.critic_params is not None:
-            with torch.no_grad():
-                values = mlp_forward(self.critic_params, states).squeeze(-1).double().numpy()
+            # V(s_t) before the critic's update: its first epoch's forward, reused there
+            critic_values = mlp_forward(self.critic_params, states).squeeze(-1)
+            values = critic_values.detach().double().numpy()
             weights = np.where(mask, returns - values, 0.0)
         else:
             for i, length in enumerate(ep.lengths):
@@ -369,7 +374,7 @@ class _Lockstep:
         losses.sum().backward()
         self.opt.step()
         if self.critic_params is not None:
-            values_loss = self._update_critic(states, returns, mask, ep.lengths)
+            values_loss = self._update_critic(states, returns, mask, ep.lengths, critic_values)
 
         for i, k in enumerate(self.ks):
             m, ctx, length = self.group.members[k], self.ctxs[k], int(ep.lengths[i])
@@ -393,15 +398,22 @@ class _Lockstep:
             ctx.episode(episode_return, length, timesteps, loss=float(loss_values[i]))
 
     def _update_critic(
-        self, states: torch.Tensor, returns: np.ndarray, mask: np.ndarray, lengths: np.ndarray
+        self,
+        states: torch.Tensor,
+        returns: np.ndarray,
+        mask: np.ndarray,
+        lengths: np.ndarray,
+        values: torch.Tensor,
     ) -> np.ndarray:
-        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t."""
+        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t (``values``: the
+        first epoch's forward, already done)."""
         target = torch.from_numpy(returns.astype(np.float32))
         mask_t = torch.from_numpy(mask.astype(np.float32))
         lengths_t = torch.from_numpy(lengths.astype(np.float32))
         mse = torch.zeros(len(lengths))
-        for _ in range(self.run.baseline.epochs):
-            values = mlp_forward(self.critic_params, states).squeeze(-1)
+        for epoch in range(self.run.baseline.epochs):
+            if epoch > 0:
+                values = mlp_forward(self.critic_params, states).squeeze(-1)
             mse = (((values - target) ** 2) * mask_t).sum(1) / lengths_t
             self.critic_opt.zero_grad()
             mse.sum().backward()

@@ -34,14 +34,16 @@ def lab_rollout(start, w1t, b1, w2, b2, std, squash, noise, limit, states, actio
         for t in range(limit):
             obs = states[s, t]
             obs[0], obs[1], obs[2], obs[3] = x, x_dot, theta, theta_dot  # float32, as the env
-            for j in range(hidden):
-                v = b1[s, j]
-                for i in range(4):
-                    v += obs[i] * w1t[s, i, j]
-                h[j] = max(v, np.float32(0.0))
+            # h = relu(b1 + sum_i obs_i w1t_i): inputs outer, units inner (independent lanes,
+            # so the compiler vectorises it without reordering any sum)
+            h[:] = b1[s]
+            for i in range(4):
+                o = obs[i]
+                for j in range(hidden):
+                    h[j] += o * w1t[s, i, j]
             acc = np.float32(0.0)
             for j in range(hidden):
-                acc += h[j] * w2[s, j]
+                acc += max(h[j], np.float32(0.0)) * w2[s, j]
             mean = float(acc) + float(b2[s])
             if squash:
                 mean = math.tanh(mean)
