@@ -303,3 +303,21 @@ def test_sigterm_stops_a_group_with_checkpoints_and_the_sweep_continues_it(tmp_p
         assert _csvs(tmp_path / "sweep" / f"seed={seed}") == _csvs(
             tmp_path / "ref" / f"seed={seed}"
         )
+
+
+def test_the_launcher_option_composes_with_its_defaults(compose_cfg):
+    cfg = compose_cfg(["hydra/launcher=vectorized"], return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("rllab3_launcher.vectorized_launcher.VectorizedLauncher")
+    assert launcher.n_jobs == -1 and launcher.max_group is None
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [("hydra.launcher.max_group=0", "max_group"), ("hydra.launcher.n_jobs=0", "n_jobs")],
+)
+def test_bad_launcher_keys_are_one_line_before_anything_runs(cli, tmp_path, override, key):
+    res = cli("-m", "seed=0,1", *TINY, *VECTORIZED[:1], override, "hydra.sweep.dir=sweep")
+    assert res.returncode == 2
+    assert res.stderr.startswith(f"rllab3: error: hydra.launcher.{key}:"), res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "sweep").exists()

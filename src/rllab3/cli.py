@@ -324,6 +324,8 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
 
     launcher = OmegaConf.select(controller, "hydra.runtime.choices", default={})
     launcher = launcher.get("hydra/launcher")
+    if launcher == "vectorized":
+        _check_vectorized(controller.hydra.launcher)
     late = {cfg.hydra.runtime.choices.get("hydra/launcher") for cfg, _ in jobs} - {launcher}
     if late:
         print(
@@ -348,6 +350,20 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
             refused.append((path, plan))
     if refused:
         raise ConfigError("", sweep.refusal([p for p, _ in refused], refused[0][1]))
+
+
+def _check_vectorized(launcher: DictConfig) -> None:
+    """hydra/launcher=vectorized's own keys, before its processes start."""
+    max_group, n_jobs = launcher.get("max_group"), launcher.get("n_jobs")
+    if max_group is not None and (not isinstance(max_group, int) or max_group < 1):
+        raise ConfigError(
+            "hydra.launcher.max_group", f"got {max_group!r}; expected an integer >= 1 or null"
+        )
+    if not isinstance(n_jobs, int) or n_jobs == 0:
+        raise ConfigError(
+            "hydra.launcher.n_jobs",
+            f"got {n_jobs!r}; expected processes at a time (>= 1, or -1 for every core)",
+        )
 
 
 def check_writable(path: Path, key: str) -> None:

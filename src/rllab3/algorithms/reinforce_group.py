@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -102,15 +103,15 @@ def unstack(
 
 
 # ----------------------------------------------------------------------------- acting
-
-
+@dataclass
 class Episodes:
-    """One round's S episodes, padded to the longest: states (S, T, obs), actions, rewards."""
+    """One round's S episodes, padded to the longest (T steps): states (S, T, obs), actions
+    (S, T[, action_dim]), rewards (S, T; zero after an episode's end), lengths (S,)."""
 
-    def __init__(
-        self, states: np.ndarray, actions: np.ndarray, rewards: np.ndarray, lengths: np.ndarray
-    ) -> None:
-        self.states, self.actions, self.rewards, self.lengths = states, actions, rewards, lengths
+    states: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    lengths: np.ndarray
 
 
 # ----------------------------------------------------------------------------- the group
@@ -213,8 +214,9 @@ class _Lockstep:
                 self._update(episodes)
                 if not self.ks:
                     break
-                recent = [np.mean(self.ctxs[k].counters.recent_returns) for k in self.ks]
-                progress.update(1, env_steps=steps, mean_return=float(np.mean(recent)))
+                recent = [self.ctxs[k].counters.recent_returns for k in self.ks]
+                mean = sum(sum(r) / len(r) for r in recent) / len(recent)  # shown, not written
+                progress.update(1, env_steps=steps, mean_return=mean)
                 lead = self.ctxs[self.ks[0]]
                 if lead.checkpoint_due():  # the seeds share their episode count
                     self._unstack()
