@@ -186,7 +186,13 @@ def fidelity(single: Path, group: Path, write: bool) -> str:
     text = "\n".join(rows)
     print(text)
     if write:
-        _write("fidelity", text + f"\n\nSingle runs: `{single}`; grouped: `{group}`.")
+        _write(
+            "fidelity",
+            text
+            + "\n\nSingle runs: the joblib sweep of the Table 1 row (each seed alone); grouped: "
+            "its vectorized sweep (groups of 10 seeds); the same 20 seeds, 10000 episodes and 100 "
+            "test episodes each.",
+        )
     return text
 
 

@@ -236,6 +236,7 @@ def _wait_for_checkpoints(dirs: list[Path], proc: subprocess.Popen, limit: float
     raise AssertionError(f"no checkpoints in {dirs}")
 
 
+@pytest.mark.slow
 def test_a_killed_group_resumes_to_the_uninterrupted_results(tmp_path):
     budget = ["algo.episodes=400", "eval.episodes=3", "progress=off"]
     budget.append("checkpoint.every_episodes=25")
