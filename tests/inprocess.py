@@ -9,6 +9,8 @@ so the files are the ones ``python -m rllab3`` writes with the same overrides.
 from __future__ import annotations
 
 import contextlib
+import subprocess
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -63,3 +65,16 @@ def without_wall_time(path: Path) -> str:
     """A CSV's text without its timing column (the only column that differs between runs)."""
     df = pd.read_csv(path)
     return df.drop(columns=[c for c in ("wall_time_s",) if c in df.columns]).to_csv(index=False)
+
+
+def wait_for(
+    condition: Callable[[], bool], proc: subprocess.Popen, what: str, limit: float = 180
+) -> None:
+    """Poll ``condition`` until it holds, while ``proc`` runs; fail naming ``what`` if it never
+    does (the process ended first, or ``limit`` seconds passed)."""
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline and proc.poll() is None:
+        if condition():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"never happened: {what}")

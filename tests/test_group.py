@@ -12,7 +12,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from hydra_plugins.rllab3_launcher.vectorized_launcher import plan_units
-from inprocess import without_wall_time
+from inprocess import wait_for, without_wall_time
 from rllab3 import sweep
 from rllab3.algorithms.reinforce import Reinforce
 from rllab3.cli import conf_dir, group_key
@@ -227,13 +226,13 @@ def test_a_mixed_sweep_groups_reinforce_and_runs_ppo_alone(cli, tmp_path):
     assert again.stdout.count("already completed with the same config") == 6, again.stdout
 
 
-def _wait_for_checkpoints(dirs: list[Path], proc: subprocess.Popen, limit: float = 180) -> None:
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline and proc.poll() is None:
-        if all((d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir()) for d in dirs):
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"no checkpoints in {dirs}")
+def _wait_for_checkpoints(dirs: list[Path], proc: subprocess.Popen) -> None:
+    def all_have_one() -> bool:
+        return all(
+            (d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir()) for d in dirs
+        )
+
+    wait_for(all_have_one, proc, f"a checkpoint in each of {dirs}")
 
 
 @pytest.mark.slow
@@ -281,10 +280,11 @@ def test_sigterm_stops_a_group_with_checkpoints_and_the_sweep_continues_it(tmp_p
         cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     rewards = tmp_path / "sweep" / "seed=1" / "rewards.csv"
-    deadline = time.monotonic() + 180
-    while not (rewards.exists() and rewards.read_text().count("\n") > 120):
-        assert time.monotonic() < deadline and proc.poll() is None, "the group never started"
-        time.sleep(0.1)
+
+    def started() -> bool:
+        return rewards.exists() and rewards.read_text().count("\n") > 120
+
+    wait_for(started, proc, "the group trained 120 episodes")
     proc.send_signal(signal.SIGTERM)  # to the launching process: it passes it on
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 128 + signal.SIGTERM, err

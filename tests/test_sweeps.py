@@ -12,12 +12,12 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from inprocess import wait_for
 from inprocess import without_wall_time as _without_timing
 from rllab3 import sweep
 from rllab3.algorithms.reinforce import TrainState
@@ -298,12 +298,10 @@ def test_job_dirname_names_swept_keys_only(monkeypatch):
 
 # ----------------------------------------------------------------------------- slow: signals
 def _wait_for_rows(path: Path, rows: int, proc: subprocess.Popen, limit: float = 120) -> None:
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline and proc.poll() is None:
-        if path.exists() and path.read_text().count("\n") > rows:
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"{path} never had {rows} rows")
+    def enough() -> bool:
+        return path.exists() and path.read_text().count("\n") > rows
+
+    wait_for(enough, proc, f"{path} has {rows} rows", limit)
 
 
 @pytest.mark.slow
