@@ -7,7 +7,7 @@ TORCH  := torch==2.13.0
 STAMP  := $(VENV)/.installed
 ARGS   ?=
 
-.PHONY: setup run test test-slow test-all lint format bench report reproduce envs clean help
+.PHONY: setup run test test-slow test-all lint format bench report reproduce ablations envs clean help
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -74,14 +74,41 @@ REPORT_DIR ?= outputs/report/$(EXPERIMENT)
 report: setup  ## Tables 1-4, Figures 1-4 and report.md from outputs/ (ARGS="ROOT --out DIR")
 	$(PY) -m rllab3.report $(ARGS)
 
-reproduce: setup  ## the whole study (5 seeds per cell), then its report; QUICK=1: tiny budgets
+# The study is two sweeps into one directory: experiments/study.yaml (every cell x seeds 0-9),
+# then experiments/study_seeds.yaml (REINFORCE's cells x seeds 10-19): Table 1 from 20 seeds,
+# Table 2 from 10 (Hydra's basic sweeper runs a product, so "20 of these, 10 of those" is two).
+MORE_SEEDS := $(if $(filter quick,$(EXPERIMENT)),,$(PY) -m rllab3 -m +experiment=study_seeds \
+	experiment_name=$(EXPERIMENT) hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(SWEEP_DIR) $(ARGS) &&)
+
+reproduce: setup  ## the whole study (Table 1: 20 seeds, Table 2: 10), then its report; QUICK=1: tiny budgets
 	@echo "reproduce: experiment=$(EXPERIMENT) launcher=$(LAUNCHER) -> $(SWEEP_DIR)"
 	@start=$$(date +%s); \
 	$(PY) -m rllab3 -m +experiment=$(EXPERIMENT) hydra/launcher=$(LAUNCHER) \
 		hydra.sweep.dir=$(SWEEP_DIR) $(ARGS) && \
+	$(MORE_SEEDS) \
 	$(PY) -m rllab3.report $(SWEEP_DIR) --out $(REPORT_DIR) && \
 	echo "reproduce: $(EXPERIMENT) took $$(( $$(date +%s) - start )) s on $$(nproc) CPUs" \
 		"($(LAUNCHER) launcher); report: $(REPORT_DIR)/report.md"
+
+# make ablations: each of the lab's choices against its alternative (experiments/ablation_*.yaml:
+# the study's cells x seeds 0-9 with one factor changed), one sweep per factor under ABL_DIR, then
+# the study's report again with the ablations table and "What drives the lab's numbers". The
+# lab's setting of each cell is the study's runs: STUDY_DIR (default: the newest study sweep).
+ABLATIONS ?= std truncation model force
+ABL_DIR   ?= outputs/multirun/ablations/$(shell date +%Y-%m-%d_%H-%M-%S)
+STUDY_DIR ?= $(patsubst %/,%,$(lastword $(sort $(wildcard outputs/multirun/study/*/))))
+
+ablations: setup  ## the four ablations (10 seeds per cell), then the study's report with them
+	@test -n "$(STUDY_DIR)" || { echo "ablations: no study under outputs/multirun/study/;" \
+		"run make reproduce first, or name it: make ablations STUDY_DIR=..."; exit 2; }
+	@echo "ablations: $(ABLATIONS) -> $(ABL_DIR) (the lab's settings: $(STUDY_DIR))"
+	@start=$$(date +%s); \
+	for factor in $(ABLATIONS); do \
+		$(PY) -m rllab3 -m +experiment=ablation_$$factor hydra/launcher=$(LAUNCHER) \
+			hydra.sweep.dir=$(ABL_DIR)/$$factor $(ARGS) || exit $$?; \
+	done && \
+	$(PY) -m rllab3.report $(STUDY_DIR) --ablations $(ABL_DIR) --out $(REPORT_DIR) && \
+	echo "ablations took $$(( $$(date +%s) - start )) s on $$(nproc) CPUs; report: $(REPORT_DIR)/report.md"
 
 # make envs: the new envs (experiments/envs.yaml: 85 runs, rl-zoo's settings for PPO/SAC/DQN,
 # REINFORCE with each baseline on three gymnasium envs; about an hour on 2 cores), then its report.

@@ -1,10 +1,11 @@
 # @package _global_
-# The whole study: Table 1's grid and Table 2's grid, 5 seeds each (30 runs), with SAC through
+# The whole study: Table 1's grid and Table 2's grid, 10 seeds each (60 runs), with SAC through
 # sbx (the cell sac_sbx: Table 4's SAC on the JAX port, about 2x SB3's steps/s, the same returns
-# over 5 seeds; benchmarks/results.md). About 25 minutes on 2 cores.
+# over 5 seeds; benchmarks/results.md). make reproduce then adds REINFORCE's seeds 10-19
+# (experiments/study_seeds.yaml, same sweep directory): Table 1 from 20 seeds, Table 2 from 10.
 #   python -m rllab3 -m +experiment=study        (or: make reproduce)
 # experiments/study_sb3.yaml is the same grid with SAC through Stable-Baselines3 as the lab ran
-# it (about 55 minutes on 2 cores; make reproduce SAC_BACKEND=sb3).
+# it (make reproduce SAC_BACKEND=sb3; SAC's runs take about twice as long).
 #
 # Hydra's basic sweeper takes the cartesian product of its parameters, and the two grids do not
 # share one (REINFORCE sweeps baselines, SB3 sweeps algorithms and allows no baseline). So the
@@ -18,4 +19,4 @@ hydra:
     params:
       # SAC first: the longest jobs start first, so parallel jobs finish together.
       +cell: sac_sbx,ppo,reinforce_none,reinforce_constant,reinforce_normalized,reinforce_value
-      seed: 0,1,2,3,4
+      seed: range(0,10)

@@ -72,6 +72,28 @@ def test_actions_outside_bounds_are_clipped():
         np.testing.assert_array_equal(a.step(np.array([big]))[0], b.step(np.array([clipped]))[0])
 
 
+def test_max_force_widens_the_clip_to_cartpoles_own_ten_newtons():
+    """env.kwargs.max_force=10 (the force ablation): 7.5 N acts as 7.5 N, 300 N as 10 N, and
+    10 N is CartPole-v1's push; the action space follows the clip."""
+    wide = ContinuousCartPoleEnv(max_force=10.0)
+    assert (wide.action_space.low[0], wide.action_space.high[0]) == (-10.0, 10.0)
+    for big, clipped in ((7.5, 7.5), (-300.0, -10.0), (0.25, 0.25)):
+        a, b = ContinuousCartPoleEnv(max_force=10.0), ContinuousCartPoleEnv(max_force=10.0)
+        a.reset(seed=3)
+        b.reset(seed=3)
+        np.testing.assert_array_equal(a.step(np.array([big]))[0], b.step(np.array([clipped]))[0])
+    ours, ref = ContinuousCartPoleEnv(max_force=10.0), gym.make("CartPole-v1").unwrapped
+    obs, _ = ours.reset(seed=5)
+    ref.reset(seed=5)
+    for a in (1, 0, 0, 1, 1):
+        obs, *_ = ours.step(10.0 if a else -10.0)
+        obs_ref, *_ = ref.step(a)
+        np.testing.assert_allclose(obs, obs_ref, rtol=0, atol=1e-6)
+    for bad in (0.0, -1.0, float("inf")):
+        with pytest.raises(ValueError, match="max_force"):
+            ContinuousCartPoleEnv(max_force=bad)
+
+
 def test_time_limit_variants():
     lab = ContinuousCartPoleEnv(max_episode_steps=5, time_limit_terminal=True)
     gymnasium_style = ContinuousCartPoleEnv(max_episode_steps=5, time_limit_terminal=False)

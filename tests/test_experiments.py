@@ -1,5 +1,6 @@
 """The study's experiment configs: each composes, every job of its sweep validates, and the
-grids are the study's (study = table1 + table2 through the `cell` group)."""
+grids are the study's (study + study_seeds = table1 + table2 through the `cell` group); each
+ablation differs from the study in exactly its factor."""
 
 from __future__ import annotations
 
@@ -20,8 +21,11 @@ from rllab3.registry import ALGORITHMS, validate
 from rllab3.report import build_report
 from rllab3.rundir import find_runs
 
-EXPERIMENTS = ("table1", "table2", "study", "study_sb3", "quick", "envs")
+ABLATIONS = ("ablation_std", "ablation_truncation", "ablation_model", "ablation_force")
+EXPERIMENTS = ("table1", "table2", "study", "study_sb3", "quick", "envs", *ABLATIONS)
 SEEDS = {0, 1, 2, 3, 4}
+STUDY_SEEDS = set(range(10))  # every cell; study_seeds adds REINFORCE's 10-19
+MORE_SEEDS = set(range(10, 20))
 BASELINES = ("none", "constant", "normalized", "value")
 # The study runs SAC through sbx (cell sac_sbx); study_sb3 is the same grid with SB3's SAC.
 CELLS = [f"reinforce_{b}" for b in BASELINES] + ["ppo", "sac_sbx"]
@@ -39,9 +43,10 @@ def _jobs(name: str, *extra: str) -> list[list[str]]:
 
 
 @cache
-def _composed(name: str) -> tuple:
-    """Every job of experiment ``name``, composed and validated (once per test session)."""
-    return tuple(_compose_all(_jobs(name)))
+def _composed(name: str, *extra: str) -> tuple:
+    """Every job of experiment ``name`` (with overrides ``extra``), composed and validated (once
+    per test session)."""
+    return tuple(_compose_all(_jobs(name, *extra)))
 
 
 def _compose_all(jobs: list[list[str]]) -> list:
@@ -78,12 +83,13 @@ def _cells(jobs: list[list[str]]) -> list[tuple[str, int]]:
     return cells
 
 
-@pytest.mark.parametrize("name", EXPERIMENTS)
+@pytest.mark.parametrize("name", [*EXPERIMENTS, "study_seeds"])
 def test_experiment_file_is_global_and_named(name):
     path = conf_dir() / "experiment" / f"{name}.yaml"
     text = path.read_text()
     assert text.startswith("# @package _global_\n")
-    assert f"experiment_name: {name}\n" in text
+    # study_seeds adds seeds to the study's sweep: its runs are the study's
+    assert f"experiment_name: {'study' if name == 'study_seeds' else name}\n" in text
 
 
 def test_envs_is_seventeen_cells_times_five_seeds_on_their_envs():
@@ -108,21 +114,26 @@ def test_envs_is_seventeen_cells_times_five_seeds_on_their_envs():
     assert {r.seed for _, r in composed} == SEEDS
 
 
-def test_table1_is_reinforce_baselines_times_five_seeds():
+def test_table1_is_reinforce_baselines_times_twenty_seeds():
     composed = _composed("table1")
-    assert len(composed) == 20
+    assert len(composed) == 80
     got = {(r.algo.name, r.baseline.name, r.seed) for _, r in composed}
-    assert got == {("reinforce", b, s) for b in BASELINES for s in SEEDS}
+    assert got == {("reinforce", b, s) for b in BASELINES for s in STUDY_SEEDS | MORE_SEEDS}
     for cfg, run in composed:
         assert run.algo.episodes == 10000 and run.eval.episodes == 100
         assert run.experiment_name == "table1"
         assert str(cfg.hydra.sweep.dir).startswith("outputs/multirun/table1/")
 
 
-def test_study_and_quick_sweep_the_same_cells_times_five_seeds():
+def test_study_and_quick_sweep_the_same_cells():
     study, quick = _jobs("study"), _jobs("quick")
-    assert sorted(_cells(study)) == sorted((c, s) for c in CELLS for s in SEEDS)
-    assert sorted(_cells(_jobs("study_sb3"))) == sorted((c, s) for c in CELLS_SB3 for s in SEEDS)
+    assert sorted(_cells(study)) == sorted((c, s) for c in CELLS for s in STUDY_SEEDS)
+    assert sorted(_cells(_jobs("study_sb3"))) == sorted(
+        (c, s) for c in CELLS_SB3 for s in STUDY_SEEDS
+    )
+    assert sorted(_cells(_jobs("study_seeds"))) == sorted(
+        (c, s) for c in CELLS[:4] for s in MORE_SEEDS
+    )
     assert sorted(_cells(quick)) == sorted((f"quick/{c}", s) for c in CELLS for s in SEEDS)
 
 
@@ -137,6 +148,45 @@ def test_reinforce_cells_of_study_and_quick_compose_with_their_budgets():
                 assert run.experiment_name == name
 
 
+def _plain(run) -> dict:
+    """A validated run config as a flat dict, the experiment's name and seed aside."""
+    from rllab3.report.runs import flatten
+
+    flat = flatten(OmegaConf.to_container(OmegaConf.structured(run), resolve=True))
+    return {k: v for k, v in flat.items() if k not in ("experiment_name", "seed")}
+
+
+FACTOR_KEYS = {
+    "ablation_std": {"algo.policy.std": (5.0, 2.23606797749979)},
+    "ablation_truncation": {"env.time_limit_terminal": (True, False)},
+    "ablation_model": {"eval.model": ("best", "final")},
+    "ablation_force": {"env.kwargs.max_force": (None, 10.0)},
+}
+
+
+@needs_sb3
+@pytest.mark.parametrize("name", ABLATIONS)
+def test_each_ablation_differs_from_the_study_in_exactly_its_factor(name):
+    """Job by job: the ablation's config equals the study's same cell and seed except the
+    factor's key (lab value -> alternative), and covers seeds 0-9 of its cells."""
+    assert {s for _, s in _cells(_jobs(name))} == STUDY_SEEDS
+    # composing is the slow part: seeds 0 and 7 of every cell stand for the ten
+    study = {(r.algo.name, r.baseline.name, r.seed): r for _, r in _composed("study", "seed=0,7")}
+    composed = _composed(name, "seed=0,7")
+    reinforce = {b for _, r in composed if r.algo.name == "reinforce" for b in [r.baseline.name]}
+    assert reinforce == set(BASELINES)  # every REINFORCE baseline
+    if name == "ablation_truncation":  # and PPO and SAC, where bootstrapping matters
+        assert {r.algo.name for _, r in composed} == {"reinforce", "ppo", "sac"}
+    for _, run in composed:
+        lab = _plain(study[(run.algo.name, run.baseline.name, run.seed)])
+        alt = _plain(run)
+        (key, (lab_value, alt_value)), *_ = FACTOR_KEYS[name].items()
+        assert lab.get(key) == lab_value and alt[key] == alt_value
+        differ = {k for k in set(lab) | set(alt) if lab.get(k, "absent") != alt.get(k, "absent")}
+        assert differ == {key}, differ
+        assert run.experiment_name == name
+
+
 def test_command_line_seeds_override_the_experiment_seeds():
     jobs = _jobs("study", "seed=7")
     assert {s for _, s in _cells(jobs)} == {7} and len(jobs) == len(CELLS)
@@ -147,7 +197,9 @@ def test_command_line_seeds_override_the_experiment_seeds():
 @needs_sb3
 @pytest.mark.parametrize("name", EXPERIMENTS)
 def test_every_job_of_every_experiment_validates(name):
-    composed = _composed(name)
+    # the ablations' jobs differ from the study's in their factor only (tested above): two
+    # seeds of each of their cells compose for all ten
+    composed = _composed(name, "seed=0,7") if name in ABLATIONS else _composed(name)
     assert all(item is not None for item in composed)
 
 
@@ -156,7 +208,8 @@ def test_study_is_the_union_of_table1_and_table2():
     def settings(name):
         return sorted((r.algo.name, r.baseline.name, r.seed) for _, r in _composed(name))
 
-    assert settings("study") == sorted(settings("table1") + settings("table2"))
+    study = settings("study") + settings("study_seeds")
+    assert sorted(study) == sorted(settings("table1") + settings("table2"))
     assert settings("study_sb3") == settings("study")
     backends = {
         name: {r.algo.backend.value for _, r in _composed(name) if r.algo.name == "sac"}
@@ -230,7 +283,29 @@ def test_make_reproduce_runs_the_experiment_then_its_report(quick, backend, expe
     sweep = re.search(rf"hydra\.sweep\.dir=(outputs/multirun/{experiment}/\S+)", out)
     assert sweep, out
     assert f"-m rllab3 -m +experiment={experiment} hydra/launcher=joblib" in out
+    more = f"-m rllab3 -m +experiment=study_seeds experiment_name={experiment} hydra/launcher"
+    assert (more in out) == (experiment != "quick")  # REINFORCE's seeds 10-19, the same dir
+    if experiment != "quick":
+        assert f"hydra.sweep.dir={sweep.group(1)}" in out.split("study_seeds", 1)[1]
     assert f"-m rllab3.report {sweep.group(1)} --out outputs/report/{experiment}" in out
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_make_ablations_runs_each_factor_then_the_report_against_the_study():
+    repo = Path(__file__).resolve().parents[1]
+    res = subprocess.run(
+        ["make", "-n", "-C", str(repo), "ablations", "STUDY_DIR=outputs/multirun/study/X"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert res.returncode == 0, res.stderr
+    out = res.stdout
+    assert "for factor in std truncation model force" in out
+    assert "+experiment=ablation_$factor hydra/launcher=vectorized" in out
+    abl = re.search(r"hydra\.sweep\.dir=(outputs/multirun/ablations/[^/\s]+)/\$factor", out)
+    assert abl, out
+    assert f"-m rllab3.report outputs/multirun/study/X --ablations {abl.group(1)}" in out
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")

@@ -82,10 +82,13 @@ def test_units_group_equal_keys_and_spread_them_over_the_workers():
 
 
 # ----------------------------------------------------------------------------- the env
-@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
-def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed):
-    """Random policies (std 5: forces inside and beyond +-1 N), one seed per lane: every
-    state the kernel produced is the scalar env's after the kernel's own actions."""
+@pytest.mark.parametrize(
+    ("seed", "max_force"), [(0, 1.0), (1, 1.0), (2, 1.0), (3, 10.0), (4, 10.0)]
+)
+def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed, max_force):
+    """Random policies (std 5: forces inside and beyond the clip), one seed per lane: every
+    state the kernel produced is the scalar env's after the kernel's own actions, at the lab's
+    1 N and at CartPole's own 10 N (the force ablation)."""
     from rllab3.algorithms.reinforce_group_jit import lab_rollout as kernel
 
     rng = np.random.default_rng(seed)
@@ -94,7 +97,7 @@ def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed):
     b1 = rng.normal(0, 1, (n, hidden)).astype(np.float32)
     w2 = rng.normal(0, 0.3, (n, hidden)).astype(np.float32)
     b2 = np.zeros(n, np.float32)
-    envs = [ContinuousCartPoleEnv() for _ in range(n)]
+    envs = [ContinuousCartPoleEnv(max_force=max_force) for _ in range(n)]
     for lane, env in enumerate(envs):
         env.reset(seed=seed * 10 + lane)
     start = np.stack([env.state for env in envs])
@@ -102,7 +105,7 @@ def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed):
     states = np.zeros((n, limit, 4), np.float32)
     actions = np.zeros((n, limit))
     lengths = np.zeros(n, np.int64)
-    kernel(start, w1t, b1, w2, b2, 5.0, False, noise, limit, states, actions, lengths)
+    kernel(start, w1t, b1, w2, b2, 5.0, False, noise, limit, max_force, states, actions, lengths)
     assert np.all(np.abs(actions[lengths > 1, 0]) > 0)
     for lane, env in enumerate(envs):
         length = int(lengths[lane])
@@ -115,6 +118,7 @@ def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed):
             if not done:
                 assert np.array_equal(obs, states[lane, t + 1]), (lane, t)
     assert any(abs(a) < 1 for a in actions[0, : lengths[0]])  # forces inside +-1 N too
+    assert any(abs(a) > max_force for a in actions[0, : lengths[0]])  # and beyond the clip
 
 
 # ----------------------------------------------------------------------------- in-process

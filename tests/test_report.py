@@ -320,7 +320,7 @@ def test_table2_ppo_sac_with_report_rows(study, tmp_path):
     assert sac_ref["train_time_mean_s"] == pytest.approx(1958.86)
     md = (out / "table2.md").read_text()
     # the fabricated runs test on 5 episodes, the report on 100: its rows are marked
-    assert "| PPO (lab report)† | 1 | 500.00 | 0.00 | n/a | n/a | 100000 | 50.98 |" in md
+    assert "| PPO (lab report)† | 1 | 500.00 | 0.00 | n/a | n/a | n/a | 100000 | 50.98 |" in md
     assert "51.00 ± 1.00" in md
 
 
@@ -444,7 +444,7 @@ def test_read_frame_drops_a_torn_line_and_checks_the_layout(tmp_path):
 def test_figures_are_written_as_png_and_pdf(study, tmp_path):
     out = tmp_path / "report"
     report = build_report([study], out, progress=False)
-    assert set(report.figures) == {"figure1", "figure2", "figure3", "figure4"}
+    assert set(report.figures) == {"figure1", "figure2", "figure3", "figure4", "figure5"}
     for png, pdf in report.figures.values():
         assert png.stat().st_size > 20_000 and pdf.stat().st_size > 5_000
         assert pdf.read_bytes().startswith(b"%PDF")
@@ -452,7 +452,12 @@ def test_figures_are_written_as_png_and_pdf(study, tmp_path):
         assert 900 <= width <= 1300, "drawn for a 3.5 in column at 300 dpi"
         assert height > 300
     md = report.report_md.read_text()
-    for name in ("fig1_reward_history.png", "fig3_learning_curves.png", "table1.tex"):
+    for name in (
+        "fig1_reward_history.png",
+        "fig3_learning_curves.png",
+        "fig5_performance_profiles.png",
+        "table1.tex",
+    ):
         assert name in md
     assert "Machine (" in md and "torch" in md and "Seeds" in md
 
@@ -595,3 +600,107 @@ def test_a_figure_that_cannot_be_drawn_is_a_note_not_a_crash(tmp_path, compose_c
     assert "figure1" in report.figures and "figure2" not in report.figures
     assert any(n.startswith("figure2 could not be drawn") for n in report.notes)
     assert "figure2 could not be drawn" in report.report_md.read_text()
+
+
+# ----------------------------------------------------------------------------- comparisons
+def _seed_means(baseline: str) -> np.ndarray:
+    return np.array([np.mean(r) for r in TEST_RETURNS[baseline]])
+
+
+def test_comparisons_table_is_the_probability_of_improvement_of_each_pair(study, tmp_path):
+    out = tmp_path / "report"
+    build_report([study], out, progress=False, figures=False)
+    table = csv_table(out, "comparisons")
+    assert len(table) == 5 * 4 // 2  # every pair of the 5 methods once
+    row = table.set_index(["method_x", "method_y"]).loc
+    none, constant = _seed_means("none"), _seed_means("constant")  # 140 200 100 300 50; 500 ...
+    got = row[("REINFORCE, no baseline", "REINFORCE, baseline b = 20")]
+    assert got["p_improvement"] == 0.0  # every b = 20 seed beats every seed without
+    assert (got["seeds_x"], got["seeds_y"]) == (5, 3)
+    assert got["p_value_mannwhitney"] == pytest.approx(
+        sps.mannwhitneyu(none, constant, alternative="two-sided").pvalue
+    )
+    # the one normalised seed (275) beats 4 of the 5 seeds without a baseline (not 300)
+    got = row[("REINFORCE, no baseline", "REINFORCE, normalized returns")]
+    assert got["p_improvement"] == pytest.approx(1 / 5)
+    assert np.isnan(got["p_improvement_ci95_low"])  # one seed: no interval
+    got = row[("PPO", "SAC")]  # PPO 500 on all 3 seeds, SAC 494-494.4
+    assert got["p_improvement"] == 1.0
+    assert got["p_improvement_ci95_low"] == got["p_improvement_ci95_high"] == 1.0
+    md = (out / "report.md").read_text()
+    assert "## Probability of improvement" in md and "P(X > Y)" in md
+
+
+def _ablation_runs(root: Path, compose_cfg) -> None:
+    """Ablation settings over the study fixture's cells, returns known in advance."""
+    std = "algo.policy.std=2.23606797749979"
+    for seed, returns in enumerate([[300.0] * 5, [320.0] * 5, [340.0] * 5, [360.0] * 5]):
+        config = reinforce_config(compose_cfg, "none", seed, std) | {
+            "experiment_name": "ablation_std"
+        }
+        write_run(root / "std" / f"cell=reinforce_none,seed={seed}", config, returns, rng_seed=seed)
+    for seed, returns in enumerate([[400.0] * 5, [420.0] * 5, [440.0] * 5]):
+        config = reinforce_config(compose_cfg, "constant", seed, "eval.model=final")
+        write_run(root / "model" / f"cell=reinforce_constant,seed={seed}", config, returns)
+    config = reinforce_config(compose_cfg, "none", 0, "+env.kwargs.max_force=10.0")
+    write_run(root / "force" / "cell=reinforce_none,seed=0", config, [480.0] * 5)
+    config = reinforce_config(compose_cfg, "none", 0, std, "algo.lr=0.5")  # two factors at once
+    write_run(root / "odd" / "seed=0", config, [1.0] * 5)
+
+
+def test_ablations_pair_each_setting_with_its_study_cell(study, tmp_path, compose_cfg):
+    abl = tmp_path / "ablations"
+    _ablation_runs(abl, compose_cfg)
+    out = tmp_path / "report"
+    report = build_report([study], out, progress=False, figures=False, ablations=[abl])
+    table = csv_table(out, "ablations")
+    assert table["factor"].tolist() == ["std", "std", "model", "model", "force", "force"]
+    assert table["is_lab_setting"].tolist() == [True, False] * 3
+    alt = table[~table["is_lab_setting"]].set_index("factor")
+    lab = table[table["is_lab_setting"]].set_index("factor")
+    none = _seed_means("none")
+    assert lab.loc["std", "seeds"] == 5 and lab.loc["std", "mean"] == pytest.approx(none.mean())
+    assert alt.loc["std", "seeds"] == 4 and alt.loc["std", "mean"] == 330.0
+    assert alt.loc["std", "diff_vs_lab"] == pytest.approx(330.0 - none.mean())
+    assert alt.loc["std", "diff_ci95_low"] < alt.loc["std", "diff_vs_lab"]
+    assert alt.loc["std", "diff_vs_lab"] < alt.loc["std", "diff_ci95_high"]
+    expected_p = sps.mannwhitneyu([300, 320, 340, 360], none, alternative="two-sided").pvalue
+    assert alt.loc["std", "p_value_mannwhitney"] == pytest.approx(expected_p)
+    assert alt.loc["model", "method"] == "REINFORCE, baseline b = 20"
+    assert alt.loc["model", "diff_vs_lab"] == pytest.approx(420.0 - _seed_means("constant").mean())
+    assert alt.loc["force", "seeds"] == 1 and np.isnan(alt.loc["force", "p_value_mannwhitney"])
+    # the run that changed two keys is not an ablation of one factor: a note, not a row
+    assert any("not in the ablations table" in n for n in report.notes)
+    md = (out / "report.md").read_text()
+    assert "## Ablations" in md and "ablations.csv" in md
+    assert "**Policy std**: std 5 (the lab's code) → std √5" in md
+    assert (out / "ablations.tex").read_text().count("\\midrule") == 1
+
+
+def test_what_drives_the_lab_numbers_answers_each_claim(study, tmp_path):
+    out = tmp_path / "report"
+    build_report([study], out, progress=False, figures=False)
+    md = (out / "report.md").read_text()
+    section = md.split("## What drives the lab's numbers", 1)[1].split("\n## ", 1)[0]
+    for claim in load_reference()["claims"]:
+        assert claim["text"] in section
+    # b = 20 (500, 494, 450) against no baseline: P = 1, its bootstrap CI [1, 1]: holds
+    assert (
+        "REINFORCE, baseline b = 20 (481.33, 3 seeds) vs REINFORCE, no baseline (158.00, 5 seeds)"
+        ": P(X > Y) = 1.00 [1.00, 1.00]"
+    ) in section
+    assert "**holds**" in section
+    assert "_No ablation runs (`make ablations`)._" in section
+    # the report's 192.17 without a baseline: above 140, 100 and 50 of our 5 seeds -> 60th
+    assert "the report's 192.17 is at the 60th percentile of our 5 seeds" in section
+    assert "typical" in section
+    assert "too few seeds to tell" in section  # b = 20 has 3 seeds here
+
+
+def test_the_claims_verdicts_by_hand():
+    from rllab3.report.findings import verdict_ahead
+
+    assert verdict_ahead(0.6, 0.9) == "holds"
+    assert verdict_ahead(0.1, 0.45) == "reversed"
+    assert verdict_ahead(0.3, 0.8) == "undecided"
+    assert verdict_ahead(float("nan"), float("nan")).startswith("undecided")

@@ -272,6 +272,7 @@ class _Lockstep:
             members[0].policy.squash == "tanh",
             noise,
             limit,
+            env0.max_force,
             states,
             actions,
             lengths,

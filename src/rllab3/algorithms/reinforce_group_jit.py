@@ -16,7 +16,9 @@ from rllab3.envs import cartpole_jit
 
 
 @numba.njit(cache=True)
-def lab_rollout(start, w1t, b1, w2, b2, std, squash, noise, limit, states, actions, lengths):
+def lab_rollout(
+    start, w1t, b1, w2, b2, std, squash, noise, limit, max_force, states, actions, lengths
+):
     """One episode per seed on the lab CartPole, each with its own policy and noise.
 
     Seed ``s`` starts from ``start[s]`` (the float64 state its env's reset drew) and acts
@@ -25,7 +27,8 @@ def lab_rollout(start, w1t, b1, w2, b2, std, squash, noise, limit, states, actio
     (``tanh``-squashed if ``squash``). Writes each step's float32 observation into
     ``states[s, t]``, the action into ``actions[s, t]`` and the episode's length into
     ``lengths[s]``; the episode ends when the pole falls or the cart leaves the track, or at
-    ``limit`` steps (the env's time limit). Transitions are the env's (``cartpole_jit.step``).
+    ``limit`` steps (the env's time limit). Transitions are the env's (``cartpole_jit.step``,
+    the force clipped to +-``max_force`` N).
     """
     n_seeds, hidden = b1.shape
     h = np.empty(hidden, np.float32)
@@ -50,7 +53,7 @@ def lab_rollout(start, w1t, b1, w2, b2, std, squash, noise, limit, states, actio
             action = mean + std * noise[s, t]
             actions[s, t] = action
             x, x_dot, theta, theta_dot, failed = cartpole_jit.step(
-                x, x_dot, theta, theta_dot, action
+                x, x_dot, theta, theta_dot, action, max_force
             )
             if failed or t + 1 == limit:
                 lengths[s] = t + 1

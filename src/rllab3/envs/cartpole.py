@@ -69,10 +69,16 @@ def is_failure(state: np.ndarray) -> np.ndarray | bool:
 
 
 def euler_step(
-    x: float, x_dot: float, theta: float, theta_dot: float, action: float
+    x: float,
+    x_dot: float,
+    theta: float,
+    theta_dot: float,
+    action: float,
+    max_force: float = MAX_FORCE,
 ) -> tuple[float, float, float, float, bool]:
-    """One step of the lab env on python floats: the force is the action clipped to +-1 N (the
-    lab's env clipped the raw policy sample); the next state and whether it failed.
+    """One step of the lab env on python floats: the force is the action clipped to
+    +-``max_force`` N (the lab's env clipped the raw policy sample to +-1 N); the next state and
+    whether it failed.
 
     The scalar copy of :func:`cartpole_dynamics` that ``ContinuousCartPoleEnv.step`` runs:
     math's libm functions give the same values as numpy's scalar ufuncs at a fraction of the
@@ -83,7 +89,7 @@ def euler_step(
     (at +-1 N, all the tests see, they agree bit for bit). Kept as is: the study's numbers were
     produced by this arithmetic; changing it is a regression-fixture change.
     """
-    force = min(max(action, -MAX_FORCE), MAX_FORCE)
+    force = min(max(action, -max_force), max_force)
     costheta = math.cos(theta)
     sintheta = math.sin(theta)
     temp = (force + POLEMASS_LENGTH * theta_dot * theta_dot * sintheta) / TOTAL_MASS
@@ -102,7 +108,11 @@ def euler_step(
 
 
 class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
-    """CartPole with a continuous force in [-1, 1] N (see the module docstring)."""
+    """CartPole with a continuous force in [-1, 1] N (see the module docstring).
+
+    ``max_force`` (``env.kwargs.max_force``) widens the clip: 10 N is CartPole-v1's own force
+    (``+experiment=ablation_force``); the action space is [-max_force, max_force].
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
@@ -111,12 +121,16 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         max_episode_steps: int = 500,
         time_limit_terminal: bool = True,
         render_mode: str | None = None,
+        max_force: float = MAX_FORCE,
     ) -> None:
         if max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if not (isinstance(max_force, int | float) and math.isfinite(max_force) and max_force > 0):
+            raise ValueError(f"max_force must be a finite number > 0, got {max_force!r}")
         self.max_episode_steps = max_episode_steps
+        self.max_force = float(max_force)
         self.time_limit_terminal = time_limit_terminal
         self.render_mode = render_mode
 
@@ -130,7 +144,8 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
             dtype=np.float32,
         )
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
-        self.action_space = spaces.Box(-MAX_FORCE, MAX_FORCE, shape=(1,), dtype=np.float32)
+        limit = self.max_force
+        self.action_space = spaces.Box(-limit, limit, shape=(1,), dtype=np.float32)
         self._state: tuple[float, float, float, float] | None = None
         self.elapsed_steps = 0
 
@@ -154,9 +169,9 @@ class ContinuousCartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray | float) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._state is None:
             raise RuntimeError("call reset() before step()")
-        # Lab behaviour: the raw policy sample goes in, the env clips it to +-1 N.
+        # Lab behaviour: the raw policy sample goes in, the env clips it to +-1 N (max_force).
         force = action if isinstance(action, float) else float(np.asarray(action).reshape(-1)[0])
-        x, x_dot, theta, theta_dot, terminated = euler_step(*self._state, force)
+        x, x_dot, theta, theta_dot, terminated = euler_step(*self._state, force, self.max_force)
         self._state = (x, x_dot, theta, theta_dot)
         self.elapsed_steps += 1
         truncated = False

@@ -1,4 +1,5 @@
-"""``python -m rllab3.report [RUN_ROOT ...] [--out DIR]``: build the report from run directories."""
+"""``python -m rllab3.report [RUN_ROOT ...] [--ablations DIR ...] [--out DIR]``: build the report
+from run directories."""
 
 from __future__ import annotations
 
@@ -31,6 +32,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT}/)"
     )
     parser.add_argument(
+        "--ablations",
+        nargs="+",
+        type=Path,
+        default=[],
+        metavar="DIR",
+        help=(
+            "directories of ablation runs (make ablations): each setting is compared with the "
+            "study setting it differs from in one factor -> ablations.{md,csv,tex}"
+        ),
+    )
+    parser.add_argument(
         "--no-figures", action="store_true", help="tables and report.md only (fast)"
     )
     bar = parser.add_mutually_exclusive_group()
@@ -47,7 +59,7 @@ def _error(message: str, status: int = 2) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     roots = args.roots or [DEFAULT_ROOT]
-    missing = [r for r in roots if not r.is_dir()]
+    missing = [r for r in [*roots, *args.ablations] if not r.is_dir()]
     if missing:
         return _error(
             "no such directory: "
@@ -62,7 +74,13 @@ def main(argv: list[str] | None = None) -> int:
 
     progress = False if args.quiet else args.progress
     try:
-        report = build_report(roots, args.out, progress=progress, figures=not args.no_figures)
+        report = build_report(
+            roots,
+            args.out,
+            progress=progress,
+            figures=not args.no_figures,
+            ablations=args.ablations,
+        )
     except OSError as err:  # e.g. the disk filled up while writing
         name = err.filename or args.out
         return _error(f"cannot write {name}: {err.strerror or err}", status=1)
@@ -71,8 +89,9 @@ def main(argv: list[str] | None = None) -> int:
             f"rllab3.report: warning: no completed runs under {', '.join(map(str, roots))}",
             file=sys.stderr,
         )
+    ablations = f", {len(report.cells)} ablation cells" if report.ablation_roots else ""
     print(
-        f"rllab3.report: {len(report.runs)} runs in {len(report.groups)} settings, "
+        f"rllab3.report: {len(report.runs)} runs in {len(report.groups)} settings{ablations}, "
         f"{len(report.skipped)} skipped -> {report.report_md}"
     )
     for s in report.skipped:

@@ -14,7 +14,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from rllab3.envs import ENV_ID
+from rllab3.envs import ENV_ID, LAB_IDS
+from rllab3.report.ablations import Cell, ablation_table, match_cells
+from rllab3.report.findings import findings_section
 from rllab3.report.reference import load_reference
 from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs, split_by_env
 from rllab3.report.tables import Table, build_tables, fmt_value
@@ -37,6 +39,12 @@ FIGURE_CAPTIONS = {
     "figure4": (
         "Distribution of test returns per method (not in the lab report): box over every test "
         "episode of every seed (whiskers 1.5 IQR), diamonds: each seed's mean test return."
+    ),
+    "figure5": (
+        "Performance profiles (not in the lab report): the fraction of seeds whose test return "
+        "(the selected model's mean over its test episodes) exceeds τ, per method; band: 95% "
+        "percentile-bootstrap CI over seeds (rliable's score distributions). A curve above "
+        "another over every τ dominates it."
     ),
 }
 
@@ -62,6 +70,10 @@ class Report:
     sections: list[EnvSection] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     no_figures: bool = False
+    ablation_roots: list[Path] = field(default_factory=list)
+    ablations: Table | None = None  # the ablations table (with ablation runs)
+    cells: list[Cell] = field(default_factory=list)
+    findings: list[str] = field(default_factory=list)  # "What drives the lab's numbers"
 
     @property
     def report_md(self) -> Path:
@@ -94,11 +106,14 @@ def build_report(
     out: Path | str,
     progress: bool | None = None,
     figures: bool = True,
+    ablations: Iterable[Path | str] = (),
 ) -> Report:
     """Read every run below ``roots`` and write the report into ``out``.
 
     ``progress``: a bar over the runs (None: only on a terminal). ``figures=False`` writes the
-    tables and report.md only (much faster: drawing is most of the time).
+    tables and report.md only (much faster: drawing is most of the time). ``ablations``: roots
+    of ablation runs (``make ablations``), each compared with the study setting it differs from
+    in one factor (``ablations.{md,csv,tex}``); they never enter the study's tables.
     """
     roots = [Path(r) for r in roots]
     out = Path(out)
@@ -125,8 +140,25 @@ def build_report(
             section.figures = build_figures(
                 section.groups, out, report.notes, section.suffix, section.env
             )
+    report.ablation_roots = [Path(r) for r in ablations]
+    if report.ablation_roots:
+        add_ablations(report, progress)
+    lab = [sec for sec in report.sections if sec.env in LAB_IDS]
+    if lab and lab[0].groups:
+        report.findings = findings_section(lab[0].groups, report.cells, reference)
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
+
+
+def add_ablations(report: Report, progress: bool | None) -> None:
+    """Read the ablation runs, pair each setting with its study setting, write the table."""
+    runs, skipped = load_runs(report.ablation_roots, progress=progress)
+    groups, duplicates = group_runs(runs)
+    report.skipped = sorted([*report.skipped, *skipped, *duplicates], key=lambda s: str(s.path))
+    report.cells, notes = match_cells(report.groups, groups)
+    report.notes += notes
+    report.ablations = ablation_table(report.cells)
+    report.ablations.write(report.out)
 
 
 def env_sections(groups: list[Group]) -> list[EnvSection]:
@@ -297,21 +329,28 @@ def render_markdown(report: Report) -> str:
         if several:
             lines += [f"## {section.env}", ""]
         lines += section_markdown(report, section, "###" if several else "##")
+    lines += report.findings
+    if report.ablations is not None:
+        lines += table_markdown(report.ablations, "##")
     return "\n".join(lines + skipped_section(report)).rstrip() + "\n"
+
+
+def table_markdown(table: Table, level: str) -> list[str]:
+    lines = [f"{level} {table.title}", "", f"{table.caption}", ""]
+    lines.append(table.to_markdown() if not table.empty else "_No completed runs._")
+    lines += [*table.notes, ""]
+    lines.append(
+        f"Files: [{table.name}.md]({table.name}.md), [{table.name}.csv]({table.name}.csv), "
+        f"[{table.name}.tex]({table.name}.tex)"
+    )
+    return [*lines, ""]
 
 
 def section_markdown(report: Report, section: EnvSection, level: str) -> list[str]:
     """One env's tables and figures (``level``: their headings' Markdown level)."""
     lines: list[str] = []
     for table in section.tables:
-        lines += [f"{level} {table.title}", "", f"{table.caption}", ""]
-        lines.append(table.to_markdown() if not table.empty else "_No completed runs._")
-        lines += [*table.notes, ""]
-        lines.append(
-            f"Files: [{table.name}.md]({table.name}.md), [{table.name}.csv]({table.name}.csv), "
-            f"[{table.name}.tex]({table.name}.tex)"
-        )
-        lines.append("")
+        lines += table_markdown(table, level)
     for name, caption in FIGURE_CAPTIONS.items():
         number = name.removeprefix("figure")
         title = f"Figure {number}" + (f" ({section.env})" if section.suffix else "")

@@ -321,6 +321,32 @@ def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
     return fig
 
 
+def figure5(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
+    """Performance profiles: the fraction of seeds whose test return exceeds tau, per method,
+    with a 95% bootstrap band over seeds (rliable's score distributions)."""
+    scores = [np.array([float(r.test_returns.mean()) for r in g.runs]) for g in groups]
+    refs = [r for r in (_reference_line(g) for g in groups) if r is not None]
+    top = max([max(refs)[0]] if refs else [float(max(x.max() for x in scores))])
+    bottom = min(0.0, float(min(x.min() for x in scores)))
+    taus = np.linspace(bottom, top, 401)
+    fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 2.4))
+    handles = []
+    for g, x in zip(groups, scores, strict=True):
+        profile, low, high = stats.profile_band(x, taus, reps=2000)
+        color = colors[g.label]
+        if low is not None:
+            ax.fill_between(taus, low, high, color=color, alpha=0.15, lw=0, step="post")
+        ax.step(taus, profile, where="post", color=color, lw=1.1)
+        handles.append(Line2D([], [], color=color, lw=1.1, label=f"{g.label} ({_seeds_text(g)})"))
+    ax.set_xlim(bottom, top)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel(_return_label(groups, "Test return of the selected model τ"))
+    ax.set_ylabel("Fraction of seeds > τ")
+    _legend(fig, handles, groups, ncol=1)
+    fig.tight_layout()
+    return fig
+
+
 def build_figures(
     groups: Sequence[Group],
     out: Path,
@@ -349,6 +375,7 @@ def build_figures(
         ("figure2", "fig2_loss_history", figure2, losses),
         ("figure3", "fig3_learning_curves", figure3, others),
         ("figure4", "fig4_test_returns", figure4, list(groups)),
+        ("figure5", "fig5_performance_profiles", figure5, list(groups)),
     )
     written: dict[str, list[Path]] = {}
     with paper_style():

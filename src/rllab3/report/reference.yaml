@@ -105,6 +105,30 @@ table2:
       timesteps: 100000
       train_time_s: 1958.86
 
+# The report's conclusions that its numbers are meant to support (docs/lab-report.md), each
+# checked over seeds in report.md's "What drives the lab's numbers". `ahead`: pairs [X, Y] the
+# report ranks X above Y; `similar`: pairs it calls about equal. Methods are matched among the
+# study's settings (the lab's: Table 1's and Table 2's match keys apply too).
+claims:
+  - text: "A baseline significantly improves REINFORCE (b = 20: 499.81 and normalised returns: 275.15, against 192.17 without)"
+    where: "section 3 and Table 1"
+    ahead:
+      - [{algo.name: reinforce, baseline.name: constant}, {algo.name: reinforce, baseline.name: none}]
+      - [{algo.name: reinforce, baseline.name: normalized}, {algo.name: reinforce, baseline.name: none}]
+  - text: "The constant baseline b = 20 is the best REINFORCE variant, ahead of normalised returns (499.81 against 275.15)"
+    where: "Table 1"
+    ahead:
+      - [{algo.name: reinforce, baseline.name: constant}, {algo.name: reinforce, baseline.name: normalized}]
+  - text: "PPO and SAC achieve similar average returns (500.00 and 499.24)"
+    where: "section 4.1 and Table 2"
+    similar:
+      - [{algo.name: ppo}, {algo.name: sac}]
+  - text: "REINFORCE (its best variant here: b = 20) trails PPO and SAC, being less stable"
+    where: "section 4.1"
+    ahead:
+      - [{algo.name: ppo}, {algo.name: reinforce, baseline.name: constant}]
+      - [{algo.name: sac}, {algo.name: reinforce, baseline.name: constant}]
+
 # Tables 3 and 4: the hyperparameters the report lists, keyed like SB3's arguments.
 table3:
   algo: ppo

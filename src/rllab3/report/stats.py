@@ -3,11 +3,20 @@
 Across seeds the unit is one run (one seed): a run's score is the mean return over its test
 episodes. Intervals are percentile bootstraps over those scores (as rliable does), with a fixed
 seed so the same runs always give the same table.
+
+The comparisons follow rliable (Agarwal et al. 2021, "Deep RL at the edge of the statistical
+precipice") on score matrices of runs x tasks: the aggregate mean, median and IQM, the
+probability of improvement and performance profiles, with stratified bootstrap intervals
+(runs resampled within each task, every method independently). rliable itself is not a
+dependency: its last release (1.2.0) needs ``arch<8``, whose releases before 8 do not import
+with pandas 3, and arch 8 refuses the ``random_state`` rliable passes it; these functions are
+checked against rliable's own test vectors instead (tests/test_stats.py).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -75,6 +84,180 @@ def mean_std(values: np.ndarray) -> tuple[float, float]:
     if not values.size:
         return float("nan"), float("nan")
     return float(values.mean()), float(values.std(ddof=1)) if values.size > 1 else float("nan")
+
+
+# ----------------------------------------------------------------------------- rliable's metrics
+def _matrix(scores: np.ndarray) -> np.ndarray:
+    """Scores as runs x tasks (a vector is one task's runs)."""
+    scores = np.asarray(scores, dtype=np.float64)
+    return scores[:, None] if scores.ndim == 1 else scores
+
+
+def aggregate_mean(scores: np.ndarray) -> float:
+    """Mean over tasks of each task's mean over runs (rliable's ``aggregate_mean``)."""
+    return float(np.mean(np.mean(_matrix(scores), axis=0)))
+
+
+def aggregate_median(scores: np.ndarray) -> float:
+    """Median over runs of each run's mean over tasks (rliable's ``aggregate_median``)."""
+    return float(np.median(np.mean(_matrix(scores), axis=1)))
+
+
+def aggregate_iqm(scores: np.ndarray) -> float:
+    """Interquartile mean of every score of every run and task (rliable's ``aggregate_iqm``)."""
+    return iqm(_matrix(scores).reshape(-1))
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y): per task the Mann-Whitney U statistic of x's runs against y's over n x m (ties
+    count one half), averaged over tasks (rliable's ``probability_of_improvement``)."""
+    return float(_wins(x, y).mean(axis=(0, 1)).mean())
+
+
+def _wins(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """n x m x tasks: 1 where x's run beats y's, 0.5 for a tie, 0 otherwise."""
+    x, y = _matrix(x), _matrix(y)
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(f"x and y have {x.shape[1]} and {y.shape[1]} tasks")
+    return (x[:, None, :] > y[None, :, :]) + 0.5 * (x[:, None, :] == y[None, :, :])
+
+
+def _percentiles(values: np.ndarray, confidence: float) -> tuple[Any, Any]:
+    """The percentile interval of bootstrap values (along axis 0)."""
+    alpha = (1.0 - confidence) / 2.0
+    low, high = np.quantile(values, [alpha, 1.0 - alpha], axis=0)
+    return low, high
+
+
+def _resampled_indices(n: int, tasks: int, reps: int, rng: np.random.Generator) -> np.ndarray:
+    """reps x n x tasks run indices, drawn with replacement within each task (stratified)."""
+    return rng.integers(0, n, size=(reps, n, tasks))
+
+
+def _resample(scores: np.ndarray, reps: int, rng: np.random.Generator) -> np.ndarray:
+    """reps bootstrap copies (reps x runs x tasks) of a runs x tasks matrix."""
+    n, tasks = scores.shape
+    idx = _resampled_indices(n, tasks, reps, rng)
+    return np.take_along_axis(scores[None, :, :], idx, axis=1)
+
+
+def interval_estimate(
+    scores: np.ndarray,
+    metric: Any,
+    reps: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[float, float, float]:
+    """Point estimate and percentile stratified-bootstrap CI of ``metric`` (a function of a
+    runs x tasks matrix, e.g. :func:`aggregate_iqm`); as rliable's ``get_interval_estimates``
+    with ``method="percentile"``, but on numpy's seeded ``default_rng``."""
+    scores = _matrix(scores)
+    point = float(metric(scores))
+    if scores.shape[0] < 2:
+        return point, float("nan"), float("nan")
+    copies = _resample(scores, reps, np.random.default_rng(seed))
+    low, high = _percentiles(np.array([metric(c) for c in copies]), confidence)
+    return point, float(low), float(high)
+
+
+def poi_interval(
+    x: np.ndarray,
+    y: np.ndarray,
+    reps: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[float, float, float]:
+    """P(X > Y) and its percentile bootstrap CI: x's and y's runs resampled independently
+    within each task (rliable's ``StratifiedIndependentBootstrap``). Vectorised: the n x m
+    comparisons are made once and each resample only picks rows and columns of them."""
+    x, y = _matrix(x), _matrix(y)
+    point = probability_of_improvement(x, y)
+    if min(len(x), len(y)) < 2:
+        return point, float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    wins = _wins(x, y)
+    tasks = x.shape[1]
+    ix = _resampled_indices(len(x), tasks, reps, rng)
+    iy = _resampled_indices(len(y), tasks, reps, rng)
+    values = np.zeros(reps)
+    for task in range(tasks):
+        rows, cols = ix[:, :, task][:, :, None], iy[:, :, task][:, None, :]
+        values += wins[:, :, task][rows, cols].mean(axis=(1, 2))
+    low, high = _percentiles(values / tasks, confidence)
+    return point, float(low), float(high)
+
+
+def performance_profile(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """The fraction of runs scoring above each tau (averaged over tasks; rliable's score
+    distribution, ``use_score_distribution=False``: one score per run and task)."""
+    scores = _matrix(scores)
+    taus = np.asarray(taus, dtype=np.float64)
+    return (scores[None, :, :] > taus[:, None, None]).mean(axis=1).mean(axis=-1)
+
+
+def profile_band(
+    scores: np.ndarray,
+    taus: np.ndarray,
+    reps: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """The performance profile and its pointwise percentile-bootstrap band (None with a single
+    run), as rliable's ``create_performance_profile``."""
+    scores = _matrix(scores)
+    taus = np.asarray(taus, dtype=np.float64)
+    profile = performance_profile(scores, taus)
+    if scores.shape[0] < 2:
+        return profile, None, None
+    copies = _resample(scores, reps, np.random.default_rng(seed))  # reps, runs, tasks
+    above = (copies[:, None, :, :] > taus[None, :, None, None]).mean(axis=2).mean(axis=-1)
+    low, high = _percentiles(above, confidence)
+    return profile, low, high
+
+
+# ----------------------------------------------------------------------------- two samples
+@dataclass(frozen=True)
+class Difference:
+    """Mean(x) - mean(y) of two independent samples of per-seed scores."""
+
+    diff: float
+    ci_low: float  # 95% percentile bootstrap CI (x and y resampled independently)
+    ci_high: float
+    p_value: float  # two-sided Mann-Whitney U (NaN if either sample has fewer than 2 runs)
+
+
+def difference(
+    x: np.ndarray,
+    y: np.ndarray,
+    reps: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    seed: int = BOOTSTRAP_SEED,
+) -> Difference:
+    """The difference of means with its bootstrap CI and the two-sided Mann-Whitney U p-value
+    (returns are bounded and often bimodal across seeds, so a rank test rather than a t-test)."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    diff = float(x.mean() - y.mean()) if x.size and y.size else float("nan")
+    if min(x.size, y.size) < 2:
+        return Difference(diff, float("nan"), float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    bx = x[rng.integers(0, x.size, size=(reps, x.size))].mean(axis=1)
+    by = y[rng.integers(0, y.size, size=(reps, y.size))].mean(axis=1)
+    low, high = _percentiles(bx - by, confidence)
+    if np.all(x == x[0]) and np.all(y == x[0]):
+        p = 1.0  # identical constant samples (e.g. every seed at the 500-step optimum)
+    else:
+        p = float(stats.mannwhitneyu(x, y, alternative="two-sided").pvalue)
+    return Difference(diff, float(low), float(high), p)
+
+
+def percentile_of(value: float, scores: np.ndarray) -> float:
+    """The share of ``scores`` (in %) below ``value``, ties counting one half (the mid-rank
+    percentile): where a single number falls among our seeds."""
+    scores = np.asarray(scores, dtype=np.float64)
+    if not scores.size:
+        return float("nan")
+    return float(100.0 * ((scores < value).mean() + 0.5 * (scores == value).mean()))
 
 
 # ----------------------------------------------------------------------------- curves

@@ -29,11 +29,12 @@ class Table:
     align: str = ""  # LaTeX column spec, e.g. "lrr"
     notes: list[str] = field(default_factory=list)
     env: str = ""  # the env's label when the report has tables of several envs
+    heading: str = ""  # the title of a table that is not numbered (default: from the name)
 
     @property
     def title(self) -> str:
         number = self.name.removeprefix("table").split("_", 1)[0]
-        head = f"Table {number}" if number.isdigit() else "Best and final models"
+        head = f"Table {number}" if number.isdigit() else (self.heading or "Best and final models")
         return head + (f" ({self.env})" if self.env else "")
 
     @property
@@ -242,6 +243,7 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
     rows, cells = [], []
     for g in _order([g for g in groups if g.algo == "reinforce"], "baseline.name", order):
         s = stats.seed_stats(run_scores(g))
+        last = stats.seed_stats(last_training_scores(g))
         t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
         ref = reference_for(g, spec)
         ref_value = ref.get("return_mean") if ref else None
@@ -260,6 +262,9 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
                 "ci95_low": s.ci_low,
                 "ci95_high": s.ci_high,
                 "iqm": s.iqm,
+                "last100_train_mean": last.mean,
+                "last100_train_ci95_low": last.ci_low,
+                "last100_train_ci95_high": last.ci_high,
                 "train_time_mean_s": t_mean,
                 "train_time_std_s": t_std,
                 "report_return_mean": ref_value,
@@ -276,6 +281,7 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
                 fmt_num(s.std),
                 fmt_ci(s.ci_low, s.ci_high),
                 fmt_num(s.iqm),
+                f"{fmt_num(last.mean)} {fmt_ci(last.ci_low, last.ci_high)}",
                 fmt_pm(t_mean, t_std, 1),
                 fmt_num(ref_value) + dagger if ref_value is not None else "",
             ]
@@ -284,7 +290,9 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
         f"REINFORCE on {env}: test return of the selected model, mean over "
         "seeds (one score per seed: its mean over the test episodes), sample std across seeds, "
         "95% percentile-bootstrap CI of the mean over seeds, interquartile mean (IQM) over "
-        "seeds, and training time. Report: the lab report's Table 1 (one unseeded run)."
+        "seeds; beside it the mean return of each seed's last 100 training episodes (what "
+        "rl-zoo and CleanRL report; mean over seeds [95% CI]), and training time. Report: the "
+        "lab report's Table 1 (one unseeded run)."
     )
     header = [
         "Method",
@@ -295,10 +303,11 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
         "Std (seeds)",
         "95% CI",
         "IQM",
+        "Last 100 train episodes [95% CI]",
         "Train time [s]",
         "Report",
     ]
-    table = Table("table1", caption, header, cells, pd.DataFrame(rows, columns=_T1), "lrrrrrcrrr")
+    table = Table("table1", caption, header, cells, pd.DataFrame(rows, columns=_T1), "lrrrrrcrcrr")
     if any(r["report_budget_differs"] for r in rows):
         table.notes.append(budget_note(spec))
     return table
@@ -317,6 +326,9 @@ _T1 = [
     "ci95_low",
     "ci95_high",
     "iqm",
+    "last100_train_mean",
+    "last100_train_ci95_low",
+    "last100_train_ci95_high",
     "train_time_mean_s",
     "train_time_std_s",
     "report_return_mean",
@@ -335,6 +347,7 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
     daggers = False
     for i, g in enumerate(others):
         s = stats.seed_stats(run_scores(g))
+        last = stats.seed_stats(last_training_scores(g))
         within = run_within_std(g)
         t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
         steps = summary_values(g, "train_timesteps")
@@ -352,6 +365,9 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
                 "ci95_low": s.ci_low,
                 "ci95_high": s.ci_high,
                 "iqm": s.iqm,
+                "last100_train_mean": last.mean,
+                "last100_train_ci95_low": last.ci_low,
+                "last100_train_ci95_high": last.ci_high,
                 "total_timesteps": _budget(g),
                 "train_timesteps_mean": float(np.nanmean(steps)) if len(steps) else np.nan,
                 "train_time_mean_s": t_mean,
@@ -366,6 +382,7 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
                 fmt_num(float(within.mean())),
                 fmt_num(s.std),
                 fmt_ci(s.ci_low, s.ci_high),
+                f"{fmt_num(last.mean)} {fmt_ci(last.ci_low, last.ci_high)}",
                 fmt_count(rows[-1]["train_timesteps_mean"]),
                 fmt_pm(t_mean, t_std),
             ]
@@ -397,6 +414,7 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
                     fmt_num(ref.get("return_std")),
                     NA,
                     NA,
+                    NA,
                     fmt_count(ref.get("timesteps")),
                     fmt_num(ref.get("train_time_s")),
                 ]
@@ -406,7 +424,8 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
     caption = (
         f"{algos} on {env}: test return mean over seeds, the lab's std "
         "(over one run's test episodes, averaged over seeds), the std across seeds, the 95% "
-        "percentile-bootstrap CI of the mean over seeds, training timesteps and training time "
+        "percentile-bootstrap CI of the mean over seeds, the mean return of each seed's last "
+        "100 training episodes (mean over seeds [95% CI]), training timesteps and training time "
         "(mean ± std over seeds), each followed by the lab report's Table 2 row (one unseeded "
         "run)."
     )
@@ -417,10 +436,11 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
         "Std (episodes)",
         "Std (seeds)",
         "95% CI",
+        "Last 100 train episodes [95% CI]",
         "Timesteps",
         "Train time [s]",
     ]
-    table = Table("table2", caption, header, cells, pd.DataFrame(rows, columns=_T2), "lrrrrcrr")
+    table = Table("table2", caption, header, cells, pd.DataFrame(rows, columns=_T2), "lrrrrccrr")
     if daggers:
         table.notes.append(budget_note(spec))
     return table
@@ -439,6 +459,9 @@ _T2 = [
     "ci95_low",
     "ci95_high",
     "iqm",
+    "last100_train_mean",
+    "last100_train_ci95_low",
+    "last100_train_ci95_high",
     "total_timesteps",
     "train_timesteps_mean",
     "train_time_mean_s",
@@ -550,6 +573,87 @@ def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) ->
         "Published (rl-zoo)",
     ]
     return Table("models", caption, header, cells, pd.DataFrame(rows), "lrcccc")
+
+
+# ----------------------------------------------------------------------------- comparisons
+def comparisons_table(groups: list[Group], env: str) -> Table:
+    """Probability of improvement for every pair of methods on one env (rliable's definition:
+    the Mann-Whitney U statistic over n x m), with its stratified-bootstrap 95% CI and the
+    two-sided Mann-Whitney U p-value; one row per pair, X before Y in the tables' order
+    (P(Y > X) = 1 - P(X > Y))."""
+    rows, cells = [], []
+    scored = [(g, _finite(run_scores(g))) for g in groups]
+    scored = [(g, x) for g, x in scored if x.size]
+    for i, (gx, x) in enumerate(scored):
+        for gy, y in scored[i + 1 :]:
+            poi, low, high = stats.poi_interval(x, y)
+            p = stats.difference(x, y).p_value
+            rows.append(
+                {
+                    "method_x": gx.label,
+                    "method_y": gy.label,
+                    "seeds_x": int(x.size),
+                    "seeds_y": int(y.size),
+                    "mean_x": float(x.mean()),
+                    "mean_y": float(y.mean()),
+                    "p_improvement": poi,
+                    "p_improvement_ci95_low": low,
+                    "p_improvement_ci95_high": high,
+                    "p_value_mannwhitney": p,
+                }
+            )
+            cells.append(
+                [
+                    gx.label,
+                    gy.label,
+                    f"{x.size} / {y.size}",
+                    fmt_num(poi),
+                    fmt_ci(low, high),
+                    fmt_p(p),
+                ]
+            )
+    caption = (
+        f"Probability of improvement on {env}: P(X > Y), the probability that a seed of X "
+        "scores above a seed of Y (the Mann-Whitney U statistic over n x m pairs, ties counting "
+        "one half; rliable's definition), on the per-seed test return of the selected model; "
+        "95% CI: percentile bootstrap, each method's seeds resampled independently; p: "
+        "two-sided Mann-Whitney U test. 0.5 is no difference; P(Y > X) = 1 - P(X > Y)."
+    )
+    header = ["X", "Y", "Seeds (X / Y)", "P(X > Y)", "95% CI", "p"]
+    return Table(
+        "comparisons",
+        caption,
+        header,
+        cells,
+        pd.DataFrame(rows, columns=_COMPARISONS),
+        "llrrcr",
+        heading="Probability of improvement",
+    )
+
+
+_COMPARISONS = [
+    "method_x",
+    "method_y",
+    "seeds_x",
+    "seeds_y",
+    "mean_x",
+    "mean_y",
+    "p_improvement",
+    "p_improvement_ci95_low",
+    "p_improvement_ci95_high",
+    "p_value_mannwhitney",
+]
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    return values[np.isfinite(values)]
+
+
+def fmt_p(p: float) -> str:
+    """A p-value: three decimals, "< 0.001" below that."""
+    if isnan(p):
+        return NA
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
 # ----------------------------------------------------------------------------- Tables 3 and 4
@@ -680,6 +784,8 @@ def build_tables(
         tables.append(hyperparameter_table(f"table{number}", groups, reference, spec=spec))
     if in_env != STUDY_ENV:  # the envs beyond the study: both models and rl-zoo's numbers
         tables.append(models_table(groups, reference, in_env))
+    if len(groups) > 1:
+        tables.append(comparisons_table(groups, in_env))
     for table in tables[4:]:
         table.name += suffix
         table.env = env if suffix else ""
