@@ -658,17 +658,21 @@ def test_ablations_pair_each_setting_with_its_study_cell(study, tmp_path, compos
     assert table["is_lab_setting"].tolist() == [True, False] * 3
     alt = table[~table["is_lab_setting"]].set_index("factor")
     lab = table[table["is_lab_setting"]].set_index("factor")
-    none = _seed_means("none")
-    assert lab.loc["std", "seeds"] == 5 and lab.loc["std", "mean"] == pytest.approx(none.mean())
+    none = _seed_means("none")[:4]  # the lab's runs of the ablation's seeds 0-3
+    assert lab.loc["std", "seeds"] == 4 and lab.loc["std", "mean"] == pytest.approx(none.mean())
+    assert lab.loc["std", "seed_list"] == "0 1 2 3"
     assert alt.loc["std", "seeds"] == 4 and alt.loc["std", "mean"] == 330.0
     assert alt.loc["std", "diff_vs_lab"] == pytest.approx(330.0 - none.mean())
     assert alt.loc["std", "diff_ci95_low"] < alt.loc["std", "diff_vs_lab"]
     assert alt.loc["std", "diff_vs_lab"] < alt.loc["std", "diff_ci95_high"]
-    expected_p = sps.mannwhitneyu([300, 320, 340, 360], none, alternative="two-sided").pvalue
-    assert alt.loc["std", "p_value_mannwhitney"] == pytest.approx(expected_p)
+    # paired seed by seed (seeds 0-3 under both): Wilcoxon on 300-140, 320-200, 340-100, 360-300
+    expected_p = sps.wilcoxon(np.array([300, 320, 340, 360]) - none).pvalue
+    assert alt.loc["std", "p_value"] == pytest.approx(expected_p)
+    assert alt.loc["std", "test"] == "wilcoxon"
     assert alt.loc["model", "method"] == "REINFORCE, baseline b = 20"
     assert alt.loc["model", "diff_vs_lab"] == pytest.approx(420.0 - _seed_means("constant").mean())
-    assert alt.loc["force", "seeds"] == 1 and np.isnan(alt.loc["force", "p_value_mannwhitney"])
+    assert alt.loc["force", "seeds"] == 1 and np.isnan(alt.loc["force", "p_value"])
+    assert lab.loc["force", "seeds"] == 1  # seed 0 only, as the ablation
     # the run that changed two keys is not an ablation of one factor: a note, not a row
     assert any("not in the ablations table" in n for n in report.notes)
     md = (out / "report.md").read_text()

@@ -140,3 +140,17 @@ def test_percentile_of_a_single_number_among_seeds():
     assert stats.percentile_of(500.0, seeds) == 100.0
     assert stats.percentile_of(100.0, seeds) == 12.5  # a tie counts one half
     assert np.isnan(stats.percentile_of(1.0, np.array([])))
+
+
+def test_paired_difference_by_hand():
+    lab = np.array([100.0, 200.0, 300.0, 400.0, 500.0])
+    alt = lab + np.array([10.0, 20.0, 30.0, 40.0, 50.0])
+    d = stats.paired_difference(alt, lab)
+    assert d.diff == pytest.approx(30.0)
+    assert 10.0 <= d.ci_low < 30.0 < d.ci_high <= 50.0  # a mean of the five differences
+    # all five differences positive: the exact two-sided signed-rank p is 2 / 2^5
+    assert d.p_value == pytest.approx(2 / 32)
+    same = stats.paired_difference(lab, lab)  # a factor that changed nothing
+    assert (same.diff, same.ci_low, same.ci_high, same.p_value) == (0.0, 0.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="equal lengths"):
+        stats.paired_difference(lab, lab[:3])

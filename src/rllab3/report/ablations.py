@@ -2,9 +2,12 @@
 
 An ablation group is a setting of the ablation runs (``experiments/ablation_<factor>.yaml``)
 whose config differs from one of the study's settings in exactly one factor's keys; that study
-setting is its lab cell. Scores are the per-seed test returns of the selected model (each run's
-``eval.model``), compared across seeds: mean with a 95% percentile-bootstrap CI, the difference
-of means (alternative - lab) with its bootstrap CI, and the two-sided Mann-Whitney U p-value.
+setting is its lab cell, taken on the same seeds as the ablation (the study has more seeds than
+an ablation; comparing all of them would mix a difference of seeds into the factor's: a factor
+that cannot change training, as the limit's reading for REINFORCE, must show exactly 0). Scores
+are the per-seed test returns of the selected model (each run's ``eval.model``): mean with a
+95% percentile-bootstrap CI, the difference of means (alternative - lab) with its bootstrap CI,
+and the two-sided Mann-Whitney U p-value.
 """
 
 from __future__ import annotations
@@ -82,8 +85,19 @@ class Cell:
     def scores(self) -> tuple[np.ndarray, np.ndarray]:
         return _finite(run_scores(self.lab)), _finite(run_scores(self.alternative))
 
-    def difference(self) -> stats.Difference:
+    @property
+    def paired(self) -> bool:
+        """Both settings ran the same seeds (the usual case): compare them seed by seed."""
         lab, alt = self.scores()
+        return sorted(self.lab.seeds) == sorted(self.alternative.seeds) and lab.size == alt.size
+
+    def difference(self) -> stats.Difference:
+        """alternative - lab: paired over seeds when both ran the same seeds (a seed starts
+        from the same weights and env states under both; a factor that cannot change training
+        then shows exactly 0), else two independent samples."""
+        lab, alt = self.scores()
+        if self.paired:
+            return stats.paired_difference(alt, lab)
         return stats.difference(alt, lab)
 
 
@@ -114,7 +128,7 @@ def match_cells(study: Sequence[Group], ablations: Sequence[Group]) -> tuple[lis
                 found.append((factor, lab))
         if len(found) == 1:
             factor, lab = found[0]
-            cells.append(Cell(factor, lab, alt))
+            cells.append(Cell(factor, _on_seeds(lab, set(alt.seeds)), alt))
         else:
             why = "no study setting" if not found else f"{len(found)} study settings"
             notes.append(
@@ -122,9 +136,15 @@ def match_cells(study: Sequence[Group], ablations: Sequence[Group]) -> tuple[lis
                 "one factor; they are not in the ablations table"
             )
     order = {f.name: i for i, f in enumerate(FACTORS)}
-    methods = {id(g): i for i, g in enumerate(study)}
-    cells.sort(key=lambda c: (order[c.factor.name], methods[id(c.lab)]))
+    methods = {g.label: i for i, g in enumerate(study)}
+    cells.sort(key=lambda c: (order[c.factor.name], methods[c.lab.label]))
     return cells, notes
+
+
+def _on_seeds(group: Group, seeds: set[int]) -> Group:
+    """The group's runs of ``seeds`` (all of them if it has none of those seeds)."""
+    runs = [r for r in group.runs if r.seed in seeds] or group.runs
+    return Group(group.setting, runs, group.label, group.short_label)
 
 
 _COLUMNS = [
@@ -142,7 +162,8 @@ _COLUMNS = [
     "diff_vs_lab",
     "diff_ci95_low",
     "diff_ci95_high",
-    "p_value_mannwhitney",
+    "p_value",
+    "test",
     "p_improvement",
 ]
 
@@ -173,7 +194,8 @@ def ablation_table(cells: Sequence[Cell]) -> Table:
                     "diff_vs_lab": np.nan if is_lab else d.diff,
                     "diff_ci95_low": np.nan if is_lab else d.ci_low,
                     "diff_ci95_high": np.nan if is_lab else d.ci_high,
-                    "p_value_mannwhitney": np.nan if is_lab else d.p_value,
+                    "p_value": np.nan if is_lab else d.p_value,
+                    "test": "" if is_lab else ("wilcoxon" if cell.paired else "mannwhitneyu"),
                     "p_improvement": np.nan if is_lab else poi,
                 }
             )
@@ -187,16 +209,18 @@ def ablation_table(cells: Sequence[Cell]) -> Table:
                     fmt_ci(s.ci_low, s.ci_high),
                     "(lab)" if is_lab else f"{d.diff:+.2f}",
                     "" if is_lab else fmt_ci(d.ci_low, d.ci_high),
-                    "" if is_lab else fmt_p(d.p_value),
+                    "" if is_lab else fmt_p(d.p_value) + ("" if cell.paired else " (U)"),
                 ]
             )
     caption = (
         "Ablations: each of the lab's choices against its alternative, per method, on the "
         "continuous CartPole. Score: the test return of each seed's selected model (the mean "
         "over its 100 test episodes); mean over seeds with its 95% percentile-bootstrap CI. "
-        "Δ: mean(alternative) - mean(lab's setting) with its 95% bootstrap CI (both samples "
-        "resampled independently); p: two-sided Mann-Whitney U test of the two samples of "
-        "per-seed scores. The lab's setting is the study's runs (all their seeds)."
+        "The lab's setting: the study's runs of the same seeds. Δ: the mean over seeds of "
+        "(alternative - lab's setting), seed by seed (a seed starts from the same weights and "
+        "env states under both), with its 95% percentile-bootstrap CI (seeds resampled); p: "
+        "two-sided Wilcoxon signed-rank test of the per-seed differences (1 where every seed "
+        "scores the same). Cells whose seeds differ: unpaired, Mann-Whitney U ('p' marked U)."
     )
     header = ["Factor", "Setting", "Method", "Seeds", "Test return", "95% CI", "Δ", "Δ 95% CI", "p"]
     return Table(

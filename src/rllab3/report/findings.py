@@ -20,7 +20,7 @@ import numpy as np
 from rllab3.report import stats
 from rllab3.report.ablations import FACTORS, Cell
 from rllab3.report.runs import Group, matches
-from rllab3.report.tables import fmt_ci, fmt_num, fmt_p, reference_for, run_scores
+from rllab3.report.tables import fmt_ci, fmt_num, p_text, reference_for, run_scores
 
 TYPICAL = (10.0, 90.0)  # percentiles between which a single run's number counts as typical
 
@@ -65,7 +65,7 @@ def _pair_line(x: Group, y: Group, kind: str) -> str:
     return (
         f"  - {x.label} ({fmt_num(float(sx.mean()))}, {sx.size} seeds) vs {y.label} "
         f"({fmt_num(float(sy.mean()))}, {sy.size} seeds): P(X > Y) = {fmt_num(poi)} "
-        f"{fmt_ci(low, high)}, Mann-Whitney p = {fmt_p(p)}: **{verdict}**."
+        f"{fmt_ci(low, high)}, Mann-Whitney {p_text(p)}: **{verdict}**."
     )
 
 
@@ -106,17 +106,18 @@ def ablation_lines(cells: Sequence[Cell]) -> list[str]:
             parts.append(
                 f"{cell.lab.short_label or cell.method} {fmt_num(float(lab.mean()))} → "
                 f"{fmt_num(float(alt.mean()))} (Δ {d.diff:+.1f} {fmt_ci(d.ci_low, d.ci_high, 1)}, "
-                f"p = {fmt_p(d.p_value)}; {lab.size}/{alt.size} seeds)"
+                f"{p_text(d.p_value)}; {lab.size}/{alt.size} seeds)"
                 + (" **moves**" if moves else "")
+                + (" (the same score on every seed)" if np.array_equal(lab, alt) else "")
             )
         lines.append(
             f"- **{factor.title}**: {factor.lab} → {factor.alternative}: " + "; ".join(parts) + "."
         )
     lines += [
         "",
-        "Δ: mean test return (alternative - the lab's setting) with its 95% bootstrap CI; "
-        "**moves**: the CI excludes 0. p: two-sided Mann-Whitney U. Every row is in "
-        "[ablations.md](ablations.md).",
+        "Δ: mean test return (alternative - the lab's setting), seed by seed on the same "
+        "seeds, with its 95% bootstrap CI; **moves**: the CI excludes 0. p: two-sided "
+        "Wilcoxon signed-rank. Every row is in [ablations.md](ablations.md).",
         "",
     ]
     return lines

@@ -251,6 +251,32 @@ def difference(
     return Difference(diff, float(low), float(high), p)
 
 
+def paired_difference(
+    x: np.ndarray,
+    y: np.ndarray,
+    reps: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    seed: int = BOOTSTRAP_SEED,
+) -> Difference:
+    """Mean(x - y) over pairs (x[i], y[i]: the same seed under two settings) with the
+    percentile-bootstrap CI of the mean difference (pairs resampled) and the two-sided Wilcoxon
+    signed-rank p-value (1 when every pair is equal: nothing to rank)."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if x.shape != y.shape:
+        raise ValueError(f"paired samples need equal lengths, got {x.size} and {y.size}")
+    d = x - y
+    diff = float(d.mean()) if d.size else float("nan")
+    if d.size < 2:
+        return Difference(diff, float("nan"), float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    low, high = _percentiles(
+        d[rng.integers(0, d.size, size=(reps, d.size))].mean(axis=1), confidence
+    )
+    p = 1.0 if np.all(d == 0) else float(stats.wilcoxon(d, alternative="two-sided").pvalue)
+    return Difference(diff, float(low), float(high), p)
+
+
 def percentile_of(value: float, scores: np.ndarray) -> float:
     """The share of ``scores`` (in %) below ``value``, ties counting one half (the mid-rank
     percentile): where a single number falls among our seeds."""

@@ -656,6 +656,12 @@ def fmt_p(p: float) -> str:
     return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
+def p_text(p: float) -> str:
+    """A p-value in a sentence: "p = 0.058", "p < 0.001"."""
+    shown = fmt_p(p)
+    return f"p {shown}" if shown.startswith("<") else f"p = {shown}"
+
+
 # ----------------------------------------------------------------------------- Tables 3 and 4
 def hyperparameters(group: Group) -> dict[str, list[Any]]:
     """Every key of the runs' algo node (flattened, ``name`` aside) -> its distinct values.
