@@ -51,7 +51,7 @@ bench: setup  ## speed ratios against plain references -> benchmarks/results.md 
 	$(PY) benchmarks/run_all.py $(ARGS)
 
 # ----------------------------------------------------------------------------- the study
-# make reproduce: the study's 30 runs (experiments/study.yaml), then their report;
+# make reproduce: the study's 100 runs (experiments/study.yaml + study_seeds.yaml), then their report;
 # QUICK=1: the same grid on smoke-test budgets (experiments/quick.yaml), a couple of minutes.
 # LAUNCHER=vectorized (the default) trains the REINFORCE seeds of each cell together, one group per
 # process, and the other jobs one per process, on every core (rllab3's launcher); LAUNCHER=joblib runs
@@ -71,7 +71,7 @@ SWEEP_DIR  := outputs/multirun/$(EXPERIMENT)/$(shell date +%Y-%m-%d_%H-%M-%S)
 endif
 REPORT_DIR ?= outputs/report/$(EXPERIMENT)
 
-report: setup  ## Tables 1-4, Figures 1-4 and report.md from outputs/ (ARGS="ROOT --out DIR")
+report: setup  ## Tables 1-4, Figures 1-5 and report.md from outputs/ (ARGS="ROOT --out DIR")
 	$(PY) -m rllab3.report $(ARGS)
 
 # The study is two sweeps into one directory: experiments/study.yaml (every cell x seeds 0-9),

@@ -1,7 +1,7 @@
 """The study's report from run directories: ``python -m rllab3.report [RUN_ROOT ...] [--out DIR]``.
 
 Reads every run below the roots through :mod:`rllab3.rundir`, groups them by setting and writes
-Tables 1-4 (``tableN.md``/``.csv``/``.tex``), Figures 1-4 (PNG and PDF) and ``report.md``.
+Tables 1-4 (``tableN.md``/``.csv``/``.tex``), Figures 1-5 (PNG and PDF) and ``report.md``.
 
 - :mod:`rllab3.report.runs`: discovery, checks (skipped runs and why), grouping by setting
 - :mod:`rllab3.report.stats`: bootstrap CI, IQM, moving averages, curve alignment

@@ -17,7 +17,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="python -m rllab3.report",
         description=(
-            "Tables 1-4, Figures 1-4 and report.md from rllab3 run directories (single runs and "
+            "Tables 1-4, Figures 1-5 and report.md from rllab3 run directories (single runs and "
             "multirun sweeps alike). Incomplete, failed or corrupt runs are listed as skipped."
         ),
     )

@@ -1,4 +1,4 @@
-"""Build the whole report: read runs, write Tables 1-4, Figures 1-4 and ``report.md``.
+"""Build the whole report: read runs, write Tables 1-4, Figures 1-5 and ``report.md``.
 
 Runs of several envs make one section per env (its own tables and figures, file names ending
 in the env's label); runs of different envs are never in one table or figure panel.

@@ -1,4 +1,4 @@
-"""Figures 1-4 in a paper's style: PNG (300 dpi) and PDF, readable at a 3.5 in column width.
+"""Figures 1-5 in a paper's style: PNG (300 dpi) and PDF, readable at a 3.5 in column width.
 
 Conventions shared by every figure: one colour per method (the same in every figure), the mean
 over seeds as a solid line with a band of one sample std across seeds, the raw data faint under
