@@ -129,11 +129,35 @@ def _plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None] | N
         params = OmegaConf.select(base, "hydra.sweeper.params") or {}
         # As Hydra's BasicSweeper: the config's sweeper.params first, the command line after.
         from_config = [f"{k}={v}" for k, v in params.items()]
+        if is_tuning(base):
+            return _tuning_jobs(base, [*from_config, *overrides]), base
         all_overrides = parser.parse_overrides(from_config) + parsed
         swept = [o.get_key_element().lstrip("+~") for o in all_overrides if o.is_sweep_override()]
         os.environ[SWEPT_KEYS_ENV] = ",".join(swept)
         batches = BasicSweeper.split_arguments(all_overrides, max_batch_size=None)
         return [list(job) for batch in batches for job in batch], base
+
+
+def is_tuning(controller: DictConfig | None) -> bool:
+    """The sweep is an Optuna study (``hydra/sweeper=optuna``, rllab3's sweeper plugin)."""
+    choices = OmegaConf.select(controller, "hydra.runtime.choices", default=None) or {}
+    return choices.get("hydra/sweeper") == "optuna"
+
+
+def _tuning_jobs(controller: DictConfig, lines: list[str]) -> list[list[str]]:
+    """A study's sweeper keys and search space checked; the jobs that between them compose
+    every option of the space (:func:`rllab3.tuning.space.probe_jobs`), to validate."""
+    from rllab3.tuning.settings import check_settings, check_space_keys
+    from rllab3.tuning.space import parse_space, probe_jobs
+
+    settings = OmegaConf.to_container(controller.hydra.sweeper)
+    check_settings(settings)
+    space = parse_space(lines)
+    fixed = [line.split("=", 1)[0].lstrip("+~") for line in space.fixed]
+    check_space_keys([p.key for p in space.params] + fixed)
+    if settings["sampler"] == "grid":
+        space.grid()
+    return probe_jobs(space, settings["seeds"][0])
 
 
 def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
@@ -336,6 +360,8 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
             flush=True,
         )
 
+    if is_tuning(controller):  # a study's trial directories are its own (plan_job in each job)
+        return
     refused: list[tuple[Path, sweep.JobPlan]] = []
     for cfg, run_cfg in jobs:
         try:
@@ -500,6 +526,7 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
     runner = Runner(
         started, rundir, ALGORITHMS[started.algo.name].make_learner(started), started.resume
     )
+    runner.ctx.reporter = _trial_reporter() if in_sweep else None
     scheduled = in_sweep and sweep.in_submitit_job()
     # In a SLURM job, the scheduler's warning before the time limit: checkpoint and stop too.
     extra = [sweep.time_limit_signal()] if scheduled else []
@@ -556,6 +583,13 @@ def _job_result(
         print(f"rllab3: job refused: {outcome}", file=sys.stderr, flush=True)
         return {}, None
     summary = outcome
+    if summary["status"] == "pruned":  # the tuner's verdict on a sweep job: nothing went wrong
+        print(
+            f"rllab3: job pruned after {summary.get('train_episodes', '?')} episodes / "
+            f"{summary.get('train_timesteps', '?')} steps | {out}",
+            flush=True,
+        )
+        return summary, None
     if summary["status"] == "failed":
         where = summary.pop("where")
         if in_sweep:  # one line, and the sweep goes on; its last line counts the failures
@@ -579,6 +613,14 @@ def _job_result(
         return summary, 128 + int(signum or signal.SIGINT)
     _print_result(summary, out)
     return summary, None
+
+
+def _trial_reporter() -> Any:
+    """A tuning trial's job (its link in ``hydra.job.env_set``): what reports to the trial."""
+    from rllab3.tuning.trial import TrialReporter, link_of
+
+    link = link_of(HydraConfig.get().job.env_set)
+    return None if link is None else TrialReporter(link)
 
 
 # ----------------------------------------------------------------------------- groups
@@ -621,6 +663,7 @@ class _GroupJob:
             sweep_dir,
             scheduled,
         )
+        self.reporter = _trial_reporter()  # read while Hydra's job config is current
 
 
 def run_group(hydra_context: Any, configs: list[DictConfig]) -> list[Any]:
@@ -700,6 +743,8 @@ def _train_group(jobs: list[_GroupJob]) -> tuple[list[dict[str, Any]], int | Non
         Runner(j.run_cfg, j.rundir, algorithm.make_learner(j.run_cfg), j.run_cfg.resume)
         for j in jobs
     ]
+    for runner, job in zip(runners, jobs, strict=True):
+        runner.ctx.reporter = job.reporter
     group = algorithm.make_group([r.learner for r in runners])
     scheduled = jobs[0].scheduled
     extra = [sweep.time_limit_signal()] if scheduled else []

@@ -10,6 +10,8 @@ A run, whatever the algorithm::
       each update's losses                            ctx.losses(...)    -> losses.csv
       each model-selection evaluation                 ctx.evaluation(...) -> evaluations.csv
       and asks at its safe points                     ctx.checkpoint_due() / ctx.stopping
+      (a tuning trial's job: the moving average or each evaluation to its trial;
+       the pruner's stop ends the run as ``pruned``)  IntermediateReporter
     checkpoint on schedule and on a stop request    Learner.save_checkpoint
     save the best and the final model               Learner.save_models
     test the selected model (and the other)         Learner.test_actor + rllab3.evaluation
@@ -141,6 +143,17 @@ class Learner(Protocol):
         """The algorithm's own summary.json fields."""
 
 
+class IntermediateReporter(Protocol):
+    """Where a tuning trial's job reports how it is doing (``rllab3.tuning.trial``; the Runner
+    never imports Optuna). ``every``: episodes between reports of the training return's moving
+    average (learners that select by evaluation report each evaluation instead)."""
+
+    every: int
+
+    def report(self, progress: int, value: float) -> bool:
+        """``value`` after ``progress`` episodes (or env steps); True: prune the run now."""
+
+
 # ----------------------------------------------------------------------------- the context
 class RunContext:
     """What a learner reports to and asks of the Runner while it learns."""
@@ -162,12 +175,15 @@ class RunContext:
         self._shown_timesteps = 0  # env steps the progress display has counted
         self.show_progress = True  # False: a group's runs share one display
         self._due_checked_at = 0  # env steps at the last checkpoint_due() (step learners)
+        self.reporter: IntermediateReporter | None = None  # a tuning trial's job only
+        self.pruned = False  # the trial's pruner stopped this run
 
     # ---- asked by the learner at its safe points
     @property
     def stopping(self) -> bool:
-        """A stop was requested (SIGINT/SIGTERM/the scheduler): end ``learn`` now."""
-        return self._stop_requested()
+        """A stop was requested (SIGINT/SIGTERM/the scheduler) or the trial's pruner stopped the
+        run: end ``learn`` now."""
+        return self.pruned or self._stop_requested()
 
     def checkpoint_due(self) -> bool:
         """The checkpoint schedule (``checkpoint.every_episodes`` / ``every_steps``) says now."""
@@ -211,6 +227,10 @@ class RunContext:
             self.progress.update(1, env_steps=steps, mean_return=mean_return, **shown)
         else:
             self.progress.update(steps, env_steps=steps, mean_return=mean_return, **shown)
+        reporter, by_evaluation = self.reporter, self.learner.selects_by_evaluation
+        if reporter is not None and not by_evaluation and c.episodes % reporter.every == 0:
+            progress = c.episodes if self.learner.unit == "episode" else timesteps
+            self._judge(progress, float(np.mean(c.recent_returns)))
         if self._tensorboard is not None:
             self.scalars(
                 {
@@ -256,11 +276,18 @@ class RunContext:
             }
         )
         self.counters.evaluations += 1
+        if self.reporter is not None and self.learner.selects_by_evaluation:
+            self._judge(timesteps, mean)
         if self._tensorboard is not None:
             self.scalars(
                 {"eval/mean_reward": mean, "eval/mean_ep_length": float(np.mean(lengths))},
                 timesteps,
             )
+
+    def _judge(self, progress: int, value: float) -> None:
+        """Report to the trial (until pruned) and stop if its pruner says so."""
+        if not self.pruned and self.reporter is not None:
+            self.pruned = self.reporter.report(progress, value)
 
     def scalars(self, values: dict[str, float], step: int) -> None:
         """TensorBoard scalars (``logger.tensorboard=true``; nothing otherwise)."""
@@ -386,8 +413,9 @@ class Runner:
         self.ctx.clock.start()
 
     def end_learning(self) -> None:
-        """After ``learn``: a stopped run checkpoints (unless it just did)."""
-        if self.ctx.stopping and not self.ctx.checkpointed_now:
+        """After ``learn``: a stopped run checkpoints (unless it just did); a pruned one is
+        over and needs none."""
+        if self.ctx.stopping and not self.ctx.pruned and not self.ctx.checkpointed_now:
             self.ctx.checkpoint()
 
     def finish(self) -> dict[str, Any]:
@@ -400,6 +428,8 @@ class Runner:
             "train_timesteps": c.timesteps,
             "train_time_s": c.train_time_s,
         }
+        if ctx.pruned:  # the tuner's verdict: not tested, never averaged by the report
+            return {"status": "pruned", **counts}
         if ctx.stopping:
             return {"status": "interrupted", **counts}
 

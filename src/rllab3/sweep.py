@@ -25,6 +25,7 @@ the job directory holds                                the job
 =====================================================  ========================================
 nothing                                                runs
 a completed run with the same config                   is skipped (one line says so)
+a run a tuning study pruned (``status: pruned``)       is skipped: the pruner's verdict stands
 an unfinished run with the same config and a           resumes from the checkpoint
 checkpoint (failed, interrupted, killed)
 an unfinished run with the same config and no          starts afresh (its files are cleared)
@@ -137,6 +138,8 @@ def plan_job(run: rd.RunDir, config: dict[str, Any], overwrite: bool = False) ->
         return JobPlan(Action.refuse, f"holds {state} run of a different config ({shown})")
     if completed:
         return JobPlan(Action.skip, "already completed with the same config")
+    if _status(run) == "pruned":
+        return JobPlan(Action.skip, "pruned by the tuning study")
     if has_checkpoint(run):
         return JobPlan(Action.resume, "unfinished, same config: resuming from its checkpoint")
     return JobPlan(Action.run, "unfinished, same config, no checkpoint yet: starting afresh")
@@ -180,11 +183,16 @@ def plan_run(run: rd.RunDir, resume: bool, overwrite: bool) -> JobPlan:
     )
 
 
-def _unfinished(run: rd.RunDir) -> str:
+def _status(run: rd.RunDir) -> str | None:
+    """The summary's status; None without a readable summary."""
     try:
-        status = run.status()
+        return run.status()
     except (OSError, ValueError):
-        status = None
+        return None
+
+
+def _unfinished(run: rd.RunDir) -> str:
+    status = _status(run)
     return str(status) if status else f"no {rd.SUMMARY}: killed, or still running"
 
 
@@ -227,21 +235,19 @@ class SweepTally:
     completed: list[rd.RunDir] = field(default_factory=list)
     failed: list[rd.RunDir] = field(default_factory=list)
     interrupted: list[rd.RunDir] = field(default_factory=list)
+    pruned: list[rd.RunDir] = field(default_factory=list)  # a tuning study's pruner stopped them
     unfinished: list[rd.RunDir] = field(default_factory=list)  # no summary: killed, or running
 
     @classmethod
     def scan(cls, sweep_dir: Path) -> SweepTally:
         tally = cls(Path(sweep_dir))
         for run in rd.find_runs(tally.sweep_dir):
-            try:
-                status = run.status()
-            except (OSError, ValueError):
-                status = None
             bucket = {
                 "completed": tally.completed,
                 "failed": tally.failed,
                 "interrupted": tally.interrupted,
-            }.get(status or "", tally.unfinished)
+                "pruned": tally.pruned,
+            }.get(_status(run) or "", tally.unfinished)
             bucket.append(run)
         return tally
 
@@ -251,6 +257,8 @@ class SweepTally:
 
     def line(self) -> str:
         counts = [f"{len(self.completed)} completed", f"{len(self.failed)} failed"]
+        if self.pruned:
+            counts.append(f"{len(self.pruned)} pruned")
         if self.interrupted:
             counts.append(f"{len(self.interrupted)} interrupted")
         if self.unfinished:

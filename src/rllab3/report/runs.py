@@ -185,6 +185,9 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
     if status != "completed":
         if status == "failed":
             return Skipped(path, f"failed: {summary.get('error', 'no error recorded')}")
+        if status == "pruned":  # a tuning trial the pruner stopped: never averaged
+            done = summary.get("train_episodes", summary.get("train_timesteps", "?"))
+            return Skipped(path, f"pruned by the tuning study after {done} episodes")
         if status == "interrupted":
             done = summary.get("train_episodes", summary.get("train_timesteps", "?"))
             return Skipped(path, f"interrupted after {done} episodes (resume it to finish)")

@@ -1,0 +1,144 @@
+"""A study's results in its sweep directory: ``optimization_results.yaml`` (the best trial and
+one row per trial), ``best.yaml`` (the best trial as an experiment, to re-run with more seeds)
+and Optuna's optimisation-history and parameter-importance plots."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import Counter
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+RESULTS = "optimization_results.yaml"
+BEST = "best.yaml"
+HISTORY_PLOT = "optimization_history.png"
+IMPORTANCE_PLOT = "param_importances.png"
+RUN_DIRS_ATTR = "rllab3_run_dirs"  # user attribute: the trial's run directories (sweep-relative)
+HELD_OUT_SEEDS = "range(100,110)"  # best.yaml's seeds: ten never seen while tuning
+
+
+def _value(value: float | None) -> float | None:
+    return None if value is None or math.isnan(value) else float(value)
+
+
+def trial_rows(study: Any) -> list[dict[str, Any]]:
+    """One row per trial: number, state, value, params (dotted keys), run directories."""
+    return [
+        {
+            "number": t.number,
+            "state": t.state.name.lower(),
+            "value": _value(t.value),
+            "params": dict(t.params),
+            "run_dirs": list(t.user_attrs.get(RUN_DIRS_ATTR, [])),
+        }
+        for t in study.get_trials(deepcopy=False)
+    ]
+
+
+def best_trial(study: Any) -> Any:
+    """The best completed trial, None before the first one completes."""
+    from optuna.trial import TrialState
+
+    if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        return None
+    return study.best_trial
+
+
+def write_results(study: Any, sweep_dir: Path, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """``optimization_results.yaml`` (rewritten after every batch: a stopped study still has
+    its results so far)."""
+    best = best_trial(study)
+    rows = trial_rows(study)
+    results = {
+        "study_name": study.study_name,
+        "direction": study.direction.name.lower(),
+        "objective": settings["objective"],
+        "seeds": list(settings["seeds"]),
+        "n_trials": len(rows),
+        "states": dict(sorted(Counter(r["state"] for r in rows).items())),
+        "best_trial": None if best is None else best.number,
+        "best_value": None if best is None else _value(best.value),
+        "best_params": {} if best is None else dict(best.params),
+        "trials": rows,
+    }
+    text = yaml.safe_dump(results, sort_keys=False, default_flow_style=None)
+    (sweep_dir / RESULTS).write_text(text, encoding="utf-8")
+    return results
+
+
+def read_results(sweep_dir: Path) -> dict[str, Any] | None:
+    path = Path(sweep_dir) / RESULTS
+    if not path.is_file():
+        return None
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    return data if isinstance(data, dict) else None
+
+
+def write_best(
+    study: Any, sweep_dir: Path, job_config: Mapping[str, Any], choices: Mapping[str, Any]
+) -> Path | None:
+    """``best.yaml``: an experiment that sets the best trial's whole composed config
+    (``job_config``: its ``.hydra/config.yaml``; ``choices``: its config-group options) and
+    runs it on ten held-out seeds with Hydra's basic sweeper."""
+    best = best_trial(study)
+    if best is None:
+        return None
+    from rllab3.sweep import NOT_COMPARED  # how a run is started, not what it computes
+
+    config = {k: v for k, v in job_config.items() if k != "seed" and k not in NOT_COMPARED}
+    config["experiment_name"] = f"{study.study_name}_best"
+    groups = {
+        g: o for g, o in choices.items() if not g.startswith("hydra") and g != "experiment" and o
+    }
+    defaults = [{f"override /{g}": o} for g, o in groups.items()]
+    defaults += [{"override /hydra/sweeper": "basic"}, "_self_"]
+    config = {
+        "defaults": defaults,
+        **config,
+        "hydra": {"sweeper": {"params": {"seed": HELD_OUT_SEEDS}}},
+    }
+    header = (
+        "# @package _global_\n"
+        f"# The best trial ({best.number}, value {_value(best.value)}) of study "
+        f"{study.study_name!r} in {sweep_dir}\n"
+        f"# with its parameters {dict(best.params)}, on the held-out seeds {HELD_OUT_SEEDS}.\n"
+        "# Run it (docs/tuning.md): cp best.yaml experiments/<name>.yaml, then\n"
+        "#   python -m rllab3 -m +experiment=<name> [algo.episodes=... for the full budget]\n"
+    )
+    path = sweep_dir / BEST
+    path.write_text(header + yaml.safe_dump(config, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def write_plots(study: Any, sweep_dir: Path) -> list[str]:
+    """Optuna's matplotlib plots; what could not be drawn, as notes (importance needs two
+    completed trials whose parameters vary; PedANOVA needs no scikit-learn)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+    from optuna.visualization import matplotlib as vis
+
+    notes = []
+    plots = {
+        HISTORY_PLOT: lambda: vis.plot_optimization_history(study),
+        IMPORTANCE_PLOT: lambda: vis.plot_param_importances(
+            study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()
+        ),
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Optuna's ExperimentalWarning for its matplotlib plots
+        for name, draw in plots.items():
+            try:
+                axes = draw()
+                axes.figure.savefig(sweep_dir / name, dpi=100, bbox_inches="tight")
+            except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as err:
+                notes.append(f"{name} not drawn: {type(err).__name__}: {err}")
+            finally:
+                plt.close("all")
+    return notes
