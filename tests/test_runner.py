@@ -172,3 +172,30 @@ def test_seed_everything_is_sb3s_set_random_seed():
     ours = draws()
     set_random_seed(7)
     assert draws() == ours
+
+
+class _Pruner:
+    """A tuning trial's reporter that prunes at its second report."""
+
+    every = 5
+
+    def __init__(self):
+        self.reports: list[tuple[int, float]] = []
+
+    def report(self, progress, value):
+        self.reports.append((progress, value))
+        return len(self.reports) == 2
+
+
+def test_a_run_its_trial_prunes_stops_untested_as_pruned(tmp_path):
+    run, rundir = _run(tmp_path, "pruned", episodes=30, every=100)
+    learner = Coin(run)
+    runner = Runner(run, rundir, learner)
+    runner.ctx.reporter = pruner = _Pruner()
+    summary = runner.execute()
+    assert summary["status"] == "pruned" and summary["train_episodes"] == 10
+    assert [p for p, _ in pruner.reports] == [5, 10]  # every 5 episodes, then no more
+    returns = [float(r["return"]) for r in rundir.read_csv(rd.REWARDS)]
+    assert pruner.reports[1][1] == pytest.approx(np.mean(returns))  # the moving average
+    assert learner.checkpoints == [] and rundir.read_summary()["status"] == "pruned"
+    assert not rundir.file(rd.EVAL).exists()  # a pruned run is not tested

@@ -150,6 +150,12 @@ def _tuning_jobs(controller: DictConfig, lines: list[str]) -> list[list[str]]:
     from rllab3.tuning.settings import check_settings, check_space_keys
     from rllab3.tuning.space import parse_space, probe_jobs
 
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise ConfigError(
+            "hydra/sweeper", "optuna needs Optuna 5: pip install 'rllab3[tune]'"
+        ) from None
     settings = OmegaConf.to_container(controller.hydra.sweeper)
     check_settings(settings)
     space = parse_space(lines)

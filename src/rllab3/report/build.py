@@ -20,6 +20,7 @@ from rllab3.report.findings import findings_section
 from rllab3.report.reference import load_reference
 from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs, split_by_env
 from rllab3.report.tables import Table, build_tables, fmt_value
+from rllab3.report.tuning import tuning_tables
 
 FIGURE_CAPTIONS = {
     "figure1": (
@@ -74,6 +75,7 @@ class Report:
     ablations: Table | None = None  # the ablations table (with ablation runs)
     cells: list[Cell] = field(default_factory=list)
     findings: list[str] = field(default_factory=list)  # "What drives the lab's numbers"
+    tuning: list[Table] = field(default_factory=list)  # a trials table per tuning study
 
     @property
     def report_md(self) -> Path:
@@ -143,6 +145,9 @@ def build_report(
     report.ablation_roots = [Path(r) for r in ablations]
     if report.ablation_roots:
         add_ablations(report, progress)
+    report.tuning = tuning_tables(roots)
+    for table in report.tuning:
+        table.write(out)
     lab = [sec for sec in report.sections if sec.env in LAB_IDS]
     if lab and lab[0].groups:
         report.findings = findings_section(lab[0].groups, report.cells, reference)
@@ -332,6 +337,8 @@ def render_markdown(report: Report) -> str:
     lines += report.findings
     if report.ablations is not None:
         lines += table_markdown(report.ablations, "##")
+    for table in report.tuning:
+        lines += table_markdown(table, "##")
     return "\n".join(lines + skipped_section(report)).rstrip() + "\n"
 
 

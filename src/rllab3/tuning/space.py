@@ -131,6 +131,8 @@ def _param(override: Any, key: str, prefix: str) -> Param:
         if all(isinstance(v, int) for v in values) and sweep.step > 0:
             distribution = IntDistribution(values[0], values[-1], step=int(sweep.step))
             return Param(key, prefix, distribution, grid=values)
+        # Hydra steps floats in Decimal(float) arithmetic (0.9 + 0.05 -> 0.9500000000000001)
+        values = [float(f"{v:.12g}") for v in values]
         return _categorical(key, prefix, values, [repr(v) for v in values])
     assert isinstance(sweep, ChoiceSweep)
     texts = list(override.sweep_string_iterator())

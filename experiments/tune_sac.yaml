@@ -1,0 +1,31 @@
+# @package _global_
+# Issue #16, item 6 (not run yet): SAC's learning rate, soft-update coefficient and batch size,
+# searched on seeds 0-2 at a reduced budget (30000 of Table 4's 100000 timesteps). The pruner
+# compares each model-selection evaluation (every algo.eval_freq steps) with the same seed's in
+# earlier trials.
+#   python -m rllab3 -m +experiment=tune_sac hydra/launcher=joblib hydra.launcher.n_jobs=3
+# Then: cp <sweep dir>/best.yaml experiments/tuned_sac.yaml and
+#   python -m rllab3 -m +experiment=tuned_sac algo.total_timesteps=100000   (docs/tuning.md).
+defaults:
+  - override /hydra/sweeper: optuna
+  - override /algo: sac
+  - _self_
+
+experiment_name: tune_sac
+
+algo:
+  total_timesteps: 30000
+  eval_freq: 5000
+
+hydra:
+  sweeper:
+    n_trials: 20
+    seeds: [0, 1, 2]
+    objective: mean
+    pruner: median
+    n_startup_trials: 4
+    n_warmup: 10000         # env steps before a run may be pruned
+    params:
+      algo.learning_rate: tag(log, interval(1e-4, 3e-3))
+      algo.tau: tag(log, interval(1e-3, 5e-2))
+      algo.batch_size: choice(64, 128, 256)

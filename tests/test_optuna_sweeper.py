@@ -1,0 +1,319 @@
+"""``hydra/sweeper=optuna``: the search grammar, seeds per trial, pruning, continued studies.
+
+The unit tests build the pieces (search space, objective, the job's reporter) against a journal
+file in ``tmp_path``; the end-to-end tests run ``python -m rllab3 -m hydra/sweeper=optuna ...`` on
+tiny REINFORCE budgets. A trial is pruned on purpose by capping its episodes at 10 steps
+(``env.max_episode_steps=10``: every training return <= 10) after a trial that was not capped.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+from omegaconf import OmegaConf
+from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+
+from rllab3.cli import job_overrides
+from rllab3.config import ConfigError
+from rllab3.registry import validate
+from rllab3.rundir import RunDir
+from rllab3.sweep import SweepTally
+from rllab3.tuning import results
+from rllab3.tuning.settings import check_settings
+from rllab3.tuning.space import parse_space, probe_jobs
+from rllab3.tuning.study import make_pruner, objective, open_storage, trial_outcome
+from rllab3.tuning.trial import PRUNED_ATTR, TrialLink, TrialReporter
+
+TINY = ["algo.episodes=20", "eval.episodes=2", "progress=off"]
+TUNE = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.seeds=[0,1]", *TINY]
+DEFAULTS = {
+    "n_trials": 20,
+    "direction": "maximize",
+    "sampler": "tpe",
+    "sampler_seed": 0,
+    "seeds": [0, 1, 2],
+    "objective": "mean",
+    "storage": None,
+    "study_name": "rllab3",
+    "pruner": "median",
+    "n_startup_trials": 5,
+    "n_warmup": 0,
+    "report_every": 10,
+}
+
+
+# ----------------------------------------------------------------------------- the grammar
+def test_every_form_of_the_grammar_becomes_its_distribution():
+    space = parse_space(
+        [
+            "algo.lr=tag(log, interval(1e-4, 1e-2))",
+            "algo.policy.std=interval(0.5, 3)",
+            "algo.policy.hidden_size=int(interval(8, 64))",
+            "baseline.value=range(10, 40, 10)",
+            "algo.gamma=range(0.9, 1.0, 0.05)",
+            "baseline=choice(none, constant)",
+            "+algo.net=[64,64],[32]",
+            "eval.episodes=2",
+        ]
+    )
+    d = space.distributions()
+    assert d["algo.lr"] == FloatDistribution(1e-4, 1e-2, log=True)
+    assert d["algo.policy.std"] == FloatDistribution(0.5, 3.0)
+    assert d["algo.policy.hidden_size"] == IntDistribution(8, 64)
+    assert d["baseline.value"] == IntDistribution(10, 30, step=10)
+    assert d["algo.gamma"] == CategoricalDistribution([0.9, 0.95])
+    assert d["baseline"] == CategoricalDistribution(["none", "constant"])
+    assert d["algo.net"] == CategoricalDistribution(["[64,64]", "[32]"])
+    assert space.fixed == ["eval.episodes=2"]  # a fixed value passes through
+    values = {"algo.lr": 1e-3, "algo.policy.std": 1.5, "algo.policy.hidden_size": 9}
+    values |= {"baseline.value": 20, "algo.gamma": 0.95, "baseline": "none", "algo.net": "[32]"}
+    assert space.overrides(values) == [
+        "eval.episodes=2",
+        "algo.lr=0.001",
+        "algo.policy.std=1.5",
+        "algo.policy.hidden_size=9",
+        "baseline.value=20",
+        "algo.gamma=0.95",
+        "baseline=none",
+        "+algo.net=[32]",
+    ]
+
+
+def test_probe_jobs_cover_every_option_and_both_ends():
+    space = parse_space(["algo.lr=interval(0.001, 0.01)", "baseline=choice(none, constant)"])
+    jobs = probe_jobs(space, seed=7)
+    assert ["algo.lr=0.001", "baseline=none", "seed=7"] in jobs
+    assert ["algo.lr=0.01", "baseline=none", "seed=7"] in jobs
+    assert ["algo.lr=0.001", "baseline=constant", "seed=7"] in jobs
+    assert len(jobs) == 3
+
+
+@pytest.mark.parametrize(
+    ("line", "key"),
+    [
+        ("algo.lr=interval(0.1, 0.01)", "algo.lr"),  # the ends the wrong way round
+        ("algo.lr=tag(log, interval(0, 1))", "algo.lr"),  # log of 0
+        ("algo.lr=tag(log, choice(1, 2))", "algo.lr"),  # log is for intervals
+    ],
+)
+def test_a_space_optuna_cannot_search_names_its_key(line, key):
+    with pytest.raises(ConfigError) as err:
+        parse_space([line])
+    assert err.value.key == key
+
+
+def test_grid_needs_finite_parameters():
+    space = parse_space(["algo.lr=interval(0.001, 0.01)", "baseline=none,constant"])
+    with pytest.raises(ConfigError, match="grid needs choice"):
+        space.grid()
+    assert parse_space(["baseline=none,constant", "seed=range(0,3)"]).grid_size() == 6
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("objective", "median"),
+        ("sampler", "cmaes"),
+        ("pruner", "hyperband"),
+        ("direction", "up"),
+        ("n_trials", 0),
+        ("seeds", []),
+        ("seeds", [0, 0]),
+    ],
+)
+def test_bad_settings_name_the_key(key, value):
+    with pytest.raises(ConfigError) as err:
+        check_settings({**DEFAULTS, key: value})
+    assert err.value.key == f"hydra.sweeper.{key}"
+    check_settings(DEFAULTS)  # the dataclass's defaults pass
+
+
+# ----------------------------------------------------------------------------- the objective
+def test_the_objective_over_the_seeds_test_returns():
+    returns = [10.0, 20.0, 30.0, 100.0]
+    assert objective(returns, "mean") == 40.0
+    assert objective(returns, "iqm") == 25.0  # the middle two
+    assert objective(returns, "min") == 10.0
+
+
+def test_a_trial_is_failed_by_any_failed_seed_and_pruned_by_any_pruned_one():
+    done = {"status": "completed", "eval_return_mean": 4.0}
+    assert trial_outcome([done, {**done, "eval_return_mean": 2.0}], "mean") == ("complete", 3.0)
+    state, value = trial_outcome([done, {"status": "pruned"}], "mean")
+    assert state == "pruned" and math.isnan(value)
+    assert trial_outcome([done, {"status": "failed"}], "mean")[0] == "fail"
+    assert trial_outcome([done, None], "mean")[0] == "fail"  # a job that left no summary
+
+
+# ----------------------------------------------------------------------------- pruning
+def _link(storage: str, trial: int, seed_index: int) -> TrialLink:
+    return TrialLink(storage, "s", trial, seed_index, 2, "median", 1, 0, 5)
+
+
+def test_a_job_reports_per_seed_steps_and_the_median_pruner_stops_a_worse_trial(tmp_path):
+    spec = str(tmp_path / "optuna.journal")
+    study = optuna.create_study(
+        storage=open_storage(spec),
+        study_name="s",
+        direction="maximize",
+        pruner=make_pruner("median", 1, 0, 2),
+    )
+    first = study.ask()
+    for seed_index, value in ((0, 30.0), (1, 40.0)):
+        assert not TrialReporter(_link(spec, first.number, seed_index)).report(5, value)
+    study.tell(first, 35.0)
+    assert study.trials[0].intermediate_values == {10: 30.0, 11: 40.0}  # 5 episodes x 2 + seed
+
+    second = study.ask()
+    assert not TrialReporter(_link(spec, second.number, 0)).report(5, 31.0)  # above seed 0's
+    worse = TrialReporter(_link(spec, second.number, 1))
+    assert worse.report(5, 10.0)  # below seed 1's 40 at the same step: pruned
+    assert study.trials[1].user_attrs[PRUNED_ATTR] == {"seed_index": 1, "progress": 5}
+    assert TrialReporter(_link(spec, second.number, 0)).report(10, 99.0)  # the trial is pruned
+
+
+# ----------------------------------------------------------------------------- end to end
+def _summaries(sweep_dir: Path, trial: int, seeds: list[int]) -> list[dict]:
+    return [RunDir(sweep_dir / f"trial_{trial:04d}" / f"seed={s}").read_summary() for s in seeds]
+
+
+def _tune(cli, *args: str) -> subprocess.CompletedProcess:
+    res = cli(*TUNE, "algo.lr=tag(log, interval(1e-3, 1e-2))", *args, "hydra.sweep.dir=sweep",
+              timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    return res
+
+
+def test_a_study_runs_trials_of_seeds_and_writes_its_results(cli, tmp_path):
+    sweep = tmp_path / "sweep"
+    _tune(cli, "hydra.sweeper.n_trials=2", "hydra.sweeper.pruner=none")
+    assert sorted(p.relative_to(sweep).as_posix() for p in sweep.glob("trial_*/seed=*")) == [
+        "trial_0000/seed=0", "trial_0000/seed=1", "trial_0001/seed=0", "trial_0001/seed=1",
+    ]  # fmt: skip
+    found = yaml.safe_load((sweep / results.RESULTS).read_text())
+    assert found["n_trials"] == 2 and found["objective"] == "mean"
+    assert found["states"] == {"complete": 2} and set(found["best_params"]) == {"algo.lr"}
+    for row in found["trials"]:
+        assert set(row) == {"number", "state", "value", "params", "run_dirs"}
+        assert row["run_dirs"] == [f"trial_{row['number']:04d}/seed={s}" for s in (0, 1)]
+        returns = [s["eval_return_mean"] for s in _summaries(sweep, row["number"], [0, 1])]
+        assert row["value"] == pytest.approx(sum(returns) / 2) and row["state"] == "complete"
+    best = max(found["trials"], key=lambda r: r["value"])
+    assert found["best_value"] == best["value"] and found["best_params"] == best["params"]
+    assert found["best_trial"] == best["number"]
+    assert (sweep / results.HISTORY_PLOT).is_file()
+    best_yaml = yaml.safe_load((sweep / results.BEST).read_text())
+    assert best_yaml["algo"]["lr"] == best["params"]["algo.lr"] and "seed" not in best_yaml
+    assert best_yaml["hydra"]["sweeper"]["params"] == {"seed": results.HELD_OUT_SEEDS}
+    assert {"override /hydra/sweeper": "basic"} in best_yaml["defaults"]
+
+
+@pytest.mark.slow
+def test_the_same_command_continues_the_study_and_the_pruner_stops_a_worse_trial(cli, tmp_path):
+    sweep = tmp_path / "sweep"
+    _tune(cli, "hydra.sweeper.n_trials=2")
+    done = {p: p.stat().st_mtime_ns for p in sweep.glob("trial_*/seed=*/summary.json")}
+    assert len(done) == 4
+    # n_trials=3 in all: one more trial, its episodes capped at 10 steps (returns <= 10), so it
+    # falls below the first trials' moving average at the same step and is pruned
+    again = _tune(
+        cli, "hydra.sweeper.n_trials=3", "hydra.sweeper.n_startup_trials=1",
+        "hydra.sweeper.report_every=5", "env.max_episode_steps=10",
+    )  # fmt: skip
+    assert {p: p.stat().st_mtime_ns for p in done} == done  # trials 0 and 1 not run again
+    found = yaml.safe_load((sweep / results.RESULTS).read_text())
+    assert [r["state"] for r in found["trials"]] == ["complete", "complete", "pruned"]
+    pruned = _summaries(sweep, 2, [0, 1])
+    assert {s["status"] for s in pruned} == {"pruned"}
+    assert all(s["train_episodes"] < 20 for s in pruned)
+    tally = SweepTally.scan(sweep)
+    assert (len(tally.completed), len(tally.pruned), tally.all_completed) == (4, 2, True)
+    assert "4 completed, 0 failed, 2 pruned" in again.stdout
+    third = _tune(cli, "hydra.sweeper.n_trials=3")  # a complete study: nothing more to run
+    assert "Launching" not in third.stdout + third.stderr
+
+
+def test_a_bad_sweeper_key_is_one_line_and_starts_nothing(cli, tmp_path):
+    res = cli(*TUNE, "hydra.sweeper.objective=median", "algo.lr=interval(1e-3, 1e-2)",
+              "hydra.sweep.dir=sweep")  # fmt: skip
+    assert res.returncode == 2
+    assert res.stderr.strip() == (
+        "rllab3: error: hydra.sweeper.objective: got 'median'; choose one of: mean, iqm, min"
+    )
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_a_searched_value_that_fails_validation_is_refused_before_the_study(cli, tmp_path):
+    res = cli(*TUNE, "algo.lr=0.001", "eval.model=choice(best, worst)", "hydra.sweep.dir=sweep")
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1 and "eval.model" in res.stderr and "worst" in res.stderr
+    assert "Traceback" not in res.stderr and not (tmp_path / "sweep").exists()
+
+
+@pytest.mark.slow
+def test_a_failing_trial_is_recorded_and_the_study_goes_on_with_joblib(cli, tmp_path):
+    res = cli(
+        "-m", "hydra/sweeper=optuna", "hydra.sweeper.seeds=[0]", *TINY,
+        "hydra.sweeper.sampler=grid", "hydra.sweeper.n_trials=5", "algo.lr=choice(1e-3, 1e30)",
+        "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "hydra.sweep.dir=sweep", timeout=300,
+    )  # fmt: skip
+    assert res.returncode == 1, res.stderr  # a failed job: the sweep's usual exit status
+    assert "Joblib.Parallel(n_jobs=2" in res.stdout  # both trials in one batch
+    found = yaml.safe_load((tmp_path / "sweep" / results.RESULTS).read_text())
+    assert found["n_trials"] == 2  # the grid's size, not n_trials
+    states = {r["params"]["algo.lr"]: r["state"] for r in found["trials"]}
+    assert states == {1e-3: "complete", 1e30: "fail"}
+    assert found["best_params"] == {"algo.lr": 1e-3}
+
+
+@pytest.mark.slow
+def test_best_yaml_reruns_the_best_trial_on_more_seeds(cli, tmp_path):
+    res = cli(*TUNE, "hydra.sweeper.n_trials=1", "algo.lr=interval(1e-3, 1e-2)",
+              "hydra.sweep.dir=sweep", timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    (tmp_path / "conf" / "experiment").mkdir(parents=True)
+    shutil.copy(tmp_path / "sweep" / results.BEST, tmp_path / "conf" / "experiment" / "best.yaml")
+    rerun = cli("-m", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "+experiment=best",
+                "seed=100,101", "hydra.sweep.dir=rerun", timeout=300)  # fmt: skip
+    assert rerun.returncode == 0, rerun.stderr
+    tuned = _summaries(tmp_path / "sweep", 0, [0])[0]
+    config = yaml.safe_load((tmp_path / "rerun" / "seed=100" / "config.yaml").read_text())
+    assert (
+        config["algo"]["lr"]
+        == yaml.safe_load(
+            (tmp_path / "sweep" / "trial_0000" / "seed=0" / "config.yaml").read_text()
+        )["algo"]["lr"]
+    )
+    assert tuned["status"] == "completed"
+
+
+@pytest.mark.slow
+def test_a_trial_of_seeds_trains_as_one_group_with_the_vectorized_launcher(cli, tmp_path):
+    res = cli(*TUNE, "hydra.sweeper.n_trials=2", "algo.lr=interval(1e-3, 1e-2)",
+              "hydra/launcher=vectorized", "hydra.launcher.n_jobs=2", "hydra.sweep.dir=sweep",
+              timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    meta = RunDir(tmp_path / "sweep" / "trial_0000" / "seed=1").read_meta()
+    assert meta["group"]["seeds"] == [0, 1]
+    found = yaml.safe_load((tmp_path / "sweep" / results.RESULTS).read_text())
+    assert [r["state"] for r in found["trials"]] == ["complete", "complete"]
+
+
+@pytest.mark.parametrize("name", ["tune_reinforce", "tune_sac"])
+def test_the_tuning_experiments_compose_and_validate_at_every_probe(name, compose_cfg):
+    jobs = job_overrides(["-m", f"+experiment={name}"])
+    assert jobs and all(job[-1] == "seed=0" for job in jobs)
+    for job in jobs:
+        validate(OmegaConf.masked_copy(cfg := compose_cfg(job), [k for k in cfg if k != "hydra"]))
+    swept = {line.split("=", 1)[0] for job in jobs for line in job} - {"seed"}
+    expected = {
+        "tune_reinforce": {"algo.lr", "algo.policy.std", "baseline.value"},
+        "tune_sac": {"algo.learning_rate", "algo.tau", "algo.batch_size"},
+    }[name]
+    assert expected <= swept
