@@ -150,6 +150,27 @@ def _train_group(runners):
     return GroupRunner(runners, group.learn).execute()
 
 
+class _PruneAt:
+    """A tuning trial's reporter that prunes its run at the report after ``at`` episodes."""
+
+    every = 5
+
+    def __init__(self, at: int | None):
+        self.at = at
+
+    def report(self, progress, value):
+        return progress == self.at
+
+
+def test_a_pruned_seed_leaves_the_group_and_the_others_finish(tmp_path):
+    runners = _runners(tmp_path, [0, 1, 2])
+    for runner, at in zip(runners, (5, None, 10), strict=True):  # the lead seed pruned first
+        runner.ctx.reporter = _PruneAt(at)
+    outcomes = _train_group(runners)
+    assert [o["status"] for o in outcomes] == ["pruned", "completed", "pruned"]
+    assert [o["train_episodes"] for o in outcomes] == [5, 30, 10]
+
+
 def test_a_failing_seed_is_recorded_and_the_others_finish(tmp_path, monkeypatch):
     monkeypatch.setattr(_NaN, "poison", True)
     outcomes = _train_group(_runners(tmp_path, [0, 1, 2]))

@@ -10,7 +10,7 @@ Layout (every algorithm)::
       losses.csv       one row per update (REINFORCE) / SB3 training log step
       eval.csv         one row per test episode of the selected model
       evaluations.csv  PPO/SAC: one row per model-selection evaluation during training
-      summary.json     status ("completed", "failed", "interrupted"), results, timings
+      summary.json     status ("completed", "failed", "interrupted", "pruned"), results, timings
       best_model.*     the lab's best model (.pt for REINFORCE, SB3 .zip for PPO/SAC)
       final_model.*    the weights at the end of training
       checkpoints/     what resume=true continues from

@@ -211,11 +211,15 @@ class OptunaSweeper(Sweeper):
             except (OSError, ValueError):
                 summaries.append(None)
         state, value = trial_outcome(summaries, self.settings["objective"])
-        if state == "complete":
-            study.tell(number, value, skip_if_finished=True)
-        else:
-            states = {"pruned": TrialState.PRUNED, "fail": TrialState.FAIL}
-            study.tell(number, state=states[state], skip_if_finished=True)
+        states = {"complete": TrialState.COMPLETE, "pruned": TrialState.PRUNED}
+        values = value if state == "complete" else None
+        try:
+            study.tell(number, values, states.get(state, TrialState.FAIL), skip_if_finished=True)
+        except RuntimeError as err:
+            # The grid sampler calls study.stop() after the grid's last trial, which only
+            # study.optimize() allows; Optuna has stored the trial by then (a finally block).
+            if "Study.stop" not in str(err):
+                raise
         log.info(
             f"trial {number}: {state}" + (f", value {value:.4g}" if state == "complete" else "")
         )
@@ -232,9 +236,15 @@ class OptunaSweeper(Sweeper):
             log.info(f"no completed trial yet: {self.sweep_dir / results.RESULTS}")
             return
         run = self.sweep_dir / trial_subdir(best.number, self.settings["seeds"][0]) / ".hydra"
-        job_config = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"))
-        choices = OmegaConf.load(run / "hydra.yaml").hydra.runtime.choices
-        results.write_best(study, self.sweep_dir, job_config, OmegaConf.to_container(choices))
+        try:  # the best trial's composition, as Hydra recorded it in its first seed's run
+            job_config = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"))
+            choices = OmegaConf.to_container(
+                OmegaConf.load(run / "hydra.yaml").hydra.runtime.choices
+            )
+        except OSError as err:
+            log.info(f"no {results.BEST}: cannot read {run}: {err}")
+        else:
+            results.write_best(study, self.sweep_dir, job_config, choices)
         log.info(
             f"best trial {best.number}: {summary['best_value']:.4g} with {summary['best_params']}"
             f" -> {self.sweep_dir / results.RESULTS}, {results.BEST}"

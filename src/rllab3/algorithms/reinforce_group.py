@@ -132,7 +132,7 @@ class ReinforceGroup:
             by_count.setdefault(ctx.counters.episodes, []).append(k)
         for _, ks in sorted(by_count.items()):
             _Lockstep(self, ks, ctxs, fail).train()
-            if ctxs[0].stopping:
+            if ctxs[0].stopping and not ctxs[0].pruned:  # a stop request: every seed stops
                 return
 
 
@@ -188,7 +188,8 @@ class _Lockstep:
                 )
 
     def _drop(self, failed: list[int]) -> None:
-        """End the failed seeds' runs (inside their errors' ``except``) and restack the rest."""
+        """End the failed (or pruned) seeds' runs (a failure: inside its error's ``except``)
+        and restack the rest."""
         self._unstack()
         for k in failed:
             self.ks.remove(k)
@@ -212,6 +213,9 @@ class _Lockstep:
                 episodes = self._play()
                 steps = int(episodes.lengths.sum())
                 self._update(episodes)
+                pruned = [k for k in self.ks if self.ctxs[k].pruned]  # a tuning trial's verdict
+                if pruned:
+                    self._drop(pruned)
                 if not self.ks:
                     break
                 recent = [self.ctxs[k].counters.recent_returns for k in self.ks]

@@ -137,7 +137,7 @@ def write_plots(study: Any, sweep_dir: Path) -> list[str]:
             try:
                 axes = draw()
                 axes.figure.savefig(sweep_dir / name, dpi=100, bbox_inches="tight")
-            except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as err:
+            except Exception as err:  # a plot Optuna cannot draw never costs the results
                 notes.append(f"{name} not drawn: {type(err).__name__}: {err}")
             finally:
                 plt.close("all")
