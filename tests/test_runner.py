@@ -199,3 +199,17 @@ def test_a_run_its_trial_prunes_stops_untested_as_pruned(tmp_path):
     assert pruner.reports[1][1] == pytest.approx(np.mean(returns))  # the moving average
     assert learner.checkpoints == [] and rundir.read_summary()["status"] == "pruned"
     assert not rundir.file(rd.EVAL).exists()  # a pruned run is not tested
+
+
+def test_a_learner_that_selects_by_evaluation_reports_each_evaluation(tmp_path):
+    run, rundir = _run(tmp_path, "evaluations")
+    learner = Coin(run)
+    learner.selects_by_evaluation, learner.unit = True, "step"
+    runner = Runner(run, rundir, learner)
+    runner.ctx.reporter = pruner = _Pruner()
+    runner.ctx.open_logs()
+    runner.ctx.episode(1.0, 10, 10)  # training episodes are not reported
+    for steps, mean in ((500, 3.0), (1000, 4.0)):
+        runner.ctx.evaluation(steps, np.array([mean - 1, mean + 1]), np.array([5, 5]), False)
+    runner.ctx.close_logs()
+    assert pruner.reports == [(500, 3.0), (1000, 4.0)] and runner.ctx.stopping
