@@ -64,9 +64,9 @@ def trial_subdir(number: int, seed: int) -> str:
 class OptunaSweeper(Sweeper):
     def __init__(self, **settings: Any) -> None:
         self.settings = settings
-        self.params: Dict[str, str] = dict(settings.pop("params", None) or {})  # noqa: UP006
-        self.config: Optional[DictConfig] = None  # noqa: UP045
-        self.hydra_context: Optional[HydraContext] = None  # noqa: UP045
+        self.params: dict[str, str] = dict(settings.pop("params", None) or {})
+        self.config: DictConfig | None = None
+        self.hydra_context: HydraContext | None = None
         self.launcher: Any = None
 
     def setup(
@@ -78,7 +78,7 @@ class OptunaSweeper(Sweeper):
         )
 
     # ---- the study
-    def sweep(self, arguments: List[str]) -> Any:  # noqa: UP006
+    def sweep(self, arguments: list[str]) -> Any:
         from rllab3.tuning import results
         from rllab3.tuning.settings import check_settings
         from rllab3.tuning.space import parse_space
@@ -97,23 +97,13 @@ class OptunaSweeper(Sweeper):
         per_batch = self._trials_per_batch()
         stale = self._stale_trials(study)
         log.info(
-            f"Optuna study {study.study_name!r} ({self.storage}): {len(study.trials)} trials so "
-            f"far, {n_trials} in all, {per_batch} at a time x {len(s['seeds'])} seeds"
+            f"Optuna study {study.study_name!r} ({self.storage}): "
+            f"{len(study.get_trials(deepcopy=False))} trials so far, {n_trials} in all, "
+            f"{per_batch} at a time x {len(s['seeds'])} seeds"
             + (f"; continuing {len(stale)} unfinished" if stale else "")
         )
         job_idx = 0
-        while True:
-            batch = stale[:per_batch]
-            stale = stale[per_batch:]
-            room = min(per_batch - len(batch), n_trials - len(study.trials))
-            for _ in range(max(0, room)):
-                trial = study.ask(space.distributions())
-                trial.set_user_attr(SWEEP_DIR_ATTR, str(self.sweep_dir.absolute()))
-                dirs = [trial_subdir(trial.number, seed) for seed in s["seeds"]]
-                trial.set_user_attr(results.RUN_DIRS_ATTR, dirs)
-                batch.append((trial.number, dict(trial.params)))
-            if not batch:
-                break
+        while batch := self._next_batch(study, space, stale, per_batch, n_trials):
             jobs = [job for number, params in batch for job in self._jobs(space, number, params)]
             self.launcher.launch(jobs, initial_job_idx=job_idx)
             job_idx += len(jobs)
@@ -122,6 +112,28 @@ class OptunaSweeper(Sweeper):
             results.write_results(study, self.sweep_dir, s)
         self._finish(study)
         return None
+
+    def _next_batch(
+        self,
+        study: Any,
+        space: Any,
+        stale: list[tuple],
+        per_batch: int,
+        n_trials: int,
+    ) -> list[tuple]:
+        """The next trials to run, (number, params) each: unfinished ones first (taken from
+        ``stale``), then new ones asked of the study while it has fewer than ``n_trials``."""
+        from rllab3.tuning.results import RUN_DIRS_ATTR
+
+        batch = [stale.pop(0) for _ in range(min(per_batch, len(stale)))]
+        room = min(per_batch - len(batch), n_trials - len(study.get_trials(deepcopy=False)))
+        for _ in range(max(0, room)):
+            trial = study.ask(space.distributions())
+            trial.set_user_attr(SWEEP_DIR_ATTR, str(self.sweep_dir.absolute()))
+            dirs = [trial_subdir(trial.number, seed) for seed in self.settings["seeds"]]
+            trial.set_user_attr(RUN_DIRS_ATTR, dirs)
+            batch.append((trial.number, dict(trial.params)))
+        return batch
 
     def _study(self, space: Any) -> Any:
         import optuna
@@ -154,7 +166,7 @@ class OptunaSweeper(Sweeper):
             n_jobs = effective_n_jobs(n_jobs)
         return max(1, n_jobs // len(self.settings["seeds"]))
 
-    def _stale_trials(self, study: Any) -> List[tuple]:  # noqa: UP006
+    def _stale_trials(self, study: Any) -> list[tuple]:
         """Trials a stopped run of this sweep directory left running: run again, their
         completed jobs are skipped and their interrupted ones resumed (``rllab3.sweep``)."""
         from optuna.trial import TrialState
@@ -166,7 +178,7 @@ class OptunaSweeper(Sweeper):
             if t.user_attrs.get(SWEEP_DIR_ATTR) == here
         ]
 
-    def _jobs(self, space: Any, number: int, params: Dict[str, Any]) -> List[List[str]]:  # noqa: UP006
+    def _jobs(self, space: Any, number: int, params: dict[str, Any]) -> list[list[str]]:
         """The trial's jobs: its overrides, one seed each, its run directory, and the link
         by which the job reports to its trial (a hydra override: not part of the run's config)."""
         from rllab3.tuning.trial import TRIAL_ENV, TrialLink
