@@ -184,8 +184,7 @@ def _summaries(sweep_dir: Path, trial: int, seeds: list[int]) -> list[dict]:
 
 
 def _tune(cli, *args: str) -> subprocess.CompletedProcess:
-    res = cli(*TUNE, "algo.lr=tag(log, interval(1e-3, 1e-2))", *args, "hydra.sweep.dir=sweep",
-              timeout=300)  # fmt: skip
+    res = cli(*TUNE, "algo.lr=tag(log, interval(1e-3, 1e-2))", *args, "hydra.sweep.dir=sweep")
     assert res.returncode == 0, res.stderr
     return res
 
@@ -261,7 +260,7 @@ def test_a_failing_trial_is_recorded_and_the_study_goes_on_with_joblib(cli, tmp_
     res = cli(
         "-m", "hydra/sweeper=optuna", "hydra.sweeper.seeds=[0]", *TINY,
         "hydra.sweeper.sampler=grid", "hydra.sweeper.n_trials=5", "algo.lr=choice(1e-3, 1e30)",
-        "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "hydra.sweep.dir=sweep", timeout=300,
+        "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "hydra.sweep.dir=sweep",
     )  # fmt: skip
     assert res.returncode == 1, res.stderr  # a failed job: the sweep's usual exit status
     assert "Joblib.Parallel(n_jobs=2" in res.stdout  # both trials in one batch
@@ -275,12 +274,12 @@ def test_a_failing_trial_is_recorded_and_the_study_goes_on_with_joblib(cli, tmp_
 @pytest.mark.slow
 def test_best_yaml_reruns_the_best_trial_on_more_seeds(cli, tmp_path):
     res = cli(*TUNE, "hydra.sweeper.n_trials=1", "algo.lr=interval(1e-3, 1e-2)",
-              "hydra.sweep.dir=sweep", timeout=300)  # fmt: skip
+              "hydra.sweep.dir=sweep")  # fmt: skip
     assert res.returncode == 0, res.stderr
     (tmp_path / "conf" / "experiment").mkdir(parents=True)
     shutil.copy(tmp_path / "sweep" / results.BEST, tmp_path / "conf" / "experiment" / "best.yaml")
     rerun = cli("-m", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "+experiment=best",
-                "seed=100,101", "hydra.sweep.dir=rerun", timeout=300)  # fmt: skip
+                "seed=100,101", "hydra.sweep.dir=rerun")  # fmt: skip
     assert rerun.returncode == 0, rerun.stderr
     tuned = _summaries(tmp_path / "sweep", 0, [0])[0]
     config = yaml.safe_load((tmp_path / "rerun" / "seed=100" / "config.yaml").read_text())
@@ -296,8 +295,8 @@ def test_best_yaml_reruns_the_best_trial_on_more_seeds(cli, tmp_path):
 @pytest.mark.slow
 def test_a_trial_of_seeds_trains_as_one_group_with_the_vectorized_launcher(cli, tmp_path):
     res = cli(*TUNE, "hydra.sweeper.n_trials=2", "algo.lr=interval(1e-3, 1e-2)",
-              "hydra/launcher=vectorized", "hydra.launcher.n_jobs=2", "hydra.sweep.dir=sweep",
-              timeout=300)  # fmt: skip
+              "hydra/launcher=vectorized", "hydra.launcher.n_jobs=2",
+              "hydra.sweep.dir=sweep")  # fmt: skip
     assert res.returncode == 0, res.stderr
     meta = RunDir(tmp_path / "sweep" / "trial_0000" / "seed=1").read_meta()
     assert meta["group"]["seeds"] == [0, 1]
