@@ -15,7 +15,9 @@
 
 In a sweep (``-m``) a job first looks at its directory (skip, resume, or start: see
 :mod:`rllab3.sweep`), a failed job is recorded and the sweep goes on, and the last line counts
-the failures.
+the failures. A tuning sweep (``hydra/sweeper=optuna``, :mod:`rllab3.tuning`) checks its
+sweeper keys and a job for every option of its search space the same way before its study
+starts; its jobs report to their trial and may end ``pruned``.
 """
 
 from __future__ import annotations

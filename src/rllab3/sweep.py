@@ -42,7 +42,8 @@ is writing (its lock is held, see :func:`rllab3.rundir.locked`) is refused in bo
 A job that raises records ``status: failed`` in its ``summary.json`` and the traceback in
 ``error.log``, prints one line and returns normally, so the launcher runs the others. When the
 sweep ends, :class:`SweepSummary` (a Hydra callback, ``hydra.callbacks`` in conf/config.yaml)
-counts the run directories, prints one line and exits with status 1 if any is not completed.
+counts the run directories, prints one line and exits with status 1 if any is not completed
+(a run a tuning study pruned is finished: counted as ``pruned``, not against the sweep).
 """
 
 from __future__ import annotations
