@@ -22,6 +22,8 @@ from optuna.distributions import CategoricalDistribution, FloatDistribution, Int
 from rllab3.cli import job_overrides
 from rllab3.config import ConfigError
 from rllab3.registry import validate
+from rllab3.report.runs import Skipped, load_run
+from rllab3.report.tuning import tuning_tables
 from rllab3.rundir import RunDir
 from rllab3.sweep import SweepTally
 from rllab3.tuning import results
@@ -316,3 +318,24 @@ def test_the_tuning_experiments_compose_and_validate_at_every_probe(name, compos
         "tune_sac": {"algo.learning_rate", "algo.tau", "algo.batch_size"},
     }[name]
     assert expected <= swept
+
+
+def test_the_report_lists_a_pruned_run_as_skipped_and_tabulates_the_trials(tmp_path):
+    run = RunDir(tmp_path / "sweep" / "trial_0001" / "seed=0")
+    run.ensure_writable()
+    run.write_summary({"status": "pruned", "train_episodes": 10})
+    skipped = load_run(run)
+    assert isinstance(skipped, Skipped) and "pruned" in skipped.reason
+    rows = [
+        {"number": 0, "state": "complete", "value": 50.0, "params": {"algo.lr": 0.001},
+         "run_dirs": ["trial_0000/seed=0"]},
+        {"number": 1, "state": "pruned", "value": None, "params": {"algo.lr": 0.01},
+         "run_dirs": ["trial_0001/seed=0"]},
+    ]  # fmt: skip
+    study = {"study_name": "s", "objective": "mean", "seeds": [0], "direction": "maximize"}
+    (tmp_path / "sweep" / results.RESULTS).write_text(
+        yaml.safe_dump({**study, "best_trial": 0, "trials": rows})
+    )
+    (table,) = tuning_tables([tmp_path])
+    assert table.header == ["Trial", "State", "Value", "algo.lr", "Runs"]
+    assert table.cells == [["0", "complete", "50", "0.001", "1"], ["1", "pruned", "—", "0.01", "1"]]
