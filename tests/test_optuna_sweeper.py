@@ -339,3 +339,28 @@ def test_the_report_lists_a_pruned_run_as_skipped_and_tabulates_the_trials(tmp_p
     (table,) = tuning_tables([tmp_path])
     assert table.header == ["Trial", "State", "Value", "algo.lr", "Runs"]
     assert table.cells == [["0", "complete", "50", "0.001", "1"], ["1", "pruned", "—", "0.01", "1"]]
+
+
+@pytest.mark.slow
+def test_a_trial_a_stopped_sweep_left_running_is_finished_skipping_its_completed_seeds(
+    cli, tmp_path
+):
+    from hydra_plugins.rllab3_optuna_sweeper.optuna_sweeper import SWEEP_DIR_ATTR
+
+    sweep = tmp_path / "sweep"
+    _tune(cli, "hydra.sweeper.n_trials=1")
+    # As a sweep killed in trial 1 leaves it: running in the storage, one seed completed
+    storage = open_storage(str(sweep / "optuna.journal"))
+    study = optuna.load_study(study_name="rllab3", storage=storage)
+    study.enqueue_trial(study.trials[0].params)  # trial 0's config: its seed 0 run is valid
+    trial = study.ask(parse_space(["algo.lr=tag(log, interval(1e-3, 1e-2))"]).distributions())
+    trial.set_user_attr(SWEEP_DIR_ATTR, str(sweep))
+    trial.set_user_attr(results.RUN_DIRS_ATTR, ["trial_0001/seed=0", "trial_0001/seed=1"])
+    shutil.copytree(sweep / "trial_0000" / "seed=0", sweep / "trial_0001" / "seed=0")
+    done = (sweep / "trial_0001" / "seed=0" / "summary.json").stat().st_mtime_ns
+    again = _tune(cli, "hydra.sweeper.n_trials=2")
+    assert "continuing 1 unfinished" in again.stdout + again.stderr
+    assert (sweep / "trial_0001" / "seed=0" / "summary.json").stat().st_mtime_ns == done
+    assert "skip" in again.stdout
+    found = yaml.safe_load((sweep / results.RESULTS).read_text())
+    assert [r["state"] for r in found["trials"]] == ["complete", "complete"]
