@@ -266,9 +266,10 @@ def test_report_has_a_hyperparameter_table_per_other_algorithm(runs, tmp_path):
     # One section per env (runs of different envs never share a table): Tables 1-4 the
     # study's, then one per other algorithm on that env.
     discrete, continuous = "_CartPole-v1", "_ContinuousCartPole-v0"
-    assert names == [f"table{i}{discrete}" for i in range(1, 7)] + [f"models{discrete}"] + [
-        f"table{i}{continuous}" for i in range(1, 8)
-    ]  # the models table (both models, rl-zoo's numbers) for the envs beyond the study
+    assert names == [f"table{i}{discrete}" for i in range(1, 7)] + [
+        f"models{discrete}",  # both models and rl-zoo's numbers, for the envs beyond the study
+        f"comparisons{discrete}",  # P(X > Y) of every pair of methods on the env
+    ] + [f"table{i}{continuous}" for i in range(1, 8)] + [f"comparisons{continuous}"]
     by_name = {t.name: t for t in report.tables}
     captions = [by_name[f"table{i}{discrete}"].caption.split(",")[0] for i in (5, 6)]
     assert captions == [f"{a} hyperparameters" for a in ("A2C", "DQN")]
