@@ -677,6 +677,7 @@ def test_ablations_pair_each_setting_with_its_study_cell(study, tmp_path, compos
     assert any("not in the ablations table" in n for n in report.notes)
     md = (out / "report.md").read_text()
     assert "## Ablations" in md and "ablations.csv" in md
+    assert f"python -m rllab3.report {study} --ablations {abl} --out {out}" in md  # re-runnable
     assert "**Policy std**: std 5 (the lab's code) → std √5" in md
     assert (out / "ablations.tex").read_text().count("\\midrule") == 1
 

@@ -218,12 +218,18 @@ def profile_band(
 # ----------------------------------------------------------------------------- two samples
 @dataclass(frozen=True)
 class Difference:
-    """Mean(x) - mean(y) of two independent samples of per-seed scores."""
+    """Mean(x) - mean(y) of per-seed scores: two independent samples (:func:`difference`) or
+    pairs of the same seeds (:func:`paired_difference`)."""
 
     diff: float
-    ci_low: float  # 95% percentile bootstrap CI (x and y resampled independently)
+    ci_low: float  # 95% percentile bootstrap CI of the difference
     ci_high: float
-    p_value: float  # two-sided Mann-Whitney U (NaN if either sample has fewer than 2 runs)
+    p_value: float  # two-sided rank test (NaN with fewer than 2 runs a sample)
+
+
+def _bootstrap_means(values: np.ndarray, reps: int, rng: np.random.Generator) -> np.ndarray:
+    """The means of ``reps`` resamples (with replacement) of a 1-D sample."""
+    return values[rng.integers(0, values.size, size=(reps, values.size))].mean(axis=1)
 
 
 def difference(
@@ -241,9 +247,8 @@ def difference(
     if min(x.size, y.size) < 2:
         return Difference(diff, float("nan"), float("nan"), float("nan"))
     rng = np.random.default_rng(seed)
-    bx = x[rng.integers(0, x.size, size=(reps, x.size))].mean(axis=1)
-    by = y[rng.integers(0, y.size, size=(reps, y.size))].mean(axis=1)
-    low, high = _percentiles(bx - by, confidence)
+    bx = _bootstrap_means(x, reps, rng)
+    low, high = _percentiles(bx - _bootstrap_means(y, reps, rng), confidence)
     if np.all(x == x[0]) and np.all(y == x[0]):
         p = 1.0  # identical constant samples (e.g. every seed at the 500-step optimum)
     else:
@@ -269,10 +274,7 @@ def paired_difference(
     diff = float(d.mean()) if d.size else float("nan")
     if d.size < 2:
         return Difference(diff, float("nan"), float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    low, high = _percentiles(
-        d[rng.integers(0, d.size, size=(reps, d.size))].mean(axis=1), confidence
-    )
+    low, high = _percentiles(_bootstrap_means(d, reps, np.random.default_rng(seed)), confidence)
     p = 1.0 if np.all(d == 0) else float(stats.wilcoxon(d, alternative="two-sided").pvalue)
     return Difference(diff, float(low), float(high), p)
 
