@@ -162,6 +162,24 @@ class _PruneAt:
         return progress == self.at
 
 
+def test_a_noise_stream_draws_ahead_and_syncs_its_generator_to_the_draws_used():
+    from rllab3.algorithms.reinforce_group import NoiseStream
+
+    rng, twin = np.random.default_rng(3), np.random.default_rng(3)
+    stream = NoiseStream(rng)
+    stream.CHUNK = 10  # refills inside the test
+    used = []
+    for length in (4, 7, 1, 12, 9):  # episodes of these lengths, each handed 12 draws
+        ahead = stream.peek(12)
+        assert len(ahead) == 12
+        used.extend(ahead[:length].tolist())
+        stream.consume(length)
+    assert used == [twin.standard_normal() for _ in range(len(used))]  # the single run's draws
+    stream.sync()
+    assert rng.bit_generator.state == twin.bit_generator.state
+    assert stream.peek(3).tolist() == twin.standard_normal(3).tolist()  # and on from there
+
+
 def test_a_pruned_seed_leaves_the_group_and_the_others_finish(tmp_path):
     runners = _runners(tmp_path, [0, 1, 2])
     for runner, at in zip(runners, (5, None, 10), strict=True):  # the lead seed pruned first

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 import torch
 
+from rllab3 import rundir as rd
 from rllab3.rundir import drop_torn_last_line, read_csv_rows
 
 EPISODES = 1500
@@ -180,3 +181,23 @@ def test_torn_last_line_is_dropped(tmp_path):
     assert [r["episode"] for r in read_csv_rows(p)] == ["0"]
     assert drop_torn_last_line(p) and p.read_text() == "episode,return\n0,1.0\n"
     assert not drop_torn_last_line(p)
+
+
+def test_csv_rows_reach_the_file_every_half_second_and_at_flush(tmp_path, monkeypatch):
+    clock = [100.0]
+    monkeypatch.setattr(rd.time, "monotonic", lambda: clock[0])
+    log = rd.CsvLog(tmp_path / "rewards.csv", ["episode", "return"])
+    path = log.path
+    assert path.read_text() == "episode,return\n"  # the header at once
+    log.write({"episode": 0, "return": 1.5})
+    log.write({"episode": 1, "return": 2.0})
+    assert path.read_text() == "episode,return\n"  # buffered
+    clock[0] += rd.CsvLog.FLUSH_EVERY_S
+    log.write({"episode": 2, "return": 3.0})  # half a second on: all three, whole lines
+    assert path.read_text() == "episode,return\n0,1.5\n1,2.0\n2,3.0\n"
+    log.write({"episode": 3, "return": 4.0})
+    log.flush()  # what the Runner does before a checkpoint
+    assert path.read_text().endswith("3,4.0\n")
+    log.write({"episode": 4, "return": 5.0})
+    log.close()
+    assert [r["episode"] for r in read_csv_rows(path)] == ["0", "1", "2", "3", "4"]

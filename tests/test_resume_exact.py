@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from inprocess import train_run, without_wall_time
+from rllab3 import rundir as rd
 
 RUN = ["baseline=value", "seed=7", "algo.episodes=40", "checkpoint.every_episodes=15"]
 
@@ -21,9 +22,12 @@ def uninterrupted(tmp_path_factory):
 
 
 @pytest.mark.parametrize("stop_after", [9, 15, 31])  # between checkpoints, at one, after two
-def test_stopped_then_resumed_equals_uninterrupted(tmp_path, uninterrupted, stop_after):
+def test_stopped_then_resumed_equals_uninterrupted(
+    tmp_path, uninterrupted, stop_after, monkeypatch
+):
     ref, ref_summary = uninterrupted
     path = tmp_path / "run"
+    monkeypatch.setattr(rd.CsvLog, "FLUSH_EVERY_S", 0.0)  # every row on disk: the stop trigger
 
     def stop_requested() -> bool:  # the CLI's flag, set once `stop_after` rows are written
         rewards = path / "rewards.csv"

@@ -20,6 +20,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from rllab3.optim import adam_step
+
 
 def no_baseline(returns: np.ndarray) -> np.ndarray:
     return returns
@@ -66,7 +68,7 @@ class ValueBaseline(nn.Module):
             loss = nn.functional.mse_loss(self(states), target)
             self.optimizer.zero_grad()
             loss.backward()
-            self.optimizer.step()
+            adam_step(self.optimizer)
         return float(loss.detach())
 
     def state(self) -> dict[str, Any]:

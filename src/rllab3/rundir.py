@@ -6,7 +6,8 @@ Layout (every algorithm)::
       config.yaml      resolved config of the run (validated, every default filled in)
       command.txt      the command line that started it
       meta.json        git commit, package versions, host, start time
-      rewards.csv      one row per training episode, flushed as training goes
+      rewards.csv      one row per training episode, flushed as training goes (every
+                       half second, and before every checkpoint)
       losses.csv       one row per update (REINFORCE) / SB3 training log step
       eval.csv         one row per test episode of the selected model
       evaluations.csv  PPO/SAC: one row per model-selection evaluation during training
@@ -39,6 +40,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -170,16 +172,25 @@ def probe_writable(path: Path) -> None:
 
 # ----------------------------------------------------------------------------- CSV logs
 class CsvLog:
-    """Append-only CSV, one whole line per row, flushed after every row.
+    """Append-only CSV, whole lines only, flushed as training goes.
 
-    Opening an existing file appends to it (after dropping a torn last line), so a resumed run
-    continues the same file; the header is written once.
+    Rows are written to the file ``FLUSH_EVERY_S`` seconds apart at most (a flush per row costs
+    a system call, more than a REINFORCE update's row itself), at :meth:`flush` (the Runner
+    calls it before every checkpoint, so the file always holds the rows a checkpoint counts)
+    and at :meth:`close`. A killed process loses at most the rows of its last half second,
+    which resuming from the checkpoint trains again. Opening an existing file appends to it
+    (after dropping a torn last line), so a resumed run continues the same file; the header is
+    written once.
     """
+
+    FLUSH_EVERY_S = 0.5
 
     def __init__(self, path: Path, fieldnames: Iterable[str]) -> None:
         self.path = Path(path)
         self.fieldnames = list(fieldnames)
         self._known = set(self.fieldnames)
+        self._pending: list[str] = []
+        self._flushed_at = time.monotonic()
         exists = self.path.exists() and self.path.stat().st_size > 0
         if exists:
             drop_torn_last_line(self.path)
@@ -192,18 +203,26 @@ class CsvLog:
             self._fh.flush()
 
     def write(self, row: dict[str, Any]) -> None:
-        """Append one row (a dict over ``fieldnames``) as one whole line, and flush it."""
+        """Append one row (a dict over ``fieldnames``) as one whole line."""
         unknown = row.keys() - self._known
         if unknown:
             raise ValueError(f"{self.path.name}: unknown columns {sorted(unknown)}")
-        # One write call per row, so a crash leaves whole lines only (numbers need no quoting;
-        # anything else goes through the csv module).
-        self._fh.write(",".join(_cell(row.get(k, "")) for k in self.fieldnames) + "\n")
-        self._fh.flush()
+        # numbers need no quoting; anything else goes through the csv module
+        self._pending.append(",".join([_cell(row.get(k, "")) for k in self.fieldnames]) + "\n")
+        if time.monotonic() - self._flushed_at >= self.FLUSH_EVERY_S:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the pending rows to the file now (whole lines, one write call)."""
+        if self._pending:
+            lines, self._pending = "".join(self._pending), []
+            self._fh.write(lines)
+            self._fh.flush()
+        self._flushed_at = time.monotonic()
 
     def close(self) -> None:
         if not self._fh.closed:
-            self._fh.flush()
+            self.flush()
             os.fsync(self._fh.fileno())
             self._fh.close()
 

@@ -198,6 +198,7 @@ class RunContext:
         """Checkpoint now (its time is not training time)."""
         with self.clock.paused("checkpoint"):
             self.counters.train_time_s = self.clock.elapsed()
+            self.flush_logs()  # the files hold every row the checkpoint counts
             self.learner.save_checkpoint(self)
         self._checkpointed_at = (self.counters.episodes, self.counters.timesteps)
 
@@ -312,6 +313,11 @@ class RunContext:
             from torch.utils.tensorboard import SummaryWriter
 
             self._tensorboard = SummaryWriter(log_dir=str(self.rundir.file(rd.TENSORBOARD)))
+
+    def flush_logs(self) -> None:
+        for log in (self._rewards, self._losses, self._evaluations):
+            if log is not None:
+                log.flush()
 
     def close_logs(self) -> None:
         if self.progress is not None:

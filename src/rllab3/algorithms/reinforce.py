@@ -38,6 +38,7 @@ from torch.distributions import Categorical, Normal
 from rllab3 import rundir as rd
 from rllab3.baselines import ValueBaseline, baseline_weights
 from rllab3.envs import is_discrete, is_lab_cartpole, make_env
+from rllab3.optim import adam_step
 from rllab3.runner import Counters
 
 MODEL_FORMAT = "rllab3-reinforce-policy/1"
@@ -249,26 +250,30 @@ def reinforce_loss_and_grads(
         loss = reinforce_loss(policy.log_prob(states, actions), weights)
         return loss.item(), list(torch.autograd.grad(loss, list(policy.parameters())))
     with torch.no_grad():
-        # forward: Policy.forward, then normal_log_prob and reinforce_loss
-        h = torch.relu(nn.functional.linear(states, fc1.weight, fc1.bias))
-        out = nn.functional.linear(h, fc2.weight, fc2.bias)
+        # forward: Policy.forward (``linear`` is ``addmm(bias, x, weight.t())``, called
+        # directly: the same kernel without the dispatch around it), then normal_log_prob and
+        # reinforce_loss; in-place ops where autograd's graph would hold a temporary (the
+        # same kernels, so the same bits, fewer allocations)
+        h = torch.addmm(fc1.bias, states, fc1.weight.t()).relu_()
+        out = torch.addmm(fc2.bias, h, fc2.weight.t())
         out_ = out.squeeze(-1) if policy.scalar else out
         mean = torch.tanh(out_) if policy.squash == "tanh" else out_
         diff = actions.reshape(mean.shape) - mean
         two_var, log_scale = _normal_constants(float(policy.std), torch.float32)
-        log_probs = -(diff**2) / two_var - log_scale - _LOG_SQRT_2PI
+        log_probs = (diff**2).neg_().div_(two_var).sub_(log_scale).sub_(_LOG_SQRT_2PI)
         if not policy.scalar:
             log_probs = log_probs.sum(-1)
-        loss = -(log_probs * weights).mean().item()  # -x is exact: negated in python
+        n_steps = log_probs.numel()
+        loss = -log_probs.mul_(weights).mean().item()  # -x is exact: negated in python
         # backward from d loss = 1, in float32 as autograd: neg and mean give -1/T, mul times
         # the weights, the two subtractions pass it on, div by 2 var; then neg, pow 2 (times
         # 2 diff: x.pow(1) is x) and (actions - mean)'s negation: the two negations cancel
         # exactly, so they are left out
-        minus_one_over_t = float(np.float32(-1.0) / np.float32(log_probs.numel()))
-        g = (weights * minus_one_over_t) / two_var
+        minus_one_over_t = float(np.float32(-1.0) / np.float32(n_steps))
+        g = (weights * minus_one_over_t).div_(two_var)
         if not policy.scalar:  # sum(-1)
             g = g.unsqueeze(-1).expand(mean.shape)
-        g = g * (2.0 * diff)
+        g = g * diff.mul_(2.0)
         if policy.squash == "tanh":
             g = torch.ops.aten.tanh_backward(g, mean)
         if policy.scalar:  # squeeze(-1)
@@ -512,7 +517,7 @@ class Reinforce:
             guard_finite(loss_value, "loss", f"episode {c.episodes}")
             for p, grad in zip(params, grads, strict=True):  # what loss.backward() would leave
                 p.grad = grad
-            optimizer.step()
+            adam_step(optimizer)  # optimizer.step(), the same bits, less overhead
             value_loss = critic.update(states_t, returns) if critic is not None else None
 
             # ---- bookkeeping: the lab's best-model rule, then the Runner's rows

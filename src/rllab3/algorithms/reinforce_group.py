@@ -41,6 +41,7 @@ from rllab3.baselines import baseline_weights
 from rllab3.checkpoint import NumericalError
 from rllab3.envs import is_lab_cartpole
 from rllab3.envs.cartpole import RESET_BOUND
+from rllab3.optim import adam_step
 from rllab3.progress import Progress
 
 LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -103,6 +104,41 @@ def unstack(
 
 
 # ----------------------------------------------------------------------------- acting
+class NoiseStream:
+    """A seed's N(0, 1) draws for the lab kernel, drawn ahead in chunks from its generator.
+
+    A single run draws one ``standard_normal()`` per step; ``standard_normal(n)`` gives the
+    same n numbers, so the kernel can be handed the next ``limit`` of them (:meth:`peek`)
+    and the episode then uses the first ``length`` (:meth:`consume`). The generator runs ahead
+    of what the episodes used; :meth:`sync` puts it exactly where the single run's would be
+    (before a checkpoint reads it, and when the lockstep set ends).
+    """
+
+    CHUNK = 4096
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self._start = rng.bit_generator.state
+        self._buffer = np.empty(0)
+        self._pos = self._used = 0
+
+    def peek(self, n: int) -> np.ndarray:
+        if self._pos + n > len(self._buffer):
+            more = self.rng.standard_normal(max(n, self.CHUNK))
+            self._buffer = np.concatenate([self._buffer[self._pos :], more])
+            self._pos = 0
+        return self._buffer[self._pos : self._pos + n]
+
+    def consume(self, n: int) -> None:
+        self._pos += n
+        self._used += n
+
+    def sync(self) -> None:
+        self.rng.bit_generator.state = self._start
+        self.rng.standard_normal(self._used)
+        self.__init__(self.rng)
+
+
 @dataclass
 class Episodes:
     """One round's S episodes, padded to the longest (T steps): states (S, T, obs), actions
@@ -153,6 +189,7 @@ class _Lockstep:
     def _stack(self) -> None:
         members = [self.group.members[k] for k in self.ks]
         self.policies = [m.policy for m in members]
+        self.noise = [NoiseStream(m.rng) for m in members]
         self.params = stack_mlp([(p.fc1, p.fc2) for p in self.policies])
         self.opt = stack_adam(
             self.params,
@@ -170,6 +207,9 @@ class _Lockstep:
             )
 
     def _unstack(self, params_only: bool = False) -> None:
+        if not params_only:
+            for stream in self.noise:
+                stream.sync()
         for k_local, k in enumerate(self.ks):
             m = self.group.members[k]
             if params_only:
@@ -233,19 +273,6 @@ class _Lockstep:
             if self.ks:
                 self._unstack()
 
-    def _noise(self, limit: int) -> tuple[np.ndarray, list[dict]]:
-        """Each seed's next ``limit`` N(0, 1) draws, and its generator's state before them
-        (:meth:`_advance` then moves it on by exactly the draws the episode used)."""
-        rngs = [self.group.members[k].rng for k in self.ks]
-        before = [r.bit_generator.state for r in rngs]
-        return np.stack([r.standard_normal(limit) for r in rngs]), before
-
-    def _advance(self, before: list[dict], lengths: np.ndarray) -> None:
-        for k, state, n in zip(self.ks, before, lengths, strict=True):
-            rng = self.group.members[k].rng
-            rng.bit_generator.state = state
-            rng.standard_normal(int(n))  # one draw per step, as a single run draws them
-
     def _play(self) -> Episodes:
         return self._play_lab() if self.lab else self._play_envs()
 
@@ -262,7 +289,7 @@ class _Lockstep:
             [m.env.unwrapped.np_random.uniform(-RESET_BOUND, RESET_BOUND, size=4) for m in members]
         )
         w1, b1, w2, b2 = (p.detach().numpy() for p in self.params)
-        noise, before = self._noise(limit)
+        noise = np.stack([stream.peek(limit) for stream in self.noise])
         states = np.zeros((n, limit, 4), np.float32)
         actions = np.zeros((n, limit), np.float64)
         lengths = np.zeros(n, np.int64)
@@ -281,7 +308,8 @@ class _Lockstep:
             actions,
             lengths,
         )
-        self._advance(before, lengths)
+        for stream, length in zip(self.noise, lengths.tolist(), strict=True):
+            stream.consume(length)  # one draw per step, as a single run draws them
         rewards = (np.arange(limit) < lengths[:, None]).astype(np.float64)  # +1 per step
         return self._trim(states, actions, rewards, lengths)
 
@@ -379,7 +407,7 @@ class _Lockstep:
             return self._update(ep)
         self.opt.zero_grad()
         losses.sum().backward()
-        self.opt.step()
+        adam_step(self.opt)
         if self.critic_params is not None:
             values_loss = self._update_critic(states, returns, mask, ep.lengths, critic_values)
 
@@ -424,5 +452,5 @@ class _Lockstep:
             mse = (((values - target) ** 2) * mask_t).sum(1) / lengths_t
             self.critic_opt.zero_grad()
             mse.sum().backward()
-            self.critic_opt.step()
+            adam_step(self.critic_opt)
         return mse.detach().numpy().astype(np.float64)
