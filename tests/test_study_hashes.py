@@ -29,3 +29,9 @@ def test_study_cell_gives_the_recorded_csv_bytes(cell, tmp_path):
     if cell.endswith("sbx") and importlib.util.find_spec("sbx") is None:
         pytest.skip("sbx (the jax extra) is not installed")
     assert study_hashes.run_cell(cell, tmp_path / cell) == RECORDED[cell]
+
+
+@pytest.mark.parametrize("grouped", study_hashes.GROUPED)
+def test_study_cell_trained_as_a_group_gives_the_recorded_csv_bytes(grouped, tmp_path):
+    """How ``make reproduce`` trains REINFORCE (hydra/launcher=vectorized): docs/results' bytes."""
+    assert study_hashes.run_group(grouped, tmp_path / "sweep") == RECORDED[grouped]

@@ -2,9 +2,11 @@
 
 ``study_hashes.json`` maps each study cell (``conf/cell/quick/<cell>.yaml``: the study's
 configs on smoke-test budgets, seed 0, 5 test episodes) to the SHA-256 of each CSV its run
-writes, with the timing column ``wall_time_s`` removed. ``tests/test_study_hashes.py`` runs
-every cell through the CLI and compares. Regenerate (only for an intended change of numbers,
-said in the commit message) with
+writes, with the timing column ``wall_time_s`` removed; ``<cell>@vectorized`` the same for
+each seed of the REINFORCE cells trained as one group (``hydra/launcher=vectorized``, seeds
+0-2: how ``make reproduce`` trains them, so the numbers in ``docs/results/``).
+``tests/test_study_hashes.py`` runs every cell through the CLI and compares. Regenerate (only
+for an intended change of numbers, said in the commit message) with
 
     PYTHONPATH=src python tests/golden/study_hashes.py
 """
@@ -34,6 +36,8 @@ CELLS = (
 )
 CSVS = ("rewards.csv", "losses.csv", "eval.csv", "evaluations.csv")
 TIMING = ("wall_time_s",)
+GROUP_SEEDS = (0, 1, 2)
+GROUPED = tuple(f"{cell}@vectorized" for cell in CELLS if cell.startswith("reinforce"))
 
 
 def overrides(cell: str) -> list[str]:
@@ -56,12 +60,34 @@ def run_cell(cell: str, out: Path) -> dict[str, str]:
     return {name: csv_hash(out / name) for name in CSVS if (out / name).exists()}
 
 
+def run_group(grouped: str, out: Path) -> dict[str, str]:
+    """Run the cell's seeds as one group (a vectorized sweep into ``out``); each seed's hashes."""
+    cell = grouped.removesuffix("@vectorized")
+    seeds = ",".join(str(s) for s in GROUP_SEEDS)
+    cmd = [
+        sys.executable, "-m", "rllab3", "-m", *overrides(cell)[:1], f"seed={seeds}",
+        *overrides(cell)[2:], "hydra/launcher=vectorized", "hydra.launcher.n_jobs=1",
+        f"hydra.sweep.dir={out}", "hydra.sweep.subdir=seed_${seed}",
+    ]  # fmt: skip
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    subprocess.run(cmd, check=True, env=env, capture_output=True, text=True, timeout=600)
+    return {
+        f"seed={seed}/{name}": csv_hash(out / f"seed_{seed}" / name)
+        for seed in GROUP_SEEDS
+        for name in CSVS
+        if (out / f"seed_{seed}" / name).exists()
+    }
+
+
 def main() -> None:
     hashes = {}
     with tempfile.TemporaryDirectory() as tmp:
         for cell in CELLS:
             hashes[cell] = run_cell(cell, Path(tmp) / cell)
             print(cell, hashes[cell], flush=True)
+        for grouped in GROUPED:
+            hashes[grouped] = run_group(grouped, Path(tmp) / grouped)
+            print(grouped, hashes[grouped], flush=True)
     FIXTURE.write_text(json.dumps(hashes, indent=2) + "\n", encoding="utf-8")
     print(f"wrote {FIXTURE}")
 
