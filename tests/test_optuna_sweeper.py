@@ -364,3 +364,35 @@ def test_a_trial_a_stopped_sweep_left_running_is_finished_skipping_its_completed
     assert "skip" in again.stdout
     found = yaml.safe_load((sweep / results.RESULTS).read_text())
     assert [r["state"] for r in found["trials"]] == ["complete", "complete"]
+
+
+def test_an_rdb_storage_holds_the_study_and_the_same_command_continues_it(cli, tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    _tune(cli, "hydra.sweeper.n_trials=1", "hydra.sweeper.pruner=none",
+          f"hydra.sweeper.storage={url}")  # fmt: skip
+    _tune(cli, "hydra.sweeper.n_trials=2", "hydra.sweeper.pruner=none",
+          f"hydra.sweeper.storage={url}")  # fmt: skip
+    assert not (tmp_path / "sweep" / "optuna.journal").exists()  # the URL, not the default
+    study = optuna.load_study(study_name="rllab3", storage=url)
+    assert [t.state.name for t in study.trials] == ["COMPLETE", "COMPLETE"]
+    found = yaml.safe_load((tmp_path / "sweep" / results.RESULTS).read_text())
+    assert [r["value"] for r in found["trials"]] == [t.value for t in study.trials]
+
+
+@pytest.mark.slow
+def test_an_sb3_trial_is_pruned_at_a_model_selection_evaluation(cli, tmp_path):
+    """PPO reports each model-selection evaluation; a trial whose evaluations fall below the
+    earlier trial's at the same step (its episodes capped at 5 steps) stops there."""
+    ppo = ["algo=ppo", "algo.total_timesteps=2048", "algo.n_steps=256", "algo.eval_freq=256",
+           "algo.eval_episodes=3", "eval.episodes=2", "progress=off"]  # fmt: skip
+    base = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.seeds=[0]", *ppo,
+            "algo.learning_rate=tag(log, interval(1e-4, 1e-3))", "hydra.sweep.dir=sweep",
+            "hydra.sweeper.n_startup_trials=1"]  # fmt: skip
+    res = cli(*base, "hydra.sweeper.n_trials=1")
+    assert res.returncode == 0, res.stderr
+    res = cli(*base, "hydra.sweeper.n_trials=2", "env.max_episode_steps=5")
+    assert res.returncode == 0, res.stderr
+    found = yaml.safe_load((tmp_path / "sweep" / results.RESULTS).read_text())
+    assert [r["state"] for r in found["trials"]] == ["complete", "pruned"]
+    (pruned,) = _summaries(tmp_path / "sweep", 1, [0])
+    assert pruned["status"] == "pruned" and pruned["train_timesteps"] < 2048
