@@ -8,6 +8,7 @@ a failing seed inside a group, and a mixed sweep (REINFORCE + PPO).
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -160,6 +161,40 @@ class _PruneAt:
 
     def report(self, progress, value):
         return progress == self.at
+
+
+@pytest.mark.parametrize(("action_dim", "tanh"), [(1, False), (1, True), (3, False)])
+def test_the_written_out_backward_is_autograds_bit_for_bit(action_dim, tanh):
+    from rllab3.algorithms.reinforce_group import (
+        LOG_SQRT_2PI,
+        mlp_forward,
+        normal_losses_and_grads,
+    )
+
+    gen = torch.Generator().manual_seed(action_dim + 2 * tanh)
+    n, t_max, hidden, std = 6, 40, 16, 5.0
+    params = [
+        torch.randn(n, hidden, 4, generator=gen).requires_grad_(),
+        torch.randn(n, hidden, generator=gen).requires_grad_(),
+        torch.randn(n, action_dim, hidden, generator=gen).requires_grad_(),
+        torch.randn(n, action_dim, generator=gen).requires_grad_(),
+    ]
+    lengths = torch.tensor([40.0, 1, 7, 23, 40, 2])
+    mask = (torch.arange(t_max)[None] < lengths[:, None]).float()
+    states = torch.randn(n, t_max, 4, generator=gen) * mask[..., None]
+    actions = torch.randn(n, t_max, action_dim, generator=gen) * 5
+    weights = torch.randn(n, t_max, generator=gen) * 30 * mask
+
+    out = mlp_forward(params, states)  # what the group's autograd update computed
+    mean = torch.tanh(out) if tanh else out
+    lp = (-((actions - mean) ** 2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI).sum(-1)
+    losses = -(lp * weights).sum(1) / lengths
+    losses.sum().backward()
+
+    mine, grads = normal_losses_and_grads(params, states, actions, weights, lengths, std, tanh)
+    assert torch.equal(mine, losses.detach())
+    for p, g in zip(params, grads, strict=True):
+        assert g.is_contiguous() and torch.equal(g, p.grad)
 
 
 def test_a_noise_stream_draws_ahead_and_syncs_its_generator_to_the_draws_used():

@@ -65,6 +65,52 @@ def mlp_forward(params: Sequence[torch.Tensor], x: torch.Tensor) -> torch.Tensor
     return torch.baddbmm(b2.unsqueeze(1), hidden, w2.transpose(1, 2))
 
 
+def normal_losses_and_grads(
+    params: Sequence[torch.Tensor],
+    states: torch.Tensor,
+    actions: torch.Tensor,
+    weights: torch.Tensor,
+    lengths: torch.Tensor,
+    std: float,
+    tanh: bool,
+) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Each seed's loss ``-(1/T) sum_t log N(a_t; mu(s_t), std) G'_t`` for a Normal policy
+    (``states`` (S, T, in), ``actions`` shaped as the mean (S, T, A), ``weights`` (S, T) zero
+    after each episode's end) and the gradient of their sum, one per stacked parameter.
+
+    The backward pass written out: the nodes autograd runs for :func:`mlp_forward` and these
+    losses, in the same order with the same float32 ops (but two negations that cancel
+    exactly), so the same bits (``tests/test_group.py`` compares them) without recording and
+    walking a graph. The gradients are contiguous, as autograd leaves them in ``.grad``.
+    """
+    w1, b1, w2, b2 = params
+    with torch.no_grad():
+        hidden = torch.relu(torch.baddbmm(b1.unsqueeze(1), states, w1.transpose(1, 2)))
+        w2t = w2.transpose(1, 2)
+        out = torch.baddbmm(b2.unsqueeze(1), hidden, w2t)
+        mean = torch.tanh(out) if tanh else out
+        diff = actions - mean
+        log_probs = (-(diff**2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI).sum(-1)
+        losses = -(log_probs * weights).sum(1) / lengths
+        # d sum(losses) = 1: div (1 / T), neg, sum(1)'s expand, mul (the weights), sum(-1)'s
+        # expand, the two subtractions pass it on, div (2 var); neg, pow 2 (times 2 diff) and
+        # (actions - mean)'s negation: the two negations cancel exactly, so they are left out
+        g = -(torch.ones_like(lengths) / lengths)
+        g = g.unsqueeze(1).expand_as(weights) * weights
+        g = g.unsqueeze(-1).expand_as(mean) / (2 * std**2)
+        g = g * (2.0 * diff)
+        if tanh:
+            g = torch.ops.aten.tanh_backward(g, mean)
+        # baddbmm's backward for each layer, the ReLU's between them
+        grad_b2 = g.sum(1, keepdim=True).squeeze(1)
+        grad_w2 = hidden.transpose(1, 2).bmm(g).transpose(1, 2)
+        g = torch.ops.aten.threshold_backward(g.bmm(w2t.transpose(1, 2)), hidden, 0)
+        grad_b1 = g.sum(1, keepdim=True).squeeze(1)
+        grad_w1 = states.transpose(1, 2).bmm(g).transpose(1, 2)
+    grads = [grad_w1, grad_b1, grad_w2, grad_b2]
+    return losses, [g.contiguous() for g in grads]
+
+
 def stack_adam(
     params: list[torch.Tensor], optimizers: Sequence[torch.optim.Adam], singles: Sequence[list]
 ) -> torch.optim.Adam:
@@ -375,18 +421,23 @@ class _Lockstep:
         weights_t = torch.from_numpy(weights.astype(np.float32))
         lengths_t = torch.from_numpy(ep.lengths.astype(np.float32))
 
-        out = mlp_forward(self.params, states)
+        grads = None
         if policy0.discrete:
+            out = mlp_forward(self.params, states)
             actions = torch.from_numpy(ep.actions.astype(np.int64))
             log_probs = torch.log_softmax(out, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+            losses = -(log_probs * weights_t).sum(1) / lengths_t  # each seed's -(1/T) sum_t ...
         else:
-            mean = torch.tanh(out) if policy0.squash == "tanh" else out
-            actions = torch.from_numpy(ep.actions.astype(np.float32)).reshape(mean.shape)
-            std = policy0.std
-            log_probs = (
-                -((actions - mean) ** 2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI
-            ).sum(-1)
-        losses = -(log_probs * weights_t).sum(1) / lengths_t  # each seed's -(1/T) sum_t ...
+            actions = torch.from_numpy(ep.actions.astype(np.float32))
+            losses, grads = normal_losses_and_grads(
+                self.params,
+                states,
+                actions.reshape(n, t_max, policy0.action_dim),
+                weights_t,
+                lengths_t,
+                policy0.std,
+                policy0.squash == "tanh",
+            )
         loss_values = losses.detach().numpy().astype(np.float64)
         bad = [k for k, v in zip(self.ks, loss_values, strict=True) if not math.isfinite(v)]
         if bad:
@@ -405,8 +456,12 @@ class _Lockstep:
                 return
             ep = Episodes(ep.states[keep], ep.actions[keep], ep.rewards[keep], ep.lengths[keep])
             return self._update(ep)
-        self.opt.zero_grad()
-        losses.sum().backward()
+        if grads is None:
+            self.opt.zero_grad()
+            losses.sum().backward()
+        else:
+            for p, grad in zip(self.params, grads, strict=True):  # what backward() would leave
+                p.grad = grad
         adam_step(self.opt)
         if self.critic_params is not None:
             values_loss = self._update_critic(states, returns, mask, ep.lengths, critic_values)
