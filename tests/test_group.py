@@ -197,6 +197,30 @@ def test_the_written_out_backward_is_autograds_bit_for_bit(action_dim, tanh):
         assert g.is_contiguous() and torch.equal(g, p.grad)
 
 
+def test_the_critics_written_out_backward_is_autograds_bit_for_bit():
+    from rllab3.algorithms.reinforce_group import mlp_forward, mse_losses_and_grads
+
+    gen = torch.Generator().manual_seed(11)
+    n, t_max, hidden = 5, 30, 16
+    params = [
+        torch.randn(n, hidden, 4, generator=gen).requires_grad_(),
+        torch.randn(n, hidden, generator=gen).requires_grad_(),
+        torch.randn(n, 1, hidden, generator=gen).requires_grad_(),
+        torch.randn(n, 1, generator=gen).requires_grad_(),
+    ]
+    lengths = torch.tensor([30.0, 1, 12, 29, 5])
+    mask = (torch.arange(t_max)[None] < lengths[:, None]).float()
+    states = torch.randn(n, t_max, 4, generator=gen) * mask[..., None]
+    target = torch.randn(n, t_max, generator=gen).abs() * 50 * mask
+    values = mlp_forward(params, states).squeeze(-1)  # the group's autograd critic update
+    mse = (((values - target) ** 2) * mask).sum(1) / lengths
+    mse.sum().backward()
+    mine, grads = mse_losses_and_grads(params, states, target, mask, lengths)
+    assert torch.equal(mine, mse.detach())
+    for p, g in zip(params, grads, strict=True):
+        assert g.is_contiguous() and torch.equal(g, p.grad)
+
+
 def test_a_noise_stream_draws_ahead_and_syncs_its_generator_to_the_draws_used():
     from rllab3.algorithms.reinforce_group import NoiseStream
 

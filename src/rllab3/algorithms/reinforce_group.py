@@ -65,6 +65,33 @@ def mlp_forward(params: Sequence[torch.Tensor], x: torch.Tensor) -> torch.Tensor
     return torch.baddbmm(b2.unsqueeze(1), hidden, w2.transpose(1, 2))
 
 
+def mlp_forward_hidden(
+    params: Sequence[torch.Tensor], x: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`mlp_forward` without autograd, its hidden layer too: (S, T, h), (S, T, out)."""
+    w1, b1, w2, b2 = params
+    with torch.no_grad():
+        hidden = torch.relu(torch.baddbmm(b1.unsqueeze(1), x, w1.transpose(1, 2)))
+        return hidden, torch.baddbmm(b2.unsqueeze(1), hidden, w2.transpose(1, 2))
+
+
+def mlp_backward(
+    params: Sequence[torch.Tensor], x: torch.Tensor, hidden: torch.Tensor, g: torch.Tensor
+) -> list[torch.Tensor]:
+    """The gradient of each stacked parameter from ``g`` = d loss / d output (S, T, out):
+    autograd's nodes for :func:`mlp_forward` (baddbmm's backward for each layer, the ReLU's
+    between them), the same ops on the same views, so the same bits; contiguous, as autograd
+    leaves them in ``.grad``."""
+    w2t = params[2].transpose(1, 2)
+    with torch.no_grad():
+        grad_b2 = g.sum(1, keepdim=True).squeeze(1)
+        grad_w2 = hidden.transpose(1, 2).bmm(g).transpose(1, 2)
+        g = torch.ops.aten.threshold_backward(g.bmm(w2t.transpose(1, 2)), hidden, 0)
+        grad_b1 = g.sum(1, keepdim=True).squeeze(1)
+        grad_w1 = x.transpose(1, 2).bmm(g).transpose(1, 2)
+    return [grad.contiguous() for grad in (grad_w1, grad_b1, grad_w2, grad_b2)]
+
+
 def normal_losses_and_grads(
     params: Sequence[torch.Tensor],
     states: torch.Tensor,
@@ -78,16 +105,12 @@ def normal_losses_and_grads(
     (``states`` (S, T, in), ``actions`` shaped as the mean (S, T, A), ``weights`` (S, T) zero
     after each episode's end) and the gradient of their sum, one per stacked parameter.
 
-    The backward pass written out: the nodes autograd runs for :func:`mlp_forward` and these
-    losses, in the same order with the same float32 ops (but two negations that cancel
-    exactly), so the same bits (``tests/test_group.py`` compares them) without recording and
-    walking a graph. The gradients are contiguous, as autograd leaves them in ``.grad``.
+    The backward pass written out: the nodes autograd runs for these losses, in the same order
+    with the same float32 ops (but two negations that cancel exactly), so the same bits
+    (``tests/test_group.py`` compares them) without recording and walking a graph.
     """
-    w1, b1, w2, b2 = params
+    hidden, out = mlp_forward_hidden(params, states)
     with torch.no_grad():
-        hidden = torch.relu(torch.baddbmm(b1.unsqueeze(1), states, w1.transpose(1, 2)))
-        w2t = w2.transpose(1, 2)
-        out = torch.baddbmm(b2.unsqueeze(1), hidden, w2t)
         mean = torch.tanh(out) if tanh else out
         diff = actions - mean
         log_probs = (-(diff**2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI).sum(-1)
@@ -101,14 +124,29 @@ def normal_losses_and_grads(
         g = g * (2.0 * diff)
         if tanh:
             g = torch.ops.aten.tanh_backward(g, mean)
-        # baddbmm's backward for each layer, the ReLU's between them
-        grad_b2 = g.sum(1, keepdim=True).squeeze(1)
-        grad_w2 = hidden.transpose(1, 2).bmm(g).transpose(1, 2)
-        g = torch.ops.aten.threshold_backward(g.bmm(w2t.transpose(1, 2)), hidden, 0)
-        grad_b1 = g.sum(1, keepdim=True).squeeze(1)
-        grad_w1 = states.transpose(1, 2).bmm(g).transpose(1, 2)
-    grads = [grad_w1, grad_b1, grad_w2, grad_b2]
-    return losses, [g.contiguous() for g in grads]
+    return losses, mlp_backward(params, states, hidden, g)
+
+
+def mse_losses_and_grads(
+    params: Sequence[torch.Tensor],
+    states: torch.Tensor,
+    target: torch.Tensor,
+    mask: torch.Tensor,
+    lengths: torch.Tensor,
+    forward: tuple[torch.Tensor, torch.Tensor] | None = None,
+) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Each seed's critic loss ``(1/T) sum_t (V(s_t) - G_t)^2`` over its episode (``mask``)
+    and the gradient of their sum, written out as :func:`normal_losses_and_grads` (the same
+    bits as autograd). ``forward``: :func:`mlp_forward_hidden` of these states, if done."""
+    hidden, out = forward if forward is not None else mlp_forward_hidden(params, states)
+    with torch.no_grad():
+        diff = out.squeeze(-1) - target
+        losses = ((diff**2) * mask).sum(1) / lengths
+        # div (1 / T), sum(1)'s expand, mul (the mask), pow 2 (times 2 diff); the subtraction
+        # and the squeeze pass it on
+        g = (torch.ones_like(lengths) / lengths).unsqueeze(1).expand_as(mask) * mask
+        g = (g * (2.0 * diff)).unsqueeze(-1)
+    return losses, mlp_backward(params, states, hidden, g)
 
 
 def stack_adam(
@@ -411,8 +449,8 @@ class _Lockstep:
         critic_values = None
         if self.critic_params is not None:
             # V(s_t) before the critic's update: its first epoch's forward, reused there
-            critic_values = mlp_forward(self.critic_params, states).squeeze(-1)
-            values = critic_values.detach().double().numpy()
+            critic_values = mlp_forward_hidden(self.critic_params, states)
+            values = critic_values[1].squeeze(-1).double().numpy()
             weights = np.where(mask, returns - values, 0.0)
         else:
             for i, length in enumerate(ep.lengths):
@@ -493,19 +531,24 @@ class _Lockstep:
         returns: np.ndarray,
         mask: np.ndarray,
         lengths: np.ndarray,
-        values: torch.Tensor,
+        forward: tuple[torch.Tensor, torch.Tensor],
     ) -> np.ndarray:
-        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t (``values``: the
-        first epoch's forward, already done)."""
+        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t (``forward``:
+        the first epoch's forward, already done)."""
         target = torch.from_numpy(returns.astype(np.float32))
         mask_t = torch.from_numpy(mask.astype(np.float32))
         lengths_t = torch.from_numpy(lengths.astype(np.float32))
         mse = torch.zeros(len(lengths))
         for epoch in range(self.run.baseline.epochs):
-            if epoch > 0:
-                values = mlp_forward(self.critic_params, states).squeeze(-1)
-            mse = (((values - target) ** 2) * mask_t).sum(1) / lengths_t
-            self.critic_opt.zero_grad()
-            mse.sum().backward()
+            mse, grads = mse_losses_and_grads(
+                self.critic_params,
+                states,
+                target,
+                mask_t,
+                lengths_t,
+                forward if epoch == 0 else None,
+            )
+            for p, grad in zip(self.critic_params, grads, strict=True):
+                p.grad = grad
             adam_step(self.critic_opt)
-        return mse.detach().numpy().astype(np.float64)
+        return mse.numpy().astype(np.float64)
