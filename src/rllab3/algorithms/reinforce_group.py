@@ -12,7 +12,10 @@ Each seed is still a :class:`~rllab3.algorithms.reinforce.Reinforce` learner beh
 Runner: it builds (the same initial weights as alone), restores, checkpoints, saves its models
 and is tested exactly as a single run, so every seed's run directory is a complete run. This
 module only replaces ``learn``: it stacks the seeds' parameters and optimiser states, trains,
-and writes each seed's slice back before a checkpoint and at the end.
+and writes each seed's slice back before a checkpoint and at the end. For a Normal policy
+(and the value baseline's critic) the backward pass is written out, node by node as autograd
+runs it (:func:`normal_losses_and_grads`, :func:`mse_losses_and_grads`: the same bits, with no
+graph to record and walk), and Adam steps through :func:`rllab3.optim.adam_step`.
 
 What is and is not the same as training each seed alone:
 
@@ -22,7 +25,7 @@ What is and is not the same as training each seed alone:
 * not the same bits: batched float32 sums round differently from one episode's, so a seed's
   trajectory drifts from its single-run twin after some episodes; the same group gives the
   same bytes every time, and over seeds the two are statistically indistinguishable
-  (``benchmarks/group_fidelity.py``).
+  (``python benchmarks/vectorized.py fidelity``).
 """
 
 from __future__ import annotations
