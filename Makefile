@@ -7,7 +7,8 @@ TORCH  := torch==2.13.0
 STAMP  := $(VENV)/.installed
 ARGS   ?=
 
-.PHONY: setup run test test-slow test-all lint format bench report reproduce ablations envs clean help
+.PHONY: setup run test test-slow test-all test-slurm slurm-up slurm-down lint format bench report \
+	reproduce ablations envs clean help
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -31,13 +32,36 @@ run: setup  ## train the default experiment (REINFORCE, constant baseline b=20, 
 # The suite runs on every core (pytest-xdist): each test works in its own tmp_path, and most
 # of its time is single-threaded CLI subprocesses (measured: 310 s with -n 2 vs 517 s serial).
 test: setup  ## the test suite without the slow tests, on every core
-	$(PY) -m pytest -m "not slow" -q -n auto $(ARGS)
+	$(PY) -m pytest -m "not slow and not slurm" -q -n auto $(ARGS)
 
 test-slow: setup  ## only the slow tests (submitit signals, sweep resume, the quick study), one at a time
-	$(PY) -m pytest -m slow -q $(ARGS)
+	$(PY) -m pytest -m "slow and not slurm" -q $(ARGS)
 
-test-all: setup  ## every test, slow ones included
-	$(PY) -m pytest -q -n auto $(ARGS)
+test-all: setup  ## every test, slow ones included (not the SLURM ones: make test-slurm)
+	$(PY) -m pytest -m "not slurm" -q -n auto $(ARGS)
+
+# ----------------------------------------------------------------------------- SLURM
+# A one-node SLURM cluster on this machine (scripts/slurm-local.sh, docs/cluster.md): Debian's
+# slurm-wlm, slurmdbd, munge and MariaDB, everything under SLURM_LOCAL_DIR; the tests marked
+# slurm submit through it (hydra/launcher=slurm) and skip, saying why, where it is not up.
+SLURM_LOCAL_DIR ?= $(CURDIR)/outputs/slurm
+export SLURM_LOCAL_DIR
+SLURM_ENV := SLURM_CONF=$${SLURM_CONF:-$(SLURM_LOCAL_DIR)/slurm.conf}
+
+slurm-up:  ## start the one-node SLURM cluster (installs slurm-wlm, munge, MariaDB if missing; root)
+	scripts/slurm-local.sh up
+
+slurm-down:  ## stop it (its files stay in SLURM_LOCAL_DIR)
+	scripts/slurm-local.sh down
+
+# sinfo and the jobs' sacct states after the tests, for the log.
+test-slurm: setup  ## the SLURM tests against the cluster of make slurm-up, one at a time
+	@start=$$(date +%Y-%m-%dT%H:%M:%S); export $(SLURM_ENV); status=0; \
+	$(PY) -m pytest -m slurm -q -rs $(ARGS) || status=$$?; \
+	echo "--- sinfo"; sinfo 2>&1 || true; \
+	echo "--- sacct: the jobs since $$start"; \
+	sacct -X -S $$start --format=JobID,JobName,State,Elapsed,ExitCode 2>&1 || true; \
+	exit $$status
 
 lint: setup  ## ruff lint and format check
 	$(VENV)/bin/ruff check src tests benchmarks
