@@ -24,28 +24,13 @@ from rllab3.algorithms.reinforce import TrainState
 from rllab3.checkpoint import load_reinforce_checkpoint
 from rllab3.cli import SWEPT_KEYS_ENV, job_dirname
 from rllab3.rundir import RunDir
+from sweep_results import assert_same_results
+from sweep_results import job_dirs as _jobs
+from sweep_results import last_line as _last_line
+from sweep_results import summary_stamps as _stamps
 
 TINY = ["algo.episodes=20", "eval.episodes=3", "progress=off"]
 DIVERGING_LR = "1e30"  # the policy's parameters overflow: the job raises
-
-
-def _jobs(sweep_dir: Path) -> dict[str, RunDir]:
-    dirs = [p for p in sorted(sweep_dir.iterdir()) if p.is_dir() and not p.name.startswith(".")]
-    return {p.name: RunDir(p) for p in dirs}
-
-
-def _last_line(res: subprocess.CompletedProcess) -> str:
-    """The sweep's final line: the last line of stderr (failures) or of stdout."""
-    for stream in (res.stderr, res.stdout):
-        lines = stream.strip().splitlines()
-        if lines and lines[-1].startswith("rllab3: sweep finished"):
-            return lines[-1]
-    raise AssertionError(f"no final line:\n{res.stdout}\n{res.stderr}")
-
-
-def _stamps(sweep_dir: Path) -> dict[str, int]:
-    jobs = _jobs(sweep_dir)
-    return {name: run.file("summary.json").stat().st_mtime_ns for name, run in jobs.items()}
 
 
 # ----------------------------------------------------------------------------- launchers
@@ -85,7 +70,9 @@ def test_slurm_launcher_writes_the_batch_script(cli, tmp_path):
     # No cluster here: a fake sbatch keeps the script submitit writes, then refuses it.
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
-    (bin_dir / "sbatch").write_text('#!/bin/sh\ncp "$1" "$SBATCH_RECORD"\nexit 1\n')
+    fake = '#!/bin/sh\ncp "$1" "$SBATCH_RECORD"\n'
+    fake += 'echo "$SRUN_CPUS_PER_TASK" >"$SBATCH_RECORD.cpus"\nexit 1\n'
+    (bin_dir / "sbatch").write_text(fake)
     (bin_dir / "srun").write_text("#!/bin/sh\nexit 1\n")
     for tool in ("sbatch", "srun"):
         (bin_dir / tool).chmod(0o755)
@@ -97,7 +84,13 @@ def test_slurm_launcher_writes_the_batch_script(cli, tmp_path):
         env={"PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}", "SBATCH_RECORD": str(record)},
         timeout=120,
     )  # fmt: skip
-    assert res.returncode != 0  # the fake sbatch refused the submission
+    assert res.returncode == 2  # the fake sbatch refused the submission: one line
+    assert res.stderr.strip().splitlines() == [
+        "rllab3: error: hydra.launcher: sbatch refused the sweep's jobs: it failed without a "
+        "message (asked for partition=cpu, cpus_per_task=2, mem_gb=4, timeout_min=240)"
+    ]
+    # SLURM >= 22.05: the srun inside the script reads the CPU count from the environment
+    assert Path(f"{record}.cpus").read_text().strip() == "2"
     script = record.read_text()
     for line in (
         "#SBATCH --partition=cpu",
@@ -108,6 +101,28 @@ def test_slurm_launcher_writes_the_batch_script(cli, tmp_path):
         "module load python/3.11",
     ):
         assert line in script.splitlines(), line
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["threads=1,2"],
+            "rllab3: error: hydra.launcher.cpus_per_task: is 1 for every job of the sweep (one "
+            "SLURM job array), but a job has threads=2: set hydra.launcher.cpus_per_task=2, or "
+            "sweep threads in separate commands",
+        ),
+        (
+            ["seed=0,1", "hydra.launcher.timeout_min=1"],
+            "rllab3: error: hydra.launcher.signal_delay_s: got 120 with timeout_min=1: SLURM may "
+            "send the signal up to 30 s earlier than asked, before the job has started training; "
+            "use at most timeout_min*60 - 50 (here 10)",
+        ),
+    ],
+)
+def test_a_slurm_request_the_jobs_cannot_use_is_refused_before_submitting(cli, args, message):
+    res = cli("-m", *args, "hydra/launcher=slurm", "hydra.sweep.dir=sweep", timeout=120)
+    assert res.returncode == 2 and res.stderr.strip().splitlines() == [message]
 
 
 # ----------------------------------------------------------------------------- failures
@@ -328,11 +343,7 @@ def test_interrupted_sweep_resumes_to_the_same_results(tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert ref.returncode == 0, ref.stderr
-    for name in ("rewards.csv", "losses.csv"):
-        got = pd.read_csv(run.file(name)).drop(columns=["wall_time_s"], errors="ignore")
-        want = pd.read_csv(tmp_path / "ref" / name).drop(columns=["wall_time_s"], errors="ignore")
-        pd.testing.assert_frame_equal(got, want)
-    assert run.file("eval.csv").read_bytes() == (tmp_path / "ref" / "eval.csv").read_bytes()
+    assert_same_results(run, tmp_path / "ref")
 
 
 @pytest.mark.slow

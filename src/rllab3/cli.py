@@ -358,6 +358,8 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
     launcher = launcher.get("hydra/launcher")
     if launcher == "vectorized":
         _check_vectorized(controller.hydra.launcher)
+    if launcher in ("slurm", "submitit_slurm"):
+        _check_slurm(controller.hydra.launcher, [run_cfg for _, run_cfg in jobs])
     late = {cfg.hydra.runtime.choices.get("hydra/launcher") for cfg, _ in jobs} - {launcher}
     if late:
         print(
@@ -398,6 +400,35 @@ def _check_vectorized(launcher: DictConfig) -> None:
             "hydra.launcher.n_jobs",
             f"got {n_jobs!r}; expected processes at a time (>= 1, or -1 for every core)",
         )
+
+
+# SLURM checks time limits every 30 s: the warning signal can come that much before
+# signal_delay_s; a job then still needs time to start training (and handle the signal).
+SLURM_CHECK_S, JOB_START_S = 30, 20
+
+
+def _check_slurm(launcher: DictConfig, jobs: list[RunConfig]) -> None:
+    """hydra/launcher=slurm's keys against the jobs, before anything is submitted: one array
+    job asks for one ``cpus_per_task`` for all, and a warning signal must come after the start."""
+    cpus = launcher.get("cpus_per_task")
+    most = max(run_cfg.threads for run_cfg in jobs)
+    if isinstance(cpus, int) and most > cpus:
+        raise ConfigError(
+            "hydra.launcher.cpus_per_task",
+            f"is {cpus} for every job of the sweep (one SLURM job array), but a job has "
+            f"threads={most}: set hydra.launcher.cpus_per_task={most}, or sweep threads in "
+            "separate commands",
+        )
+    timeout, delay = launcher.get("timeout_min"), launcher.get("signal_delay_s")
+    if isinstance(timeout, int) and isinstance(delay, int):
+        latest = timeout * 60 - SLURM_CHECK_S - JOB_START_S
+        if delay > latest:
+            raise ConfigError(
+                "hydra.launcher.signal_delay_s",
+                f"got {delay} with timeout_min={timeout}: SLURM may send the signal up to "
+                f"{SLURM_CHECK_S} s earlier than asked, before the job has started training; "
+                f"use at most timeout_min*60 - {SLURM_CHECK_S + JOB_START_S} (here {latest})",
+            )
 
 
 def check_writable(path: Path, key: str) -> None:

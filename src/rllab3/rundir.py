@@ -468,6 +468,9 @@ def package_versions() -> dict[str, str | None]:
     return out
 
 
+_HAS_AFFINITY = hasattr(os, "sched_getaffinity")  # Linux; not macOS
+
+
 def machine_info() -> dict[str, Any]:
     return {
         "hostname": socket.gethostname(),
@@ -475,6 +478,8 @@ def machine_info() -> dict[str, Any]:
         "machine": platform.machine(),
         "processor": platform.processor() or None,
         "cpu_count": os.cpu_count(),
+        # the cores this process may run on: a scheduler's binding (SLURM's --cpus-per-task)
+        "cpu_affinity": sorted(os.sched_getaffinity(0)) if _HAS_AFFINITY else None,
         "python": sys.version.split()[0],
     }
 

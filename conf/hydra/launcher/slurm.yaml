@@ -5,6 +5,9 @@
 defaults:
   - submitit_slurm
 
+# The plugin's SlurmLauncher, with sbatch's refusals and jobs SLURM killed as one line (exit 2/1)
+_target_: hydra_plugins.rllab3_launcher.slurm_launcher.SlurmLauncher
+
 partition: null         # null: the cluster's default partition
 timeout_min: 240        # SLURM's time limit per job; a job stopped by it resumes on the next run
 cpus_per_task: ${threads}  # one job, `threads` cores: the job pins torch/OMP/MKL/JAX to them

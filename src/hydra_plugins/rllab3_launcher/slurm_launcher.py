@@ -1,0 +1,115 @@
+"""``hydra/launcher=slurm``: hydra-submitit-launcher's SLURM launcher, its errors in one line.
+
+``conf/hydra/launcher/slurm.yaml`` selects this class. It launches as the plugin's
+``SlurmLauncher`` does (one job array through submitit), with two changes a real SLURM showed:
+
+- ``cpus_per_task`` reaches the job: since SLURM 22.05 the ``srun`` in submitit's batch script
+  no longer takes ``--cpus-per-task`` from ``sbatch`` and binds the job to one core; it reads
+  ``SRUN_CPUS_PER_TASK``, which this launcher exports (sbatch passes the environment on).
+- When SLURM says no, one line: submitit raises sbatch's refusal (a request the cluster cannot
+  satisfy, such as ``mem_gb`` above the nodes' memory) or a job that ended without a result
+  (killed by SLURM: out of memory, cancelled) from deep inside the sweep, with a forty-line
+  traceback through Hydra and submitit. Here each is one line naming what to change, exit
+  status 2 (a request refused: nothing ran) or 1 (a job did not complete).
+"""
+
+# No ``from __future__ import annotations``: Hydra executes plugin modules before they are in
+# sys.modules (see vectorized_launcher).
+import contextlib
+import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+try:
+    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import (
+        SlurmLauncher as _SubmititSlurmLauncher,
+    )
+except ImportError:  # the optional extra `cluster` is not installed: no hydra/launcher=slurm
+    _SubmititSlurmLauncher = None
+
+# Words in sbatch's refusal -> the hydra.launcher key whose request it refused (first match).
+_REFUSED_KEYS = (
+    ("memory", "mem_gb"),
+    ("partition", "partition"),
+    ("time limit", "timeout_min"),
+    ("account", "account"),
+    ("qos", "qos"),
+    ("gres", "gres"),
+    ("processors", "cpus_per_task"),
+    ("cpu", "cpus_per_task"),
+)
+_REQUEST_KEYS = ("partition", "cpus_per_task", "mem_gb", "timeout_min")
+
+
+def sbatch_refusal(stderr: str, params: dict[str, Any]) -> str:
+    """sbatch's error lines as one message naming the launcher key they most likely refer to."""
+    reasons = [
+        line.split("error:", 1)[1].strip()
+        for line in stderr.splitlines()
+        if "error:" in line and line.split("error:", 1)[1].strip()
+    ]
+    reason = "; ".join(reasons) or stderr.strip() or "it failed without a message"
+    key = next((k for word, k in _REFUSED_KEYS if word in reason.lower()), None)
+    asked = ", ".join(f"{k}={_yaml(params.get(k))}" for k in _REQUEST_KEYS)
+    where = f"hydra.launcher.{key}" if key else "hydra.launcher"
+    return f"{where}: sbatch refused the sweep's jobs: {reason} (asked for {asked})"
+
+
+class _WithoutSbatchErrors:
+    """``sys.stderr`` without submitit's echo of sbatch's refusal (the one line says it)."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream, self._dropped = stream, False
+
+    def write(self, text: str) -> int:
+        dropped, self._dropped = self._dropped, text.startswith("sbatch: error")
+        if self._dropped or (dropped and text == "\n"):  # print() writes the newline apart
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def _yaml(value: Any) -> str:
+    return "null" if value is None else str(value)
+
+
+def _one_line(text: str) -> str:
+    lines = [line.strip() for line in str(text).strip().splitlines() if line.strip()]
+    return lines[0] if lines else ""
+
+
+if _SubmititSlurmLauncher is not None:
+
+    class SlurmLauncher(_SubmititSlurmLauncher):
+        """The plugin's ``SlurmLauncher``; SLURM's refusals and lost jobs as one line."""
+
+        def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Any:
+            from submitit.core.utils import FailedJobError, UncompletedJobError
+
+            from rllab3.cli import EXIT_FAILED, error_exit
+
+            cpus = self.params.get("cpus_per_task")
+            if cpus is not None:
+                # for the srun inside the batch script (SLURM >= 22.05; see the module's doc)
+                os.environ["SRUN_CPUS_PER_TASK"] = str(cpus)
+            try:
+                with contextlib.redirect_stderr(_WithoutSbatchErrors(sys.stderr)):
+                    return super().launch(job_overrides, initial_job_idx)
+            except FailedJobError as err:
+                if not isinstance(err.__cause__, subprocess.CalledProcessError):
+                    raise  # a job's own exception: rllab3's jobs record theirs, so a bug here
+                error_exit(sbatch_refusal(str(err), self.params))
+            except UncompletedJobError as err:
+                sweep_dir = self.config.hydra.sweep.dir
+                print(
+                    f"rllab3: error: a job ended without a result: {_one_line(err)}; the "
+                    f"others may still run (squeue); when they are done, re-run the sweep with "
+                    f"hydra.sweep.dir={sweep_dir} to continue it",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                sys.exit(EXIT_FAILED)
