@@ -137,11 +137,12 @@ EOF
 # ----------------------------------------------------------------------------- daemons
 pid_alive() { [[ -s $1 ]] && kill -0 "$(cat "$1")" 2>/dev/null; }
 
-wait_until() {  # wait_until SECONDS WHAT COMMAND...
-  local deadline=$((SECONDS + $1)) what=$2
+wait_until() {  # wait_until SECONDS WHAT COMMAND...: until COMMAND succeeds
+  local limit=$1 what=$2
+  local deadline=$((SECONDS + limit))
   shift 2
   while ((SECONDS < deadline)); do
-    timeout 10 "$@" >/dev/null 2>&1 && return 0
+    "$@" >/dev/null 2>&1 && return 0
     sleep 0.25
   done
   die "$what did not come up within $limit s (logs: $DIR/log/)"
@@ -158,21 +159,27 @@ start_munge() {
 mysql_cmd() { mariadb --no-defaults -S "$DIR/run/mysqld.sock" -u root "$@"; }
 
 start_mariadb() {
-  pid_alive "$DIR/run/mysqld.pid" && return
-  if [[ ! -d $DIR/mysql/mysql ]]; then
-    mariadb-install-db --no-defaults --datadir="$DIR/mysql" --user=root \
-      --auth-root-authentication-method=socket --skip-test-db >"$DIR/log/mariadb-install.log" 2>&1 ||
-      die "mariadb-install-db failed: see $DIR/log/mariadb-install.log"
+  if ! pid_alive "$DIR/run/mysqld.pid"; then
+    if [[ ! -d $DIR/mysql/mysql ]]; then
+      mariadb-install-db --no-defaults --datadir="$DIR/mysql" --user=root \
+        --auth-root-authentication-method=socket --skip-test-db \
+        >"$DIR/log/mariadb-install.log" 2>&1 ||
+        die "mariadb-install-db failed: see $DIR/log/mariadb-install.log"
+    fi
+    run_mariadbd
   fi
-  mariadbd --no-defaults --datadir="$DIR/mysql" --user=root --bind-address=127.0.0.1 \
-    --port="$DB_PORT" --socket="$DIR/run/mysqld.sock" --pid-file="$DIR/run/mysqld.pid" \
-    --log-error="$DIR/log/mariadb.log" --innodb-buffer-pool-size=256M --innodb-lock-wait-timeout=900 --skip-name-resolve \
-    >/dev/null 2>&1 &
   wait_until 60 mariadbd mysql_cmd -e "select 1"
   local pass
   pass="$(cat "$DIR/db.pass")"
   mysql_cmd -e "CREATE USER IF NOT EXISTS 'slurm'@'127.0.0.1' IDENTIFIED BY '$pass';
     GRANT ALL ON slurm_acct_db.* TO 'slurm'@'127.0.0.1'; FLUSH PRIVILEGES;"
+}
+
+run_mariadbd() {
+  mariadbd --no-defaults --datadir="$DIR/mysql" --user=root --bind-address=127.0.0.1 \
+    --port="$DB_PORT" --socket="$DIR/run/mysqld.sock" --pid-file="$DIR/run/mysqld.pid" \
+    --log-error="$DIR/log/mariadb.log" --innodb-buffer-pool-size=256M --innodb-lock-wait-timeout=900 --skip-name-resolve \
+    >/dev/null 2>&1 &
 }
 
 start_slurm() {

@@ -19,6 +19,7 @@ import pytest
 import yaml
 
 from conftest import run_cli
+from inprocess import wait_for
 from rllab3 import sweep
 from rllab3.tuning import results
 from sweep_results import assert_same_results, job_dirs, last_line, summary_stamps
@@ -137,6 +138,35 @@ def test_a_request_the_cluster_cannot_meet_is_one_line(tmp_path):
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith("rllab3: error: hydra.launcher.mem_gb: sbatch refused")
     assert "Memory specification can not be satisfied" in lines[0]
+
+
+def test_a_job_slurm_kills_is_one_line_that_says_how_to_continue(tmp_path):
+    # SIGKILL, as SLURM's out-of-memory killer or a node failure: no result, no summary
+    budget = ["algo.episodes=30000", "eval.episodes=3", "progress=off"]
+    budget.append("checkpoint.every_episodes=200")
+    args = ["-m", "seed=0", *budget, *SLURM, "hydra.sweep.dir=sweep"]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rllab3", *args], cwd=tmp_path, env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+    def checkpointed() -> bool:
+        return any((tmp_path / "sweep").glob("*/checkpoints/*"))
+
+    try:
+        wait_for(checkpointed, proc, "the job's first checkpoint", limit=120)
+    finally:  # SIGKILL to submitit's srun step (0) itself, as the OOM killer would: no handler runs
+        (job_id,) = [p.name for p in (tmp_path / "sweep" / ".submitit").glob("[0-9]*")]
+        subprocess.run(["scancel", "--signal=KILL", f"{job_id}.0"], check=True)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 1, out + err
+    assert "Traceback" not in err
+    line = err.strip().splitlines()[-1] if err.strip() else out
+    assert line.startswith("rllab3: error: a job ended without a result: Job ")
+    assert "has not produced any output" in line and "hydra.sweep.dir=sweep" in line
+    (run,) = job_dirs(tmp_path / "sweep").values()
+    assert run.read_summary() is None and sweep.has_checkpoint(run)  # the re-run resumes it
 
 
 # ----------------------------------------------------------------------------- time limit

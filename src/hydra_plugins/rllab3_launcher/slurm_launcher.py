@@ -77,9 +77,10 @@ def _yaml(value: Any) -> str:
     return "null" if value is None else str(value)
 
 
-def _one_line(text: str) -> str:
+def _without_logs(text: str) -> str:
+    """submitit's message on a job without a result, without the job's log it appends."""
     lines = [line.strip() for line in str(text).strip().splitlines() if line.strip()]
-    return lines[0] if lines else ""
+    return " ".join(lines[:2])  # "Job <id> (task: n) with path ..." "has not produced ... (state)"
 
 
 if _SubmititSlurmLauncher is not None:
@@ -106,7 +107,7 @@ if _SubmititSlurmLauncher is not None:
             except UncompletedJobError as err:
                 sweep_dir = self.config.hydra.sweep.dir
                 print(
-                    f"rllab3: error: a job ended without a result: {_one_line(err)}; the "
+                    f"rllab3: error: a job ended without a result: {_without_logs(err)}; the "
                     f"others may still run (squeue); when they are done, re-run the sweep with "
                     f"hydra.sweep.dir={sweep_dir} to continue it",
                     file=sys.stderr,
