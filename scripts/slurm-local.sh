@@ -8,7 +8,8 @@
 #       munged, mariadbd, slurmdbd, slurmctld and slurmd from there, registers the cluster and an
 #       account with sacctmgr, and waits until sinfo shows the node idle. Running it again with
 #       everything up does nothing.
-# down: stops the five daemons (the files stay; `up` starts them again).
+# down: cancels the jobs left in the queue, stops the five daemons (the files stay; `up` starts
+#       them again).
 #
 # Everything lives in $SLURM_LOCAL_DIR (default: outputs/slurm in the checkout): configs, the
 # munge key, the database, logs, sockets, state. The machine's own /etc/slurm, /etc/munge and
@@ -105,7 +106,7 @@ AccountingStorageEnforce=associations
 JobAcctGatherType=jobacct_gather/linux
 JobAcctGatherFrequency=30
 JobCompType=jobcomp/none
-$node State=UNKNOWN
+$node NodeAddr=127.0.0.1 State=UNKNOWN
 PartitionName=$PARTITION Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 EOF
   cat >"$DIR/cgroup.conf" <<EOF
@@ -235,8 +236,15 @@ stop_pid() {  # stop_pid NAME PIDFILE
   rm -f "$pidfile"
 }
 
+no_jobs() { [[ -z $(squeue -h -o %i 2>/dev/null) ]]; }
+
 down() {
   [[ -d $DIR ]] || { say "nothing in $DIR"; return; }
+  if pid_alive "$DIR/run/slurmctld.pid" && ! no_jobs; then  # jobs would outlive slurmd
+    say "cancelling the jobs still queued or running"
+    squeue -h -o %i | xargs -r scancel
+    wait_until 60 "an empty queue" no_jobs
+  fi
   stop_pid slurmd "$DIR/run/slurmd.pid"
   stop_pid slurmctld "$DIR/run/slurmctld.pid"
   stop_pid slurmdbd "$DIR/run/slurmdbd.pid"

@@ -49,8 +49,16 @@ def _why_no_slurm() -> str | None:
     return None
 
 
-WHY_NOT = _why_no_slurm()
-pytestmark = [pytest.mark.slurm, pytest.mark.skipif(WHY_NOT is not None, reason=str(WHY_NOT))]
+pytestmark = pytest.mark.slurm
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _slurm_is_up() -> None:
+    """Skip (before any other fixture submits) where no cluster answers; asked only when a
+    slurm test is selected, so ``make test`` never calls sinfo."""
+    why = _why_no_slurm()
+    if why is not None:
+        pytest.skip(why)
 
 
 def _job_logs(sweep_dir: Path) -> str:
