@@ -5,6 +5,7 @@ defaults:
   - baseline: constant    # before algo: conf/algo/{ppo,sac}.yaml override it to none
   - algo: reinforce
   - env: continuous_cartpole
+  - logger: none          # none | tensorboard | mlflow | wandb | many (conf/logger/, docs/tracking.md)
   - _self_
 
 seed: 0                 # seeds python, numpy, torch and the envs; same seed -> same CSVs
@@ -16,9 +17,6 @@ eval:
   seed: 1000000         # the test env is seeded with seed + eval.seed (independent of training)
 
 progress: auto          # auto: a bar on a terminal, periodic lines otherwise; bar | lines | off
-
-logger:
-  tensorboard: false    # also write TensorBoard event files into the run directory
 
 checkpoint:
   every_episodes: 500   # REINFORCE: checkpoint at every N-th episode boundary

@@ -530,9 +530,15 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
     if not isinstance(started, RunConfig):
         return started
     from rllab3.runner import Runner  # numpy, torch, gymnasium: only once a run starts
+    from rllab3.tracking import sweep_group
 
+    sweep_dir = str(HydraConfig.get().sweep.dir) if in_sweep else ""
     runner = Runner(
-        started, rundir, ALGORITHMS[started.algo.name].make_learner(started), started.resume
+        started,
+        rundir,
+        ALGORITHMS[started.algo.name].make_learner(started),
+        started.resume,
+        tracking_group=sweep_group(sweep_dir),
     )
     runner.ctx.reporter = _trial_reporter() if in_sweep else None
     scheduled = in_sweep and sweep.in_submitit_job()
@@ -542,7 +548,6 @@ def _run_locked(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> dict[s
         outcome: dict[str, Any] | Exception = runner.execute(extra)
     except (CheckpointError, rd.ResumeError) as err:  # bad input, not a failure of the run
         outcome = err
-    sweep_dir = str(HydraConfig.get().sweep.dir) if in_sweep else ""
     summary, status = _job_result(outcome, runner.stop.signum, rundir.path, in_sweep, sweep_dir)
     if status is not None and not scheduled:
         sys.exit(status)
@@ -745,10 +750,17 @@ def _enter_group_job(
 
 def _train_group(jobs: list[_GroupJob]) -> tuple[list[dict[str, Any]], int | None]:
     from rllab3.runner import GroupRunner, Runner
+    from rllab3.tracking import sweep_group
 
     algorithm = ALGORITHMS[jobs[0].run_cfg.algo.name]
     runners = [
-        Runner(j.run_cfg, j.rundir, algorithm.make_learner(j.run_cfg), j.run_cfg.resume)
+        Runner(
+            j.run_cfg,
+            j.rundir,
+            algorithm.make_learner(j.run_cfg),
+            j.run_cfg.resume,
+            tracking_group=sweep_group(j.sweep_dir),
+        )
         for j in jobs
     ]
     for runner, job in zip(runners, jobs, strict=True):

@@ -171,7 +171,11 @@ PRESET_IDS = {"continuous_cartpole": "ContinuousCartPole-v0", "cartpole": "CartP
 
 def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     """A run's config.yaml with the keys added since it was written filled in as it ran
-    (``env.id`` from the preset name, ``env.kwargs`` empty); a copy, the input is unchanged."""
+    (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off); a copy,
+    the input is unchanged."""
+    logger = config.get("logger")
+    if isinstance(logger, dict) and "send_every" not in logger:  # before the logger group
+        config = {**config, "logger": {**dataclasses.asdict(LoggerConfig()), **logger}}
     env = config.get("env")
     if not isinstance(env, dict) or ("id" in env and "kwargs" in env):
         return config
@@ -190,9 +194,45 @@ class EvalConfig:
     seed: int = field(default=1_000_000, metadata=non_negative())
 
 
+class WandbMode(enum.StrEnum):
+    offline = "offline"  # the default: nothing leaves the machine (``wandb sync`` later)
+    online = "online"
+    disabled = "disabled"
+
+
+@dataclass
+class MlflowConfig:
+    """``logger=mlflow``: a local SQLite store by default (relative to the working directory,
+    like ``outputs/`` itself); an ``http(s)://`` server or any other MLflow URI otherwise."""
+
+    tracking_uri: str = field(
+        default="sqlite:///outputs/mlflow.db",
+        metadata=check(lambda v: bool(v.strip()), "a non-empty MLflow tracking URI"),
+    )
+    experiment: str | None = None  # null: the sweep's <experiment>/<time>, else "rllab3"
+
+
+@dataclass
+class WandbConfig:
+    """``logger=wandb``: offline unless ``mode: online``; runs under ``<dir>/wandb/``."""
+
+    project: str = field(
+        default="rllab3", metadata=check(lambda v: bool(v.strip()), "a non-empty name")
+    )
+    entity: str | None = None
+    mode: WandbMode = WandbMode.offline
+    dir: str = field(default="outputs", metadata=check(lambda v: bool(v.strip()), "a path"))
+
+
 @dataclass
 class LoggerConfig:
+    """The ``logger`` group (``rllab3.tracking``): trackers beside the CSVs, any combination."""
+
     tensorboard: bool = False
+    mlflow: MlflowConfig | None = None
+    wandb: WandbConfig | None = None
+    video: bool = False  # the test episode as an mp4 artifact (mlflow / wandb)
+    send_every: int = field(default=100, metadata=positive("integer"))  # episodes per send
 
 
 @dataclass
@@ -477,12 +517,58 @@ def validate_run(cfg: DictConfig, algo_schema: type) -> RunConfig:
     run = _merge(RunConfig, {"algo": {}, "baseline": {}, "env": {}, **top}, "")
     run.algo, run.baseline, run.env = algo, baseline, env
 
-    if run.logger.tensorboard and importlib.util.find_spec("tensorboard") is None:
-        raise ConfigError(
-            "logger.tensorboard",
-            "true needs the tensorboard package: pip install 'rllab3[tensorboard]'",
-        )
+    check_logger(run.logger)
+    if run.logger.video:
+        check_video(run.env)
     return run
+
+
+def check_video(env: EnvConfig) -> None:
+    """``logger.video=true``: the env draws rgb_array frames (before any run directory)."""
+    from rllab3.envs.render import check_renders
+
+    try:
+        check_renders(env)
+    except Exception as err:  # e.g. gymnasium's DependencyNotInstalled (no pygame)
+        raise ConfigError(
+            "logger.video",
+            f"env={env.name} ({env.id}) cannot render rgb_array frames "
+            f"({type(err).__name__}: {_first_line(err)})",
+        ) from None
+
+
+# The packages each tracker needs, and the extra that installs them.
+TRACKER_PACKAGES = {
+    "tensorboard": ("tensorboard", "tensorboard"),
+    "mlflow": ("mlflow", "tracking"),
+    "wandb": ("wandb", "tracking"),
+    "video": ("imageio_ffmpeg", "tracking"),
+}
+
+
+def check_logger(logger: LoggerConfig) -> None:
+    """The chosen trackers' packages are installed; ``video`` has a tracker to go to."""
+    chosen = [
+        name
+        for name, on in (
+            ("tensorboard", logger.tensorboard),
+            ("mlflow", logger.mlflow is not None),
+            ("wandb", logger.wandb is not None),
+            ("video", logger.video),
+        )
+        if on
+    ]
+    if logger.video and logger.mlflow is None and logger.wandb is None:
+        raise ConfigError(
+            "logger.video", "true needs a tracker to attach it to: logger=mlflow, wandb or many"
+        )
+    for name in chosen:
+        module, extra = TRACKER_PACKAGES[name]
+        if importlib.util.find_spec(module) is None:
+            key = "logger.tensorboard" if name == "tensorboard" else f"logger.{name}"
+            raise ConfigError(
+                key, f"needs the {module} package: pip install 'rllab3[{extra}]' (or make setup)"
+            )
 
 
 def to_container(run: RunConfig) -> dict[str, Any]:

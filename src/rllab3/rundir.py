@@ -14,7 +14,9 @@ Layout (every algorithm)::
       best_model.*     the lab's best model (.pt for REINFORCE, SB3 .zip for PPO/SAC)
       final_model.*    the weights at the end of training
       checkpoints/     what resume=true continues from
-      tensorboard/     SB3's logger as TensorBoard events (logger.tensorboard=true)
+      tensorboard/     TensorBoard events (logger=tensorboard or many)
+      tracking.json    the tracker runs (MLflow/W&B ids) and the rows each has (rllab3.tracking)
+      test_episode.mp4 logger.video=true: the test episode sent to the trackers
       error.log        the traceback of a failed run
       .hydra/          Hydra's own record of the composition (and rllab3.log, its job log)
       .rllab3.lock     held (``flock``) by the one process writing the run
@@ -60,13 +62,18 @@ CONFIG = "config.yaml"
 COMMAND = "command.txt"
 META = "meta.json"
 ERROR_LOG = "error.log"
+TRACKING = "tracking.json"
+VIDEO = "test_episode.mp4"
 LOCK = ".rllab3.lock"
 CHECKPOINTS = "checkpoints"
 TENSORBOARD = "tensorboard"
 HYDRA_OWN = (".hydra", "rllab3.log")  # what Hydra writes before rllab3 runs (job name rllab3)
 MODELS = tuple(f"{w}_model{s}" for w in ("best", "final") for s in (".pt", ".zip"))
 # Every top-level name a run directory holds; anything else is someone else's.
-_FILES = (CONFIG, COMMAND, META, REWARDS, LOSSES, EVAL, EVALUATIONS, SUMMARY, ERROR_LOG, LOCK)
+_FILES = (
+    *(CONFIG, COMMAND, META, REWARDS, LOSSES, EVAL, EVALUATIONS, SUMMARY, ERROR_LOG, LOCK),
+    *(TRACKING, VIDEO),
+)
 LAYOUT = frozenset((*_FILES, CHECKPOINTS, TENSORBOARD, ".write-test", *HYDRA_OWN, *MODELS))
 # Inside checkpoints/: REINFORCE's file or SB3's pointer (a checkpoint is in force), and SB3's
 # per-checkpoint folders.
@@ -544,6 +551,17 @@ class RunDir:
 
     def write_summary(self, summary: dict[str, Any]) -> None:
         atomic_write_json(self.file(SUMMARY), {"finished_at": now_iso(), **summary})
+
+    def write_tracking(self, state: dict[str, Any]) -> None:
+        atomic_write_json(self.file(TRACKING), state)
+
+    def read_tracking(self) -> dict[str, Any]:
+        """The tracker runs of this run (``{}``: none yet, or an unreadable file)."""
+        try:
+            data = json.loads(self.file(TRACKING).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return {}
+        return data if isinstance(data, dict) else {}
 
     def clear(self) -> None:
         """Delete this run's files, those of the layout only (anything else stays), so that a

@@ -17,7 +17,8 @@ A run, whatever the algorithm::
     test the selected model (and the other)         Learner.test_actor + rllab3.evaluation
     write the summary                               summary.json
 
-The Runner owns the CSV logs, the progress display, TensorBoard, the clock, the stop flag
+The Runner owns the CSV logs, the progress display, the trackers (``rllab3.tracking``:
+TensorBoard, MLflow, W&B, each given every row the CSVs get), the clock, the stop flag
 (SIGINT/SIGTERM, and the scheduler's warning signal in a SLURM job), the checkpoint schedule,
 the test phase and the summary; a learner owns its model, its loop and its checkpoint files.
 Every hook is called once per episode, update or evaluation, never per env step, so a learner's
@@ -44,6 +45,7 @@ from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
 from rllab3.evaluation import Actor, evaluate_policy, test_summary
 from rllab3.progress import Progress
+from rllab3.tracking import Tracking, trackers, warn
 
 RECENT_EPISODES = 100  # the window of the progress display's mean return (SB3's ep_rew_mean)
 
@@ -170,7 +172,8 @@ class RunContext:
         self._rewards: rd.CsvLog | None = None
         self._losses: rd.CsvLog | None = None
         self._evaluations: rd.CsvLog | None = None
-        self._tensorboard: Any = None
+        self.tracking: Tracking | None = None  # logger=none: no tracker
+        self.tracking_group: str | None = None  # a sweep's <experiment>/<time>
         self.progress: Progress | None = None
         self._shown_timesteps = 0  # env steps the progress display has counted
         self.show_progress = True  # False: a group's runs share one display
@@ -203,7 +206,7 @@ class RunContext:
 
     # ---- reported by the learner
     def episode(self, episode_return: float, length: int, timesteps: int, **shown: Any) -> None:
-        """A finished training episode: its ``rewards.csv`` row, progress, TensorBoard.
+        """A finished training episode: its ``rewards.csv`` row, progress, the trackers.
         ``timesteps``: the env steps after it; ``shown``: more numbers for the progress line."""
         c = self.counters
         steps = timesteps - self._shown_timesteps
@@ -220,9 +223,18 @@ class RunContext:
         )
         c.episodes += 1
         c.recent_returns.append(episode_return)
+        tracking = self.tracking
+        if tracking is not None and tracking.episode(
+            c.episodes - 1, timesteps, episode_return, length
+        ):
+            progress = {
+                "rollout/ep_rew_mean": float(np.mean(c.recent_returns)),
+                "time/fps": timesteps / max(wall, 1e-9),
+            }
+            tracking.send(c.episodes - 1, timesteps, progress)
         # np.mean over the deque costs more than the row: only for a display that shows it
-        shown_anywhere = self.progress.mode != "off" or self._tensorboard is not None
-        mean_return = float(np.mean(c.recent_returns)) if shown_anywhere else None
+        displayed = self.progress.mode != "off"
+        mean_return = float(np.mean(c.recent_returns)) if displayed else None
         if self.learner.unit == "episode":
             self.progress.update(1, env_steps=steps, mean_return=mean_return, **shown)
         else:
@@ -231,15 +243,6 @@ class RunContext:
         if reporter is not None and not by_evaluation and c.episodes % reporter.every == 0:
             progress = c.episodes if self.learner.unit == "episode" else timesteps
             self._judge(progress, float(np.mean(c.recent_returns)))
-        if self._tensorboard is not None:
-            self.scalars(
-                {
-                    "rollout/ep_rew_mean": mean_return,
-                    "rollout/episode_return": episode_return,
-                    "time/fps": timesteps / max(wall, 1e-9),
-                },
-                timesteps,
-            )
 
     def losses(self, row: dict[str, Any]) -> None:
         """One ``losses.csv`` row: ``timesteps``, ``loss`` and any further columns (fixed by
@@ -249,51 +252,44 @@ class RunContext:
             header = _csv_header(self.rundir.file(rd.LOSSES)) if self.resumed else None
             self._losses = self.rundir.csv(rd.LOSSES, header or list(row))
         self._losses.write({k: v for k, v in row.items() if k in self._losses.fieldnames})
+        if self.tracking is not None:
+            self.tracking.losses(self.counters.loss_rows, int(row["timesteps"]), row)
         self.counters.loss_rows += 1
-        if self._tensorboard is not None:
-            scalars = {
-                f"train/{k}": float(v)
-                for k, v in row.items()
-                if k not in ("update", "timesteps") and isinstance(v, int | float)
-            }
-            self.scalars(scalars, int(row["timesteps"]))
 
     def evaluation(
         self, timesteps: int, returns: np.ndarray, lengths: np.ndarray, best: bool
     ) -> None:
-        """One model-selection evaluation: its ``evaluations.csv`` row and TensorBoard."""
+        """One model-selection evaluation: its ``evaluations.csv`` row and the trackers."""
         if self._evaluations is None:
             self._evaluations = self.rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
-        mean = float(np.mean(returns))
+        mean, std, length = float(np.mean(returns)), float(np.std(returns)), float(np.mean(lengths))
         self._evaluations.write(
             {
                 "evaluation": self.counters.evaluations,
                 "timesteps": timesteps,
                 "return_mean": mean,
-                "return_std": float(np.std(returns)),
-                "length_mean": float(np.mean(lengths)),
+                "return_std": std,
+                "length_mean": length,
                 "best": best,
             }
         )
+        if self.tracking is not None:
+            shown = {
+                "eval/mean_reward": mean,
+                "eval/std_reward": std,
+                "eval/mean_ep_length": length,
+            }
+            self.tracking.evaluation(
+                self.counters.evaluations, timesteps, {**shown, "eval/best": best}
+            )
         self.counters.evaluations += 1
         if self.reporter is not None and self.learner.selects_by_evaluation:
             self._judge(timesteps, mean)
-        if self._tensorboard is not None:
-            self.scalars(
-                {"eval/mean_reward": mean, "eval/mean_ep_length": float(np.mean(lengths))},
-                timesteps,
-            )
 
     def _judge(self, progress: int, value: float) -> None:
         """Report to the trial (until pruned) and stop if its pruner says so."""
         if not self.pruned and self.reporter is not None:
             self.pruned = self.reporter.report(progress, value)
-
-    def scalars(self, values: dict[str, float], step: int) -> None:
-        """TensorBoard scalars (``logger.tensorboard=true``; nothing otherwise)."""
-        if self._tensorboard is not None:
-            for tag, value in values.items():
-                self._tensorboard.add_scalar(tag, value, step)
 
     # ---- the Runner's own
     def open_logs(self) -> None:
@@ -308,10 +304,9 @@ class RunContext:
         self._rewards = self.rundir.csv(rd.REWARDS, rd.REWARD_FIELDS)
         if self.learner.selects_by_evaluation:  # the file exists even before its first row
             self._evaluations = self.rundir.csv(rd.EVALUATIONS, rd.EVALUATION_FIELDS)
-        if self.run.logger.tensorboard:
-            from torch.utils.tensorboard import SummaryWriter
-
-            self._tensorboard = SummaryWriter(log_dir=str(self.rundir.file(rd.TENSORBOARD)))
+        if trackers(self.run.logger):
+            self.tracking = Tracking(self.run, self.rundir, self.tracking_group)
+            self.tracking.open(self.rundir.read_config(), self.resumed)
 
     def close_logs(self) -> None:
         if self.progress is not None:
@@ -319,8 +314,14 @@ class RunContext:
         for log in (self._rewards, self._losses, self._evaluations):
             if log is not None:
                 log.close()
-        if self._tensorboard is not None:
-            self._tensorboard.close()
+        if self.tracking is not None:
+            self.tracking.send()
+
+    def finish_tracking(self, summary: dict[str, Any]) -> None:
+        """After summary.json: the trackers get it, the run's files, and end their runs."""
+        tracking, self.tracking = self.tracking, None
+        if tracking is not None:
+            warn(tracking.finish(summary))
 
     @property
     def checkpointed_now(self) -> bool:
@@ -382,9 +383,11 @@ class Runner:
         learner: Learner,
         resume: bool = False,
         stop_requested: Callable[[], bool] | None = None,
+        tracking_group: str | None = None,
     ) -> None:
         self.run, self.rundir, self.learner, self.resume = run, rundir, learner, resume
         self.ctx = RunContext(run, rundir, learner, stop_requested or (lambda: False))
+        self.ctx.tracking_group = tracking_group
 
     def identity(self) -> dict[str, Any]:
         run = self.run
@@ -447,6 +450,8 @@ class Runner:
         eval_time = time.perf_counter() - t_eval
         selected = run.eval.model.value
         self.rundir.write_eval(*results[selected])
+        if run.logger.video:
+            self._write_video(learner.test_actor(ctx, selected))
         return {
             "status": "completed",
             **counts,
@@ -455,6 +460,18 @@ class Runner:
             "eval_time_s": eval_time,
             **test_summary(results, selected),
         }
+
+    def _write_video(self, act: Actor) -> None:
+        """``logger.video=true``: the selected model's first test episode as an mp4 (for the
+        trackers; a video that cannot be made is a warning, the run stands)."""
+        from rllab3.envs.render import rollout_frames, save_video
+
+        run = self.run
+        try:
+            frames, _ = rollout_frames(act, run.env, run.seed + run.eval.seed)
+            save_video(frames, self.rundir.file(rd.VIDEO))
+        except Exception as err:
+            warn([f"no {rd.VIDEO}: {type(err).__name__}: {err}"])
 
     def _start(self) -> None:
         """Restore the learner from the checkpoint, or build it afresh over an empty start."""
@@ -514,12 +531,15 @@ class Runner:
             "error": f"{type(err).__name__}: {err}",
             "wall_time_s": time.perf_counter() - t0,
         }
-        return {**failed, "where": record_failure(self.rundir, failed)}
+        where = record_failure(self.rundir, failed)
+        self.ctx.finish_tracking(failed)
+        return {**failed, "where": where}
 
     def completed(self, summary: dict[str, Any]) -> dict[str, Any]:
         """``train``'s fields with the identity, written to summary.json."""
         summary = {"status": summary.pop("status"), **self.identity(), **summary}
         self.rundir.write_summary(summary)
+        self.ctx.finish_tracking(summary)
         return summary
 
 

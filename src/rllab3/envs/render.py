@@ -70,4 +70,33 @@ def save_gif(frames: list[np.ndarray], path: Path, fps: int = 50, every: int = 2
         )
 
 
-__all__ = ["check_renders", "render_cartpole", "rollout_frames", "save_gif"]
+def save_video(frames: list[np.ndarray], path: Path, fps: int = 50) -> None:
+    """An H.264 mp4 of the frames (imageio-ffmpeg's own ffmpeg binary: no system ffmpeg, no
+    display). Frames are padded to even sizes, which yuv420p needs."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise ImportError(
+            "videos need the imageio-ffmpeg package: pip install 'rllab3[tracking]'"
+        ) from None
+    height, width = frames[0].shape[:2]
+    pad = ((0, height % 2), (0, width % 2), (0, 0))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with rd.atomic_path(path) as tmp:
+        writer = imageio_ffmpeg.write_frames(
+            str(tmp),
+            (width + width % 2, height + height % 2),
+            fps=fps,
+            codec="libx264",
+            pix_fmt_out="yuv420p",
+            macro_block_size=2,
+            output_params=["-f", "mp4"],
+            ffmpeg_log_level="error",
+        )
+        writer.send(None)  # start ffmpeg
+        for frame in frames:
+            writer.send(np.ascontiguousarray(np.pad(frame[..., :3], pad, mode="edge")))
+        writer.close()
+
+
+__all__ = ["check_renders", "render_cartpole", "rollout_frames", "save_gif", "save_video"]

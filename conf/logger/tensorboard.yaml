@@ -1,0 +1,6 @@
+# logger=tensorboard: TensorBoard event files in <run dir>/tensorboard/ (tensorboard --logdir outputs)
+tensorboard: true
+mlflow: null
+wandb: null
+video: false
+send_every: 100

@@ -1,0 +1,540 @@
+"""Experiment trackers beside the CSVs: TensorBoard, MLflow, Weights & Biases (``conf/logger/``).
+
+The Runner reports every row it writes to one :class:`Tracking` (None when ``logger=none``),
+whatever the algorithm, so REINFORCE, PPO, SAC, ... send the same keys to every tracker::
+
+    params     the resolved config, flattened (algo.lr, env.id, ...; W&B: the nested config)
+    group      a sweep's <experiment_name>/<time> (MLflow: the experiment, W&B: the group)
+    rollout/episode_return, rollout/episode_length   each training episode (rewards.csv)
+    train/<column>                                   each losses.csv row, every column
+    eval/mean_reward, eval/std_reward, eval/mean_ep_length, eval/best   evaluations.csv
+    rollout/ep_rew_mean, time/fps                    once per send (the last 100 episodes)
+    summary/<field>                                  summary.json's numbers, at the end
+    artifacts  the run directory's files (config, CSVs, summary, models, test video)
+    tags       algo, baseline, env, seed, git commit, the run directory (a link back)
+
+Steps are env steps (``timesteps``) everywhere, as in SB3's logger and TensorBoard.
+
+Overhead. MLflow writes about 0.2 ms per metric into SQLite and ``wandb.log`` costs about
+0.15 ms per call: on the training thread that would cost REINFORCE (~0.3 ms per early
+episode) a large part of its speed. So the hot path only appends a tuple per row; every
+``logger.send_every`` episodes the buffered rows go down a pipe to one sender process per
+training process (:func:`_serve`, started on the first run that tracks and kept for the next
+runs of a sweep), which owns the tracker clients and drains the pipe as fast as it is written.
+The Runner waits for the sender only when a run ends (final metrics and artifacts).
+
+Resume. ``tracking.json`` in the run directory (written by the sender) holds each tracker's
+run id and how many rows of each series it has; a resumed run sends to the same tracker run,
+and only the rows past those (resume is exact, so the rows before are the ones it has). A run
+that starts afresh over an old one deletes the old MLflow run first: no duplicate runs.
+
+Offline first: MLflow's default store is ``sqlite:///outputs/mlflow.db`` relative to the
+working directory (artifacts in ``outputs/mlflow-artifacts/``), W&B runs offline into
+``outputs/wandb/`` unless ``logger.wandb.mode=online``; neither contacts the network then.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import os
+import queue
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+from rllab3 import rundir as rd
+
+SERIES = ("episode", "losses", "evaluation", "progress")
+# The run directory's files a finished run attaches (what exists of them).
+ARTIFACTS = (
+    rd.CONFIG,
+    rd.COMMAND,
+    rd.META,
+    rd.REWARDS,
+    rd.LOSSES,
+    rd.EVALUATIONS,
+    rd.EVAL,
+    rd.SUMMARY,
+    rd.ERROR_LOG,
+    rd.VIDEO,
+    *rd.MODELS,
+)
+MLFLOW_STATUS = {"completed": "FINISHED", "pruned": "FINISHED", "interrupted": "KILLED"}
+FINISH_TIMEOUT_S = 900.0  # the sender's backlog of a long, fast run, then the artifacts
+_MLFLOW_BATCH = 1000  # MLflow's limit of metrics per log_batch (100 for params)
+
+
+def trackers(logger: Any) -> list[str]:
+    """The trackers a ``logger`` config turns on, in a fixed order."""
+    on = {"tensorboard": logger.tensorboard, "mlflow": logger.mlflow, "wandb": logger.wandb}
+    return [name for name, value in on.items() if value]
+
+
+def sweep_group(sweep_dir: str | Path | None) -> str | None:
+    """A sweep's group name: its directory's ``<experiment_name>/<time>``."""
+    if not sweep_dir:
+        return None
+    path = Path(sweep_dir)
+    return f"{path.parent.name}/{path.name}" if path.parent.name else path.name
+
+
+# ----------------------------------------------------------------------------- the Runner's side
+class Tracking:
+    """What the Runner calls: rows buffered, sent per ``send_every`` episodes to the sender."""
+
+    def __init__(self, run: Any, rundir: rd.RunDir, group: str | None = None) -> None:
+        self.run, self.rundir, self.group = run, rundir, group
+        self.names = trackers(run.logger)
+        self.every = run.logger.send_every
+        self.key = str(rundir.path.resolve())
+        self.rows: dict[str, list[tuple]] = {s: [] for s in SERIES}
+        self.warnings: list[str] = []
+
+    def open(self, config: dict[str, Any], resumed: bool) -> None:
+        """Start (or, ``resumed``, continue) this run's tracker runs."""
+        meta = {}
+        with contextlib.suppress(OSError, ValueError):
+            meta = self.rundir.read_meta()
+        run = self.run
+        spec = {
+            "trackers": self.names,
+            "run_dir": self.key,
+            "cwd": os.getcwd(),
+            "config": config,
+            "logger": config.get("logger", {}),
+            "group": self.group,
+            "name": self.rundir.path.name,
+            "tags": {
+                "algo": run.algo.name,
+                "baseline": run.baseline.name,
+                "env": run.env.name,
+                "seed": str(run.seed),
+            },
+            "git": meta.get("git", {}),
+            "resumed": resumed,
+            "state": self.rundir.read_tracking(),
+        }
+        _sender().send(("start", self.key, spec))
+
+    # ---- the hot path: one tuple per row
+    def episode(self, index: int, timesteps: int, episode_return: float, length: int) -> bool:
+        """A training episode's row; True: a send is due (call :meth:`send`)."""
+        rows = self.rows["episode"]
+        rows.append((index, timesteps, time.time(), episode_return, length))
+        return len(rows) >= self.every
+
+    def losses(self, index: int, timesteps: int, row: dict[str, Any]) -> None:
+        self.rows["losses"].append((index, timesteps, time.time(), row))
+
+    def evaluation(self, index: int, timesteps: int, row: dict[str, Any]) -> None:
+        self.rows["evaluation"].append((index, timesteps, time.time(), row))
+
+    def send(
+        self, index: int = -1, timesteps: int = 0, progress: dict[str, float] | None = None
+    ) -> None:
+        """Everything buffered to the sender; ``progress``: the per-send numbers after episode
+        ``index`` at ``timesteps``."""
+        if progress:
+            self.rows["progress"].append((index, timesteps, time.time(), progress))
+        batch = {s: rows for s, rows in self.rows.items() if rows}
+        if batch:
+            _sender().send(("rows", self.key, batch))
+            self.rows = {s: [] for s in SERIES}
+
+    def finish(self, summary: dict[str, Any]) -> list[str]:
+        """After summary.json: final metrics, artifacts, the tracker runs ended; waits for the
+        sender and returns its warnings (a tracker's failure never fails the run)."""
+        self.send()
+        files = [str(self.rundir.file(n)) for n in ARTIFACTS if self.rundir.file(n).is_file()]
+        sender = _sender()
+        sender.send(("finish", self.key, {"summary": summary, "files": files}))
+        return self.warnings + sender.wait(self.key)
+
+
+def warn(lines: list[str]) -> None:
+    for line in lines:
+        print(f"rllab3: warning: tracking: {line}", file=sys.stderr, flush=True)
+
+
+# ----------------------------------------------------------------------------- the sender process
+class _Sender:
+    """The process that owns the tracker clients, one per training process."""
+
+    def __init__(self) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")  # never fork a process holding torch's and JAX's threads
+        reader, self._writer = ctx.Pipe(duplex=False)
+        self._replies, writer = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=_serve, args=(reader, writer), name="rllab3-tracking")
+        self.process.start()
+        reader.close()
+        writer.close()
+        self.dead = False
+        atexit.register(self.close)
+
+    def send(self, message: tuple) -> None:
+        if self.dead:
+            return
+        try:
+            self._writer.send(message)
+        except (OSError, EOFError):
+            self.dead = True
+
+    def wait(self, key: str) -> list[str]:
+        """The sender's warnings once it has finished run ``key``."""
+        deadline = time.monotonic() + FINISH_TIMEOUT_S
+        while not self.dead:
+            try:
+                if not self._replies.poll(max(0.0, deadline - time.monotonic())):
+                    return [f"the sender did not finish within {FINISH_TIMEOUT_S:.0f} s"]
+                done, warnings = self._replies.recv()
+            except (OSError, EOFError):
+                break
+            if done == key:
+                return warnings
+        self.dead = True
+        return ["the sender process ended early; the trackers may miss rows (the CSVs have them)"]
+
+    def close(self) -> None:
+        """End the sender (at exit: it finishes what it has, then stops)."""
+        if self.process is None:
+            return
+        with contextlib.suppress(OSError):
+            self._writer.close()
+        self.process.join(timeout=60)
+        if self.process.is_alive():
+            self.process.terminate()
+        self.process = None
+
+
+_SENDER: _Sender | None = None
+
+
+def _sender() -> _Sender:
+    global _SENDER
+    if _SENDER is None or _SENDER.dead or _SENDER.process is None:
+        _SENDER = _Sender()
+    return _SENDER
+
+
+def _serve(conn: Any, replies: Any) -> None:
+    """The sender's loop: a thread drains the pipe (the trainer never waits on a full pipe),
+    this one sends to the trackers. On EOF (the trainer ended, or died) runs still open end
+    as killed."""
+    import logging
+    import signal
+
+    # Ctrl-C reaches the whole process group: the trainer stops, then tells us to finish.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")  # not its database set-up lines
+    logging.getLogger("alembic").setLevel(logging.WARNING)
+    inbox: queue.Queue = queue.Queue()
+
+    def drain() -> None:
+        while True:
+            try:
+                inbox.put(conn.recv())
+            except (EOFError, OSError):
+                inbox.put(None)
+                return
+
+    threading.Thread(target=drain, daemon=True).start()
+    runs: dict[str, _TrackedRun] = {}
+    while (message := inbox.get()) is not None:
+        kind, key, payload = message
+        if kind == "start":
+            runs[key] = _TrackedRun(payload)
+        elif kind == "rows" and key in runs:
+            runs[key].log(payload)
+        elif kind == "finish" and key in runs:
+            run = runs.pop(key)
+            run.finish(payload["summary"], payload["files"])
+            with contextlib.suppress(OSError):
+                replies.send((key, run.warnings))
+    for run in runs.values():
+        run.finish({"status": "interrupted"}, [])
+
+
+# ----------------------------------------------------------------------------- one run's trackers
+def row_values(series: str, row: tuple) -> dict[str, float]:
+    """The metrics of one buffered row (the keys every tracker gets)."""
+    if series == "episode":
+        return {"rollout/episode_return": float(row[3]), "rollout/episode_length": float(row[4])}
+    values = row[3]
+    if series == "losses":
+        return {
+            f"train/{k}": float(v)
+            for k, v in values.items()
+            if k not in ("update", "timesteps") and isinstance(v, int | float)
+        }
+    return {k: float(v) for k, v in values.items()}
+
+
+def final_metrics(summary: dict[str, Any]) -> dict[str, float]:
+    """summary.json's numbers (nested ones dotted), as ``summary/<field>``."""
+    out: dict[str, float] = {}
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), v)
+        elif isinstance(value, int | float) and not isinstance(value, bool):
+            out[f"summary/{prefix}"] = float(value)
+
+    walk("", summary)
+    return out
+
+
+def flat_params(config: dict[str, Any]) -> dict[str, str]:
+    """The resolved config as flat ``key.sub: value`` strings (pandas' json_normalize)."""
+    import pandas as pd
+
+    flat = pd.json_normalize(config, sep=".").iloc[0].to_dict() if config else {}
+    return {k: "null" if v is None else str(v) for k, v in flat.items()}
+
+
+class _TrackedRun:
+    """One run's trackers in the sender: rows past what each tracker has, state on disk."""
+
+    def __init__(self, spec: dict[str, Any]) -> None:
+        self.spec, self.rundir = spec, rd.RunDir(Path(spec["run_dir"]))
+        self.warnings: list[str] = []
+        previous = spec["state"] if isinstance(spec["state"], dict) else {}
+        self.state: dict[str, Any] = {}
+        self.backends: dict[str, Any] = {}
+        for name in spec["trackers"]:
+            old = previous.get(name) if isinstance(previous.get(name), dict) else {}
+            try:
+                backend = BACKENDS[name](spec, old)
+            except Exception as err:  # a tracker that cannot start: the run goes on without it
+                self.warnings.append(f"{name} did not start: {type(err).__name__}: {err}")
+                continue
+            self.backends[name] = backend
+            sent = old.get("sent", {}) if spec["resumed"] else {}
+            self.state[name] = {**backend.state, "sent": dict(sent)}
+        self._save()
+
+    def _save(self) -> None:
+        with contextlib.suppress(OSError):
+            self.rundir.write_tracking(self.state)
+
+    def log(self, batch: dict[str, list[tuple]]) -> None:
+        for name, backend in list(self.backends.items()):
+            sent = self.state[name]["sent"]
+            try:
+                for series, rows in batch.items():
+                    new = [r for r in rows if r[0] >= sent.get(series, 0)]
+                    if series == "progress":
+                        new = [r for r in new if r[0] >= 0]
+                    if new:
+                        backend.log(series, new)
+                        sent[series] = new[-1][0] + 1
+            except Exception as err:
+                self._drop(name, "stopped sending", err)
+        self._save()
+
+    def finish(self, summary: dict[str, Any], files: list[str]) -> None:
+        status = str(summary.get("status", "failed"))
+        for name, backend in list(self.backends.items()):
+            try:
+                backend.finish(summary, files if status != "interrupted" else [], status)
+            except Exception as err:
+                self._drop(name, "did not finish", err)
+        self._save()
+
+    def _drop(self, name: str, what: str, err: Exception) -> None:
+        self.warnings.append(f"{name} {what}: {type(err).__name__}: {err}")
+        backend = self.backends.pop(name)
+        with contextlib.suppress(Exception):
+            backend.close()
+
+
+class TensorBoardTracker:
+    """``<run dir>/tensorboard/`` event files (torch's SummaryWriter)."""
+
+    def __init__(self, spec: dict[str, Any], old: dict[str, Any]) -> None:
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.writer = SummaryWriter(log_dir=str(Path(spec["run_dir"]) / rd.TENSORBOARD))
+        self.state: dict[str, Any] = {}
+
+    def log(self, series: str, rows: list[tuple]) -> None:
+        for row in rows:
+            for tag, value in row_values(series, row).items():
+                self.writer.add_scalar(tag, value, row[1], walltime=row[2])
+
+    def finish(self, summary: dict[str, Any], files: list[str], status: str) -> None:
+        step = int(summary.get("train_timesteps") or 0)
+        for tag, value in final_metrics(summary).items():
+            self.writer.add_scalar(tag, value, step)
+        self.close()
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def _absolute_uri(uri: str, cwd: str) -> str:
+    """A relative ``sqlite:///`` path made absolute (from the run's working directory), so a
+    resume from elsewhere finds the same store."""
+    prefix = "sqlite:///"
+    if uri.startswith(prefix) and not uri.startswith(prefix + "/"):
+        path = Path(cwd) / uri[len(prefix) :]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return prefix + str(path)
+    return uri
+
+
+class MlflowTracker:
+    """An MLflow run: the experiment is the sweep's group (or ``logger.mlflow.experiment``)."""
+
+    def __init__(self, spec: dict[str, Any], old: dict[str, Any]) -> None:
+        from mlflow.tracking import MlflowClient
+
+        cfg = spec["logger"]["mlflow"]
+        uri = old.get("tracking_uri") or _absolute_uri(cfg["tracking_uri"], spec["cwd"])
+        self.client = client = MlflowClient(tracking_uri=uri)
+        self._last: dict[str, tuple[int, int]] = {}  # key -> (step, timestamp) of its last metric
+        if spec["resumed"] and old.get("run_id"):
+            self.run_id = old["run_id"]
+            client.update_run(self.run_id, status="RUNNING")
+        else:
+            if old.get("run_id"):  # a fresh start over an earlier attempt: one run, not two
+                with contextlib.suppress(Exception):
+                    client.delete_run(old["run_id"])
+            self.run_id = self._create(spec, cfg, uri)
+        self.state = {"run_id": self.run_id, "tracking_uri": uri}
+
+    def _create(self, spec: dict[str, Any], cfg: dict[str, Any], uri: str) -> str:
+        from mlflow.entities import Param
+
+        name = cfg.get("experiment") or spec["group"] or "rllab3"
+        experiment = self.client.get_experiment_by_name(name)
+        if experiment is not None:
+            experiment_id = experiment.experiment_id
+        else:
+            location = None
+            if uri.startswith("sqlite:///"):  # artifacts beside the database, not in ./mlruns
+                root = Path(uri[len("sqlite:///") :]).parent / "mlflow-artifacts"
+                location = (root / name.replace("/", "_")).as_uri()
+            experiment_id = self.client.create_experiment(name, artifact_location=location)
+        run_dir = spec["run_dir"]
+        tags = {
+            **{f"rllab3.{k}": v for k, v in spec["tags"].items()},
+            "rllab3.run_dir": run_dir,
+            "mlflow.note.content": f"rllab3 run directory: {Path(run_dir).as_uri()}",
+            "mlflow.source.name": "python -m rllab3",
+            "mlflow.source.type": "LOCAL",
+        }
+        if spec["group"]:
+            tags["rllab3.group"] = spec["group"]
+        if spec["git"].get("commit"):
+            tags["mlflow.source.git.commit"] = spec["git"]["commit"]
+            tags["rllab3.git_dirty"] = str(spec["git"].get("dirty"))
+        run = self.client.create_run(experiment_id, run_name=spec["name"], tags=tags)
+        params = [Param(k, v[:6000]) for k, v in flat_params(spec["config"]).items()]
+        for i in range(0, len(params), 100):
+            self.client.log_batch(run.info.run_id, params=params[i : i + 100])
+        return run.info.run_id
+
+    def log(self, series: str, rows: list[tuple]) -> None:
+        from mlflow.entities import Metric
+
+        metrics = []
+        for row in rows:
+            step, ms = int(row[1]), int(row[2] * 1000)
+            for key, value in row_values(series, row).items():
+                last = self._last.get(key)
+                if last is not None and last[0] == step and ms <= last[1]:
+                    ms = last[1] + 1  # same step twice (n_envs > 1): a row of its own
+                self._last[key] = (step, ms)
+                metrics.append(Metric(key, value, ms, step))
+        for i in range(0, len(metrics), _MLFLOW_BATCH):
+            self.client.log_batch(self.run_id, metrics=metrics[i : i + _MLFLOW_BATCH])
+
+    def finish(self, summary: dict[str, Any], files: list[str], status: str) -> None:
+        from mlflow.entities import Metric
+
+        step, ms = int(summary.get("train_timesteps") or 0), int(time.time() * 1000)
+        final = [Metric(k, v, ms, step) for k, v in final_metrics(summary).items()]
+        if final:
+            self.client.log_batch(self.run_id, metrics=final)
+        self.client.set_tag(self.run_id, "rllab3.status", status)
+        for path in files:
+            self.client.log_artifact(self.run_id, path)
+        self.client.set_terminated(self.run_id, MLFLOW_STATUS.get(status, "FAILED"))
+
+    def close(self) -> None:
+        pass
+
+
+class WandbTracker:
+    """A W&B run (offline by default): the sweep's group, ``global_step`` as every x-axis."""
+
+    def __init__(self, spec: dict[str, Any], old: dict[str, Any]) -> None:
+        cfg = spec["logger"]["wandb"]
+        os.environ.setdefault("WANDB_SILENT", "true")
+        os.environ.setdefault("WANDB_ERROR_REPORTING", "false")  # no Sentry reports
+        import wandb
+
+        root = Path(spec["cwd"]) / cfg["dir"] if not Path(cfg["dir"]).is_absolute() else None
+        root = root or Path(cfg["dir"])
+        root.mkdir(parents=True, exist_ok=True)
+        run_id = old.get("run_id") if spec["resumed"] else None
+        self.run = wandb.init(
+            project=cfg["project"],
+            entity=cfg.get("entity"),
+            mode=cfg["mode"],
+            dir=str(root),
+            group=spec["group"],
+            name=spec["name"],
+            job_type=spec["tags"]["algo"],
+            tags=[f"{k}={v}" for k, v in spec["tags"].items()],
+            notes=f"rllab3 run directory: {Path(spec['run_dir']).as_uri()}",
+            config={
+                **spec["config"],
+                "rllab3": {"run_dir": spec["run_dir"], "git": spec["git"]},
+            },
+            id=run_id or uuid.uuid4().hex[:8],
+            resume="allow" if run_id else None,
+            reinit="create_new",
+            settings=wandb.Settings(console="off", save_code=False, x_disable_stats=True),
+        )
+        self.run.define_metric("global_step")
+        self.run.define_metric("*", step_metric="global_step")
+        self.state = {"run_id": self.run.id, "dir": str(root), "mode": cfg["mode"]}
+
+    def log(self, series: str, rows: list[tuple]) -> None:
+        for row in rows:
+            self.run.log({"global_step": int(row[1]), **row_values(series, row)})
+
+    def finish(self, summary: dict[str, Any], files: list[str], status: str) -> None:
+        import wandb
+
+        self.run.summary.update(final_metrics(summary))
+        self.run.summary["status"] = status
+        video = [f for f in files if f.endswith(rd.VIDEO)]
+        if video:
+            self.run.log(
+                {
+                    "global_step": int(summary.get("train_timesteps") or 0),
+                    "test/video": wandb.Video(video[0], format="mp4"),
+                }
+            )
+        if files:
+            artifact = wandb.Artifact(f"run-{self.run.id}", type="rllab3-run")
+            for path in files:
+                artifact.add_file(path)
+            self.run.log_artifact(artifact)
+        self.run.finish(exit_code=0 if status in ("completed", "pruned") else 1)
+
+    def close(self) -> None:
+        self.run.finish(exit_code=1)
+
+
+BACKENDS = {"tensorboard": TensorBoardTracker, "mlflow": MlflowTracker, "wandb": WandbTracker}
