@@ -3,17 +3,20 @@
     python -m rllab3.evaluate outputs/runs/<run>                 # the run's own test again
     python -m rllab3.evaluate <run> --model final --episodes 20  # another model / budget
     python -m rllab3.evaluate <run> --gif cartpole.gif           # and an animated rollout
+    python -m rllab3.evaluate <run> --video cartpole.mp4         # the same as an mp4
 
 With the defaults (the run's selected model, its ``eval.episodes`` and test seed) the returns
 are those of the run's ``eval.csv``. The GIF's frames are the env's own ``env.render()``
 (rgb_array, no display needed): the lab's CartPole draws itself with PIL, gymnasium's
 classic-control envs need pygame (``pip install "gymnasium[classic_control]"``); an env that
-cannot render is refused in one line before the test runs.
+cannot render is refused in one line before the test runs. The mp4 (``--video``, H.264) is
+written by imageio-ffmpeg's bundled ffmpeg (``pip install 'rllab3[tracking]'``), headless too.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -25,7 +28,7 @@ from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_TEST_EPISODES, ConfigError, RunConfig
 from rllab3.envs import make_env
-from rllab3.envs.render import check_renders, rollout_frames, save_gif
+from rllab3.envs.render import check_renders, rollout_frames, save_gif, save_video
 from rllab3.evaluation import evaluate_policy
 
 Actor = Callable[[np.ndarray], np.ndarray]
@@ -83,6 +86,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--gif", type=Path, default=None, help="also write a rollout GIF here")
     parser.add_argument(
+        "--video", type=Path, default=None, help="also write the rollout as an mp4 here"
+    )
+    parser.add_argument(
         "--write", action="store_true", help="overwrite the run's eval.csv with this evaluation"
     )
     parser.add_argument(
@@ -126,24 +132,34 @@ def _check_fits(act: Actor, run: RunConfig, which: str, run_dir: Path) -> None:
         raise _Refused(f"{run_dir}: the {which} model gives actions of shape {action.shape}")
 
 
-def _check_gif(run: RunConfig) -> None:
+def _check_renders(run: RunConfig, flag: str) -> None:
     """The env can draw itself (before the test, which may take a while)."""
     try:
         check_renders(run.env)
     except Exception as err:  # e.g. gymnasium's DependencyNotInstalled (no pygame)
         detail = " ".join(str(err).split())[:200]
         raise _Refused(
-            f"--gif: env={run.env.name} ({run.env.id}) cannot render rgb_array frames "
+            f"{flag}: env={run.env.name} ({run.env.id}) cannot render rgb_array frames "
             f"({type(err).__name__}: {detail})"
         ) from None
 
 
-def _write_gif(act: Actor, run: RunConfig, seed: int, path: Path) -> None:
+def _check_output(path: Path, flag: str, run: RunConfig) -> None:
+    try:
+        rd.probe_writable(path.parent)
+    except OSError as err:
+        raise _Refused(f"{flag}: cannot write {path}: {err.strerror or err}") from None
+    if flag == "--video" and importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise _Refused("--video needs the imageio-ffmpeg package: pip install 'rllab3[tracking]'")
+    _check_renders(run, flag)
+
+
+def _write_rollout(act: Actor, run: RunConfig, seed: int, path: Path, flag: str) -> None:
     frames, total = rollout_frames(act, run.env, seed)
     try:
-        save_gif(frames, path)
+        (save_gif if flag == "--gif" else save_video)(frames, path)
     except OSError as err:
-        raise _Refused(f"--gif: cannot write {path}: {err.strerror or err}") from None
+        raise _Refused(f"{flag}: cannot write {path}: {err.strerror or err}") from None
     print(f"wrote {path} ({len(frames)} steps rendered, episode return {total:.6g})")
 
 
@@ -161,12 +177,10 @@ def evaluate(args: argparse.Namespace) -> None:
     """Re-run the test of ``args.run_dir``'s model; raise ``_Refused`` for a bad input."""
     rundir = rd.RunDir(args.run_dir)
     run = _load(args.run_dir)
-    if args.gif is not None:  # before the test, which may take a while
-        try:
-            rd.probe_writable(args.gif.parent)
-        except OSError as err:
-            raise _Refused(f"--gif: cannot write {args.gif}: {err.strerror or err}") from None
-        _check_gif(run)
+    outputs = {"--gif": args.gif, "--video": args.video}
+    for flag, path in outputs.items():  # before the test, which may take a while
+        if path is not None:
+            _check_output(path, flag, run)
     which = args.model or run.eval.model.value
     episodes = args.episodes or run.eval.episodes
     seed = run.seed + run.eval.seed if args.seed is None else args.seed
@@ -192,8 +206,9 @@ def evaluate(args: argparse.Namespace) -> None:
             raise _Refused(
                 f"--write: cannot write {rundir.file(rd.EVAL)}: {err.strerror or err}"
             ) from None
-    if args.gif is not None:
-        _write_gif(act, run, seed, args.gif)
+    for flag, path in outputs.items():
+        if path is not None:
+            _write_rollout(act, run, seed, path, flag)
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import numbers
 import os
 import queue
 import sys
@@ -116,7 +117,6 @@ class Tracking:
             },
             "git": meta.get("git", {}),
             "resumed": resumed,
-            "state": self.rundir.read_tracking(),
         }
         _sender().send(("start", self.key, spec))
 
@@ -162,18 +162,30 @@ def warn(lines: list[str]) -> None:
 
 # ----------------------------------------------------------------------------- the sender process
 class _Sender:
-    """The process that owns the tracker clients, one per training process."""
+    """The process that owns the tracker clients, one per training process.
+
+    A plain ``python -c`` child (not multiprocessing's spawn, which would import the trainer's
+    ``__main__`` and everything behind it again): it imports only this module and the tracker
+    libraries, and talks over two pipes with multiprocessing's ``Connection``.
+    """
 
     def __init__(self) -> None:
-        import multiprocessing as mp
+        import subprocess
+        from multiprocessing.connection import Connection
 
-        ctx = mp.get_context("spawn")  # never fork a process holding torch's and JAX's threads
-        reader, self._writer = ctx.Pipe(duplex=False)
-        self._replies, writer = ctx.Pipe(duplex=False)
-        self.process = ctx.Process(target=_serve, args=(reader, writer), name="rllab3-tracking")
-        self.process.start()
-        reader.close()
-        writer.close()
+        to_child, self_writer = os.pipe()
+        self_reader, from_child = os.pipe()
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        self.process: Any = subprocess.Popen(
+            [sys.executable, "-c", _CHILD, str(to_child), str(from_child)],
+            pass_fds=(to_child, from_child),
+            stdin=subprocess.DEVNULL,
+            env=env,
+        )
+        os.close(to_child)
+        os.close(from_child)
+        self._writer = Connection(self_writer, readable=False)
+        self._replies = Connection(self_reader, writable=False)
         self.dead = False
         atexit.register(self.close)
 
@@ -206,10 +218,20 @@ class _Sender:
             return
         with contextlib.suppress(OSError):
             self._writer.close()
-        self.process.join(timeout=60)
-        if self.process.is_alive():
-            self.process.terminate()
+        try:
+            self.process.wait(timeout=60)
+        except Exception:
+            self.process.kill()
         self.process = None
+
+
+_CHILD = "import sys; from rllab3.tracking import _serve_fds; _serve_fds(*sys.argv[1:])"
+
+
+def _serve_fds(reader: str, writer: str) -> None:
+    from multiprocessing.connection import Connection
+
+    _serve(Connection(int(reader), writable=False), Connection(int(writer), readable=False))
 
 
 _SENDER: _Sender | None = None
@@ -249,6 +271,8 @@ def _serve(conn: Any, replies: Any) -> None:
     while (message := inbox.get()) is not None:
         kind, key, payload = message
         if kind == "start":
+            if key in runs:  # an attempt that never finished (its trainer raised)
+                runs.pop(key).finish({"status": "interrupted"}, [])
             runs[key] = _TrackedRun(payload)
         elif kind == "rows" and key in runs:
             runs[key].log(payload)
@@ -271,7 +295,7 @@ def row_values(series: str, row: tuple) -> dict[str, float]:
         return {
             f"train/{k}": float(v)
             for k, v in values.items()
-            if k not in ("update", "timesteps") and isinstance(v, int | float)
+            if k not in ("update", "timesteps") and isinstance(v, numbers.Real)
         }
     return {k: float(v) for k, v in values.items()}
 
@@ -305,7 +329,8 @@ class _TrackedRun:
     def __init__(self, spec: dict[str, Any]) -> None:
         self.spec, self.rundir = spec, rd.RunDir(Path(spec["run_dir"]))
         self.warnings: list[str] = []
-        previous = spec["state"] if isinstance(spec["state"], dict) else {}
+        # read here, not by the trainer: every earlier message of this run has been handled
+        previous = self.rundir.read_tracking()
         self.state: dict[str, Any] = {}
         self.backends: dict[str, Any] = {}
         for name in spec["trackers"]:
@@ -356,23 +381,29 @@ class _TrackedRun:
 
 
 class TensorBoardTracker:
-    """``<run dir>/tensorboard/`` event files (torch's SummaryWriter)."""
+    """``<run dir>/tensorboard/`` event files (tensorboard's own writer, which torch's
+    SummaryWriter wraps; the sender need not import torch)."""
 
     def __init__(self, spec: dict[str, Any], old: dict[str, Any]) -> None:
-        from torch.utils.tensorboard import SummaryWriter
+        from tensorboard.summary.writer.event_file_writer import EventFileWriter
 
-        self.writer = SummaryWriter(log_dir=str(Path(spec["run_dir"]) / rd.TENSORBOARD))
+        self.writer = EventFileWriter(str(Path(spec["run_dir"]) / rd.TENSORBOARD))
         self.state: dict[str, Any] = {}
+
+    def _scalars(self, values: dict[str, float], step: int, wall_time: float) -> None:
+        from tensorboard.compat.proto.event_pb2 import Event
+        from tensorboard.compat.proto.summary_pb2 import Summary
+
+        summary = Summary(value=[Summary.Value(tag=k, simple_value=v) for k, v in values.items()])
+        self.writer.add_event(Event(wall_time=wall_time, step=step, summary=summary))
 
     def log(self, series: str, rows: list[tuple]) -> None:
         for row in rows:
-            for tag, value in row_values(series, row).items():
-                self.writer.add_scalar(tag, value, row[1], walltime=row[2])
+            self._scalars(row_values(series, row), int(row[1]), row[2])
 
     def finish(self, summary: dict[str, Any], files: list[str], status: str) -> None:
         step = int(summary.get("train_timesteps") or 0)
-        for tag, value in final_metrics(summary).items():
-            self.writer.add_scalar(tag, value, step)
+        self._scalars(final_metrics(summary), step, time.time())
         self.close()
 
     def close(self) -> None:

@@ -1,0 +1,367 @@
+"""The ``logger`` group (rllab3.tracking) with the real MLflow and W&B, offline, tiny budgets.
+
+Every tracker writes under the test's tmp_path: MLflow's SQLite store and W&B's offline runs
+into ``<cwd>/outputs/`` (the CLI runs in tmp_path), W&B's caches into tmp_path too.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from rllab3 import config as config_module
+from rllab3.config import ConfigError, check_logger
+from rllab3.registry import validate
+
+pytest.importorskip("mlflow")
+pytest.importorskip("wandb")
+
+TINY = ["algo.episodes=60", "eval.episodes=3", "progress=off", "logger.send_every=25"]
+PPO = ["algo=ppo", "algo.total_timesteps=1024", "algo.n_steps=256", "algo.eval_freq=512"]
+PPO += ["algo.eval_episodes=2", "eval.episodes=2", "progress=off"]
+
+
+@pytest.fixture
+def wandb_env(tmp_path, monkeypatch):
+    """W&B's own caches and settings under tmp_path (for this process and its children)."""
+    env = {f"WANDB_{k}_DIR": str(tmp_path / f"wandb-{k.lower()}") for k in ("DATA", "CACHE")}
+    env["WANDB_CONFIG_DIR"] = str(tmp_path / "wandb-config")
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    return env
+
+
+# ----------------------------------------------------------------------------- composition
+@pytest.mark.parametrize("option", ["none", "tensorboard", "mlflow", "wandb", "many"])
+def test_each_logger_option_composes_and_validates(compose_cfg, option):
+    run = validate(compose_cfg([f"logger={option}"]))
+    on = {
+        "none": set(),
+        "tensorboard": {"tensorboard"},
+        "mlflow": {"mlflow"},
+        "wandb": {"wandb"},
+        "many": {"tensorboard", "mlflow", "wandb"},
+    }[option]
+    from rllab3.tracking import trackers
+
+    assert set(trackers(run.logger)) == on
+    if run.logger.mlflow is not None:
+        assert run.logger.mlflow.tracking_uri == "sqlite:///outputs/mlflow.db"
+    if run.logger.wandb is not None:
+        assert run.logger.wandb.mode.value == "offline"
+
+
+def test_trackers_combine_and_the_old_tensorboard_key_still_works(compose_cfg):
+    run = validate(compose_cfg(["logger=mlflow", "logger.tensorboard=true"]))
+    assert run.logger.tensorboard and run.logger.mlflow is not None and run.logger.wandb is None
+    assert validate(compose_cfg(["logger.tensorboard=true"])).logger.tensorboard
+    run = validate(compose_cfg(["logger=wandb", "logger.wandb.mode=online", "logger.video=true"]))
+    assert run.logger.wandb.mode.value == "online" and run.logger.video
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key", "says"),
+    [
+        (["logger=mlflow", "+logger.mlflow.uri=x"], "logger.mlflow.uri", "tracking_uri"),
+        (["logger=wandb", "logger.wandb.mode=sometimes"], "logger.wandb.mode", "offline"),
+        (["logger.send_every=0"], "logger.send_every", "positive"),
+        (["logger.video=true"], "logger.video", "logger=mlflow, wandb or many"),
+        (["logger.mlflow=3"], "logger.mlflow", "mapping"),
+    ],
+)
+def test_bad_logger_values_name_the_key(compose_cfg, overrides, key, says):
+    with pytest.raises(ConfigError) as err:
+        validate(compose_cfg(overrides))
+    assert err.value.key == key and says in str(err.value)
+
+
+def test_a_missing_tracker_package_names_the_extra(compose_cfg, monkeypatch):
+    run = validate(compose_cfg(["logger=many"]))
+    real = config_module.importlib.util.find_spec
+    monkeypatch.setattr(
+        config_module.importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "wandb" else real(name, *a),
+    )
+    with pytest.raises(ConfigError) as err:
+        check_logger(run.logger)
+    assert str(err.value) == (
+        "logger.wandb: needs the wandb package: pip install 'rllab3[tracking]' (or make setup)"
+    )
+
+
+def test_a_bad_logger_key_is_one_line_and_no_run_dir(cli, tmp_path):
+    res = cli("logger=wandb", "logger.wandb.mode=sometimes", "hydra.run.dir=run")
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        "rllab3: error: logger.wandb.mode: got 'sometimes', expected one of offline, online, "
+        "disabled"
+    ]
+    assert not (tmp_path / "run").exists() and not (tmp_path / "outputs").exists()
+
+
+# ----------------------------------------------------------------------------- readers
+def mlflow_runs(outputs: Path) -> pd.DataFrame:
+    import mlflow
+
+    mlflow.set_tracking_uri(f"sqlite:///{outputs / 'mlflow.db'}")
+    try:
+        return mlflow.search_runs(search_all_experiments=True)
+    finally:
+        mlflow.set_tracking_uri(None)
+
+
+def mlflow_history(outputs: Path, run_id: str, key: str) -> list:
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(f"sqlite:///{outputs / 'mlflow.db'}").get_metric_history(run_id, key)
+
+
+def mlflow_artifacts(outputs: Path, run_id: str) -> set[str]:
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{outputs / 'mlflow.db'}")
+    return {a.path for a in client.list_artifacts(run_id)}
+
+
+def wandb_records(offline_dir: Path) -> list:
+    """The records of an offline run's ``.wandb`` transaction log (W&B's own reader)."""
+    from wandb.proto import wandb_internal_pb2 as pb
+    from wandb.sdk.internal.datastore import DataStore
+
+    records = []
+    for path in sorted(offline_dir.glob("*.wandb")):
+        store = DataStore()
+        store.open_for_scan(str(path))
+        while (data := store.scan_data()) is not None:
+            record = pb.Record()
+            record.ParseFromString(data)
+            records.append(record)
+    return records
+
+
+def wandb_history(offline_dirs: list[Path]) -> list[dict]:
+    rows = []
+    for folder in offline_dirs:
+        for record in wandb_records(folder):
+            if record.WhichOneof("record_type") == "history":
+                rows.append(
+                    {
+                        "/".join(i.nested_key) or i.key: json.loads(i.value_json)
+                        for i in record.history.item
+                    }
+                )
+    return rows
+
+
+def wandb_run(offline_dirs: list[Path]) -> dict:
+    """The run record's id, group and config keys, and the artifact files (every dir)."""
+    out: dict = {"ids": set(), "groups": set(), "config": {}, "files": set(), "summary": {}}
+    for folder in offline_dirs:
+        for record in wandb_records(folder):
+            kind = record.WhichOneof("record_type")
+            if kind == "run":
+                out["ids"].add(record.run.run_id)
+                out["groups"].add(record.run.run_group)
+                out["config"].update(
+                    {u.key: json.loads(u.value_json) for u in record.run.config.update}
+                )
+            elif kind == "artifact":
+                out["files"] |= {Path(e.path).name for e in record.artifact.manifest.contents}
+            elif kind == "summary":
+                for u in record.summary.update:
+                    out["summary"]["/".join(u.nested_key) or u.key] = json.loads(u.value_json)
+    return out
+
+
+def offline_dirs(outputs: Path, run_id: str) -> list[Path]:
+    return sorted((outputs / "wandb").glob(f"offline-run-*-{run_id}"))
+
+
+def count(rows: list[dict], key: str) -> int:
+    return sum(key in row for row in rows)
+
+
+# ----------------------------------------------------------------------------- end to end
+def check_tracked_run(run: Path, outputs: Path, evaluations: bool, attempts: int = 1) -> None:
+    """The run's tracker runs hold what its directory holds (row for row); ``attempts``: the
+    processes that trained it (W&B writes one offline directory each, of the same run id)."""
+    rewards, losses = pd.read_csv(run / "rewards.csv"), pd.read_csv(run / "losses.csv")
+    summary = json.loads((run / "summary.json").read_text())
+    meta = json.loads((run / "meta.json").read_text())
+    state = json.loads((run / "tracking.json").read_text())
+    loss_keys = [f"train/{c}" for c in losses.columns if c not in ("update", "timesteps")]
+    n_eval = len(pd.read_csv(run / "evaluations.csv")) if evaluations else 0
+
+    # MLflow: found through search_runs with params, metrics, tags and artifacts
+    runs = mlflow_runs(outputs)
+    assert len(runs) == 1
+    found = runs.iloc[0]
+    run_id = found["run_id"]
+    assert run_id == state["mlflow"]["run_id"] and found["status"] == "FINISHED"
+    assert found["params.algo.name"] == summary["algo"] and found["params.seed"] == "0"
+    assert found["tags.rllab3.run_dir"] == str(run.resolve())
+    assert found["tags.mlflow.source.git.commit"] == meta["git"]["commit"]
+    assert found["metrics.summary/eval_return_mean"] == pytest.approx(summary["eval_return_mean"])
+    for key, rows in [
+        ("rollout/episode_return", len(rewards)),
+        ("rollout/episode_length", len(rewards)),
+        *[(k, len(losses)) for k in loss_keys],
+        ("eval/mean_reward", n_eval),
+    ]:
+        assert len(mlflow_history(outputs, run_id, key)) == rows, key
+    history = mlflow_history(outputs, run_id, "rollout/episode_return")
+    assert [m.value for m in history] == list(rewards["return"])
+    assert [m.step for m in history] == list(rewards["timesteps"])
+    files = {"config.yaml", "rewards.csv", "losses.csv", "eval.csv", "summary.json", "meta.json"}
+    suffix = ".pt" if summary["algo"] == "reinforce" else ".zip"
+    files |= {f"best_model{suffix}", f"final_model{suffix}"}
+    assert files <= mlflow_artifacts(outputs, run_id)
+
+    # W&B offline: the offline run directory holds the history, config and artifact
+    folders = offline_dirs(outputs, state["wandb"]["run_id"])
+    assert len(folders) == attempts
+    rows = wandb_history(folders)
+    assert count(rows, "rollout/episode_return") == len(rewards)
+    for key in loss_keys:
+        assert count(rows, key) == len(losses), key
+    assert count(rows, "eval/mean_reward") == n_eval
+    returns = [r["rollout/episode_return"] for r in rows if "rollout/episode_return" in r]
+    assert returns == pytest.approx(list(rewards["return"]))
+    info = wandb_run(folders)
+    assert info["ids"] == {state["wandb"]["run_id"]}
+    assert info["config"]["algo"]["name"] == summary["algo"]
+    assert info["config"]["rllab3"]["run_dir"] == str(run.resolve())
+    assert files <= info["files"]
+    assert info["summary"]["summary/eval_return_mean"] == pytest.approx(summary["eval_return_mean"])
+
+
+def test_reinforce_with_mlflow_and_wandb(cli, tmp_path, wandb_env):
+    res = cli(*TINY, "logger=many", "hydra.run.dir=run", env=wandb_env)
+    assert res.returncode == 0, res.stderr
+    assert "warning" not in res.stderr, res.stderr
+    check_tracked_run(tmp_path / "run", tmp_path / "outputs", evaluations=False)
+    assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
+
+
+def test_ppo_logs_the_same_keys_through_the_same_path(cli, tmp_path, wandb_env):
+    res = cli(*PPO, "logger=many", "logger.send_every=2", "hydra.run.dir=run", env=wandb_env)
+    assert res.returncode == 0, res.stderr
+    assert "warning" not in res.stderr, res.stderr
+    check_tracked_run(tmp_path / "run", tmp_path / "outputs", evaluations=True)
+    runs = mlflow_runs(tmp_path / "outputs")
+    assert {"metrics.train/loss", "metrics.train/value_loss", "metrics.eval/mean_reward"} <= set(
+        runs.columns
+    )
+
+
+def test_a_crashed_run_resumes_into_the_same_tracker_runs(tmp_path, wandb_env, monkeypatch):
+    """Killed between checkpoints after its rows went out, then resumed: one MLflow run, one
+    W&B run id, every row once (the rows after the checkpoint are not sent twice)."""
+    from inprocess import run_config
+    from rllab3.config import to_container
+    from rllab3.registry import ALGORITHMS
+    from rllab3.rundir import RunDir
+    from rllab3.runner import Runner
+
+    monkeypatch.chdir(tmp_path)
+    overrides = [*TINY, "logger=many", "logger.send_every=10", "checkpoint.every_episodes=15"]
+    run, path = run_config(overrides), tmp_path / "run"
+    rundir = RunDir(path)
+    rundir.ensure_writable()
+    rundir.write_start(to_container(run), ["pytest"])
+
+    def crash() -> bool:  # after 37 rows (all sent), the checkpoint at 30
+        rewards = path / "rewards.csv"
+        if rewards.exists() and len(rewards.read_text().splitlines()) > 37:
+            raise KeyboardInterrupt
+        return False
+
+    learner = ALGORITHMS["reinforce"].make_learner(run)
+    with pytest.raises(KeyboardInterrupt):
+        Runner(run, rundir, learner, stop_requested=crash).train()
+    runner = Runner(run, rundir, ALGORITHMS["reinforce"].make_learner(run), resume=True)
+    summary = runner.completed(runner.train())
+    assert summary["status"] == "completed" and summary["train_episodes"] == 60
+    check_tracked_run(path, tmp_path / "outputs", evaluations=False, attempts=2)
+
+
+@pytest.mark.slow
+def test_a_killed_run_resumes_into_the_same_tracker_runs(tmp_path, wandb_env):
+    """SIGKILL (the trainer's buffer is lost, the sender ends the runs as killed), resume."""
+    import signal
+    import subprocess
+
+    from inprocess import wait_for
+
+    args = ["algo.episodes=600", "eval.episodes=3", "progress=off", "logger=mlflow"]
+    args += ["logger.send_every=20", "checkpoint.every_episodes=100"]
+    env = {**os.environ, **wandb_env, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rllab3", *args, "hydra.run.dir=run"], cwd=tmp_path, env=env
+    )
+    rewards = tmp_path / "run" / "rewards.csv"
+    wait_for(lambda: rewards.exists() and len(rewards.read_text().splitlines()) > 250, proc, "rows")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    res = subprocess.run(
+        [sys.executable, "-m", "rllab3", "resume=true", "hydra.run.dir=run"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    runs = mlflow_runs(tmp_path / "outputs")
+    assert len(runs) == 1 and runs.iloc[0]["status"] == "FINISHED"
+    run_id = runs.iloc[0]["run_id"]
+    history = mlflow_history(tmp_path / "outputs", run_id, "rollout/episode_return")
+    assert [m.step for m in history] == list(pd.read_csv(rewards)["timesteps"])
+
+
+def test_a_sweeps_jobs_share_a_group(cli, tmp_path, wandb_env):
+    res = cli("-m", "seed=0,1", *TINY, "algo.episodes=20", "logger=many", env=wandb_env)
+    assert res.returncode == 0, res.stderr
+    sweep = next((tmp_path / "outputs" / "multirun" / "adhoc").iterdir())
+    group = f"adhoc/{sweep.name}"
+    runs = mlflow_runs(tmp_path / "outputs")
+    assert len(runs) == 2 and set(runs["tags.rllab3.group"]) == {group}
+    assert set(runs["tags.mlflow.runName"]) == {"seed=0", "seed=1"}
+    import mlflow
+
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+    try:
+        assert mlflow.get_experiment_by_name(group).experiment_id == runs.iloc[0]["experiment_id"]
+    finally:
+        mlflow.set_tracking_uri(None)
+    groups = set()
+    for job in ("seed=0", "seed=1"):
+        state = json.loads((sweep / job / "tracking.json").read_text())
+        groups |= wandb_run(offline_dirs(tmp_path / "outputs", state["wandb"]["run_id"]))["groups"]
+    assert groups == {group}
+
+
+# ----------------------------------------------------------------------------- videos
+def test_evaluate_writes_an_mp4_and_logger_video_attaches_it(cli, tmp_path, wandb_env):
+    res = cli(*TINY, "logger=mlflow", "logger.video=true", "hydra.run.dir=run", env=wandb_env)
+    assert res.returncode == 0, res.stderr
+    video = tmp_path / "run" / "test_episode.mp4"
+    assert video.read_bytes()[4:8] == b"ftyp"  # an MP4 container
+    run_id = mlflow_runs(tmp_path / "outputs").iloc[0]["run_id"]
+    assert "test_episode.mp4" in mlflow_artifacts(tmp_path / "outputs", run_id)
+    import subprocess
+
+    res = subprocess.run(
+        [sys.executable, "-m", "rllab3.evaluate", "run", "--episodes", "2", "--video", "out.mp4"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "wrote out.mp4" in res.stdout
+    assert (tmp_path / "out.mp4").read_bytes()[4:8] == b"ftyp"
