@@ -18,12 +18,33 @@ from rllab3 import config as config_module
 from rllab3.config import ConfigError, check_logger
 from rllab3.registry import validate
 
+os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")  # this process reads the store too
 pytest.importorskip("mlflow")
 pytest.importorskip("wandb")
 
 TINY = ["algo.episodes=60", "eval.episodes=3", "progress=off", "logger.send_every=25"]
 PPO = ["algo=ppo", "algo.total_timesteps=1024", "algo.n_steps=256", "algo.eval_freq=512"]
 PPO += ["algo.eval_episodes=2", "eval.episodes=2", "progress=off"]
+
+
+@pytest.fixture(scope="session")
+def empty_store(tmp_path_factory) -> Path:
+    """An MLflow SQLite store with its tables made (MLflow's migrations take seconds)."""
+    from mlflow.tracking import MlflowClient
+
+    path = tmp_path_factory.mktemp("mlflow") / "mlflow.db"
+    MlflowClient(f"sqlite:///{path}").search_experiments()
+    return path
+
+
+@pytest.fixture
+def store(tmp_path, empty_store) -> Path:
+    """``outputs/`` of the test's working directory, holding a copy of the empty store."""
+    import shutil
+
+    (tmp_path / "outputs").mkdir()
+    shutil.copyfile(empty_store, tmp_path / "outputs" / "mlflow.db")
+    return tmp_path / "outputs"
 
 
 @pytest.fixture
@@ -241,26 +262,47 @@ def check_tracked_run(run: Path, outputs: Path, evaluations: bool, attempts: int
     assert info["summary"]["summary/eval_return_mean"] == pytest.approx(summary["eval_return_mean"])
 
 
-def test_reinforce_with_mlflow_and_wandb(cli, tmp_path, wandb_env):
-    res = cli(*TINY, "logger=many", "hydra.run.dir=run", env=wandb_env)
+def test_reinforce_with_mlflow_and_wandb_and_its_video(cli, tmp_path, store, wandb_env):
+    res = cli(*TINY, "logger=many", "logger.video=true", "hydra.run.dir=run", env=wandb_env)
     assert res.returncode == 0, res.stderr
     assert "warning" not in res.stderr, res.stderr
-    check_tracked_run(tmp_path / "run", tmp_path / "outputs", evaluations=False)
+    check_tracked_run(tmp_path / "run", store, evaluations=False)
     assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
+    # the test episode as an mp4, attached to both trackers
+    video = tmp_path / "run" / "test_episode.mp4"
+    assert video.read_bytes()[4:8] == b"ftyp"  # an MP4 container
+    run_id = mlflow_runs(store).iloc[0]["run_id"]
+    assert "test_episode.mp4" in mlflow_artifacts(store, run_id)
+    state = json.loads((tmp_path / "run" / "tracking.json").read_text())
+    folders = offline_dirs(store, state["wandb"]["run_id"])
+    assert "test_episode.mp4" in wandb_run(folders)["files"]
+    assert list(folders[0].glob("files/media/videos/test/*.mp4"))
+    # and the evaluate command's own --video
+    import subprocess
+
+    res = subprocess.run(
+        [sys.executable, "-m", "rllab3.evaluate", "run", "--episodes", "2", "--video", "out.mp4"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "wrote out.mp4" in res.stdout
+    assert (tmp_path / "out.mp4").read_bytes()[4:8] == b"ftyp"
 
 
-def test_ppo_logs_the_same_keys_through_the_same_path(cli, tmp_path, wandb_env):
+def test_ppo_logs_the_same_keys_through_the_same_path(cli, tmp_path, store, wandb_env):
     res = cli(*PPO, "logger=many", "logger.send_every=2", "hydra.run.dir=run", env=wandb_env)
     assert res.returncode == 0, res.stderr
     assert "warning" not in res.stderr, res.stderr
-    check_tracked_run(tmp_path / "run", tmp_path / "outputs", evaluations=True)
-    runs = mlflow_runs(tmp_path / "outputs")
+    check_tracked_run(tmp_path / "run", store, evaluations=True)
+    runs = mlflow_runs(store)
     assert {"metrics.train/loss", "metrics.train/value_loss", "metrics.eval/mean_reward"} <= set(
         runs.columns
     )
 
 
-def test_a_crashed_run_resumes_into_the_same_tracker_runs(tmp_path, wandb_env, monkeypatch):
+def test_a_crashed_run_resumes_into_the_same_tracker_runs(tmp_path, store, wandb_env, monkeypatch):
     """Killed between checkpoints after its rows went out, then resumed: one MLflow run, one
     W&B run id, every row once (the rows after the checkpoint are not sent twice)."""
     from inprocess import run_config
@@ -292,7 +334,7 @@ def test_a_crashed_run_resumes_into_the_same_tracker_runs(tmp_path, wandb_env, m
 
 
 @pytest.mark.slow
-def test_a_killed_run_resumes_into_the_same_tracker_runs(tmp_path, wandb_env):
+def test_a_killed_run_resumes_into_the_same_tracker_runs(tmp_path, store, wandb_env):
     """SIGKILL (the trainer's buffer is lost, the sender ends the runs as killed), resume."""
     import signal
     import subprocess
@@ -324,7 +366,8 @@ def test_a_killed_run_resumes_into_the_same_tracker_runs(tmp_path, wandb_env):
     assert [m.step for m in history] == list(pd.read_csv(rewards)["timesteps"])
 
 
-def test_a_sweeps_jobs_share_a_group(cli, tmp_path, wandb_env):
+@pytest.mark.slow  # a subprocess sweep, like the other sweep tests
+def test_a_sweeps_jobs_share_a_group(cli, tmp_path, store, wandb_env):
     res = cli("-m", "seed=0,1", *TINY, "algo.episodes=20", "logger=many", env=wandb_env)
     assert res.returncode == 0, res.stderr
     sweep = next((tmp_path / "outputs" / "multirun" / "adhoc").iterdir())
@@ -346,22 +389,16 @@ def test_a_sweeps_jobs_share_a_group(cli, tmp_path, wandb_env):
     assert groups == {group}
 
 
-# ----------------------------------------------------------------------------- videos
-def test_evaluate_writes_an_mp4_and_logger_video_attaches_it(cli, tmp_path, wandb_env):
-    res = cli(*TINY, "logger=mlflow", "logger.video=true", "hydra.run.dir=run", env=wandb_env)
-    assert res.returncode == 0, res.stderr
-    video = tmp_path / "run" / "test_episode.mp4"
-    assert video.read_bytes()[4:8] == b"ftyp"  # an MP4 container
-    run_id = mlflow_runs(tmp_path / "outputs").iloc[0]["run_id"]
-    assert "test_episode.mp4" in mlflow_artifacts(tmp_path / "outputs", run_id)
-    import subprocess
+def test_find_runs_skips_the_trackers_copies(tmp_path):
+    from rllab3.rundir import find_runs
 
-    res = subprocess.run(
-        [sys.executable, "-m", "rllab3.evaluate", "run", "--episodes", "2", "--video", "out.mp4"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-    )
-    assert res.returncode == 0, res.stderr
-    assert "wrote out.mp4" in res.stdout
-    assert (tmp_path / "out.mp4").read_bytes()[4:8] == b"ftyp"
+    run = tmp_path / "outputs" / "runs" / "r"
+    copies = [
+        tmp_path / "outputs" / "mlflow-artifacts" / "rllab3" / "abc" / "artifacts",
+        tmp_path / "outputs" / "wandb" / "offline-run-20261215_104820-ez6ypnpq" / "files",
+    ]
+    for folder in (run, *copies):
+        folder.mkdir(parents=True)
+        (folder / "config.yaml").write_text("seed: 0\n")
+        (folder / "summary.json").write_text("{}")
+    assert [r.path for r in find_runs(tmp_path / "outputs")] == [run]

@@ -34,6 +34,7 @@ import csv
 import errno
 import fcntl
 import io
+import itertools
 import json
 import os
 import platform
@@ -670,10 +671,21 @@ def find_runs(*roots: Path) -> list[RunDir]:
             continue
         for marker in (CONFIG, SUMMARY):
             for p in root.rglob(marker):
-                if ".hydra" in p.parts or "checkpoints" in p.parts:
+                if ".hydra" in p.parts or "checkpoints" in p.parts or _in_tracker_store(p):
                     continue
                 found.add(p.parent)
     return [RunDir(p) for p in sorted(found)]
+
+
+def _in_tracker_store(path: Path) -> bool:
+    """A copy a tracker keeps under outputs/ (MLflow's artifacts, a W&B run's files), not a run."""
+    parts = path.parts
+    if any(part in ("mlflow-artifacts", "mlruns") for part in parts):
+        return True
+    return any(
+        parent == "wandb" and part.startswith(("offline-run-", "run-"))
+        for parent, part in itertools.pairwise(parts)
+    )
 
 
 def _shell_quote(arg: str) -> str:

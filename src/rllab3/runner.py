@@ -227,11 +227,7 @@ class RunContext:
         if tracking is not None and tracking.episode(
             c.episodes - 1, timesteps, episode_return, length
         ):
-            progress = {
-                "rollout/ep_rew_mean": float(np.mean(c.recent_returns)),
-                "time/fps": timesteps / max(wall, 1e-9),
-            }
-            tracking.send(c.episodes - 1, timesteps, progress)
+            tracking.send(c.episodes - 1, timesteps, self._tracked_progress(wall))
         # np.mean over the deque costs more than the row: only for a display that shows it
         displayed = self.progress.mode != "off"
         mean_return = float(np.mean(c.recent_returns)) if displayed else None
@@ -314,8 +310,18 @@ class RunContext:
         for log in (self._rewards, self._losses, self._evaluations):
             if log is not None:
                 log.close()
-        if self.tracking is not None:
-            self.tracking.send()
+        if self.tracking is not None:  # what is buffered, and where the run stands
+            c = self.counters
+            progress = self._tracked_progress(self.clock.elapsed()) if c.episodes else None
+            self.tracking.send(c.episodes - 1, c.timesteps, progress)
+
+    def _tracked_progress(self, wall: float) -> dict[str, float]:
+        """What the trackers get once per send: SB3's ``ep_rew_mean`` and ``fps``."""
+        c = self.counters
+        return {
+            "rollout/ep_rew_mean": float(np.mean(c.recent_returns)),
+            "time/fps": c.timesteps / max(wall, 1e-9),
+        }
 
     def finish_tracking(self, summary: dict[str, Any]) -> None:
         """After summary.json: the trackers get it, the run's files, and end their runs."""

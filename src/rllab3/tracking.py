@@ -30,7 +30,9 @@ that starts afresh over an old one deletes the old MLflow run first: no duplicat
 
 Offline first: MLflow's default store is ``sqlite:///outputs/mlflow.db`` relative to the
 working directory (artifacts in ``outputs/mlflow-artifacts/``), W&B runs offline into
-``outputs/wandb/`` unless ``logger.wandb.mode=online``; neither contacts the network then.
+``outputs/wandb/`` unless ``logger.wandb.mode=online``; neither contacts the network then
+(MLflow's telemetry and W&B's error reports are turned off unless the environment says
+otherwise).
 """
 
 from __future__ import annotations
@@ -175,7 +177,9 @@ class _Sender:
 
         to_child, self_writer = os.pipe()
         self_reader, from_child = os.pipe()
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        # the child imports rllab3 from where this process did (a checkout on PYTHONPATH too)
+        paths = [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
         self.process: Any = subprocess.Popen(
             [sys.executable, "-c", _CHILD, str(to_child), str(from_child)],
             pass_fds=(to_child, from_child),
@@ -255,6 +259,9 @@ def _serve(conn: Any, replies: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")  # not its database set-up lines
+    # MLflow 3 posts usage telemetry to config.mlflow-telemetry.io unless told not to; offline
+    # first means no connection at all (checked with strace: none left).
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
     logging.getLogger("alembic").setLevel(logging.WARNING)
     inbox: queue.Queue = queue.Queue()
 
