@@ -95,7 +95,7 @@ class Tracking:
         self.every = run.logger.send_every
         self.key = str(rundir.path.resolve())
         self.rows: dict[str, list[tuple]] = {s: [] for s in SERIES}
-        self.warnings: list[str] = []
+        self.sender = _sender()  # this run's, to its end (a dead one drops what it is sent)
 
     def open(self, config: dict[str, Any], resumed: bool) -> None:
         """Start (or, ``resumed``, continue) this run's tracker runs."""
@@ -120,7 +120,7 @@ class Tracking:
             "git": meta.get("git", {}),
             "resumed": resumed,
         }
-        _sender().send(("start", self.key, spec))
+        self.sender.send(("start", self.key, spec))
 
     # ---- the hot path: one tuple per row
     def episode(self, index: int, timesteps: int, episode_return: float, length: int) -> bool:
@@ -144,7 +144,7 @@ class Tracking:
             self.rows["progress"].append((index, timesteps, time.time(), progress))
         batch = {s: rows for s, rows in self.rows.items() if rows}
         if batch:
-            _sender().send(("rows", self.key, batch))
+            self.sender.send(("rows", self.key, batch))
             self.rows = {s: [] for s in SERIES}
 
     def finish(self, summary: dict[str, Any]) -> list[str]:
@@ -152,9 +152,8 @@ class Tracking:
         sender and returns its warnings (a tracker's failure never fails the run)."""
         self.send()
         files = [str(self.rundir.file(n)) for n in ARTIFACTS if self.rundir.file(n).is_file()]
-        sender = _sender()
-        sender.send(("finish", self.key, {"summary": summary, "files": files}))
-        return self.warnings + sender.wait(self.key)
+        self.sender.send(("finish", self.key, {"summary": summary, "files": files}))
+        return self.sender.wait(self.key)
 
 
 def warn(lines: list[str]) -> None:
@@ -185,6 +184,7 @@ class _Sender:
             pass_fds=(to_child, from_child),
             stdin=subprocess.DEVNULL,
             env=env,
+            start_new_session=True,  # the terminal's Ctrl-C is for the trainer (and wandb-core)
         )
         os.close(to_child)
         os.close(from_child)
@@ -255,7 +255,7 @@ def _serve(conn: Any, replies: Any) -> None:
     import logging
     import signal
 
-    # Ctrl-C reaches the whole process group: the trainer stops, then tells us to finish.
+    # A scheduler signals every process of a job: the trainer stops, then tells us to finish.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")  # not its database set-up lines
@@ -283,11 +283,13 @@ def _serve(conn: Any, replies: Any) -> None:
             runs[key] = _TrackedRun(payload)
         elif kind == "rows" and key in runs:
             runs[key].log(payload)
-        elif kind == "finish" and key in runs:
-            run = runs.pop(key)
-            run.finish(payload["summary"], payload["files"])
+        elif kind == "finish":
+            run = runs.pop(key, None)
+            if run is not None:
+                run.finish(payload["summary"], payload["files"])
+            warnings = run.warnings if run is not None else ["the run never started here"]
             with contextlib.suppress(OSError):
-                replies.send((key, run.warnings))
+                replies.send((key, warnings))
     for run in runs.values():
         run.finish({"status": "interrupted"}, [])
 
@@ -337,7 +339,7 @@ class _TrackedRun:
         self.spec, self.rundir = spec, rd.RunDir(Path(spec["run_dir"]))
         self.warnings: list[str] = []
         # read here, not by the trainer: every earlier message of this run has been handled
-        previous = self.rundir.read_tracking()
+        previous = _wait_for_earlier_sender(self.rundir)
         self.state: dict[str, Any] = {}
         self.backends: dict[str, Any] = {}
         for name in spec["trackers"]:
@@ -352,9 +354,10 @@ class _TrackedRun:
             self.state[name] = {**backend.state, "sent": dict(sent)}
         self._save()
 
-    def _save(self) -> None:
+    def _save(self, final: bool = False) -> None:
+        """The state on disk; ``sender``: this process, while it may still write it."""
         with contextlib.suppress(OSError):
-            self.rundir.write_tracking(self.state)
+            self.rundir.write_tracking({**self.state, "sender": None if final else os.getpid()})
 
     def log(self, batch: dict[str, list[tuple]]) -> None:
         for name, backend in list(self.backends.items()):
@@ -378,13 +381,29 @@ class _TrackedRun:
                 backend.finish(summary, files if status != "interrupted" else [], status)
             except Exception as err:
                 self._drop(name, "did not finish", err)
-        self._save()
+        self._save(final=True)
 
     def _drop(self, name: str, what: str, err: Exception) -> None:
         self.warnings.append(f"{name} {what}: {type(err).__name__}: {err}")
         backend = self.backends.pop(name)
         with contextlib.suppress(Exception):
             backend.close()
+
+
+def _wait_for_earlier_sender(rundir: rd.RunDir, limit_s: float = 120.0) -> dict[str, Any]:
+    """The run's tracking state once the sender of a killed trainer (which drains what it was
+    sent, then ends its runs) has written its last of it."""
+    deadline = time.monotonic() + limit_s
+    while True:
+        state = rundir.read_tracking()
+        pid = state.get("sender")
+        if not isinstance(pid, int) or pid == os.getpid() or time.monotonic() > deadline:
+            return state
+        try:
+            os.kill(pid, 0)
+        except OSError:  # gone (or not ours): its state is final
+            return rundir.read_tracking()
+        time.sleep(0.2)
 
 
 class TensorBoardTracker:
