@@ -15,9 +15,10 @@ one after the other on the same machine (nothing here asserts a time):
 5. ``hydra/launcher=vectorized``: env steps/s on one core of a 20-seed REINFORCE group against
    single runs (``vectorized.py throughput``; its Table 1 timing and the grouped-vs-single
    statistics are ``vectorized.py table1``, a longer run of its own).
-6. Tracking: REINFORCE's training steps/s with ``logger=many`` (TensorBoard, MLflow's SQLite
-   store, W&B offline: every row sent) against ``logger=none``, runs alternating, the median
-   of each. Target <= 1.05x time.
+6. Tracking (``tracking_overhead.py``): REINFORCE's trainer CPU time with ``logger=many``
+   (TensorBoard, MLflow's SQLite store, W&B offline: every row sent) against ``logger=none``,
+   runs alternating, the median of each; steps/s and the sender's CPU beside it. Target
+   <= 1.05x time.
 
     python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--backend-steps 20000]
         [--quick]
@@ -217,11 +218,9 @@ def sac_backends(steps: int, work: Path) -> dict:
     }
 
 
-def tracking_overhead(episodes: int, rounds: int, work: Path) -> dict:
-    """REINFORCE with every tracker on vs none: training steps/s (summary.json's, the
-    Runner's clock: checkpoints and the test phase apart), alternating none/many runs."""
-    import statistics
-
+def tracking_overhead(episodes: int, rounds: int) -> dict:
+    """REINFORCE with every tracker on vs none (``tracking_overhead.py``): the trainer's CPU
+    time as the ratio, steps/s and the sender's CPU time beside it."""
     if importlib.util.find_spec("mlflow") is None or importlib.util.find_spec("wandb") is None:
         return {
             "name": f"REINFORCE `logger=many` vs `logger=none` ({episodes} episodes)",
@@ -230,31 +229,19 @@ def tracking_overhead(episodes: int, rounds: int, work: Path) -> dict:
             "ratio": float("nan"),
             "target": "<= 1.05x (time ratio)",
         }
-    for name in ("DATA", "CACHE", "CONFIG"):  # W&B's own folders in the scratch directory
-        os.environ[f"WANDB_{name}_DIR"] = str(work / f"wandb-{name.lower()}")
-    speed: dict[str, list[float]] = {"none": [], "many": []}
-    wall: dict[str, list[float]] = {"none": [], "many": []}
-    for i in range(rounds):
-        for logger in ("none", "many"):
-            t = time.perf_counter()
-            summary = _rllab3_summary(
-                work,
-                work / f"tracking_{logger}_{i}",
-                f"logger={logger}",
-                f"algo.episodes={episodes}",
-                "eval.episodes=10",
-            )
-            wall[logger].append(time.perf_counter() - t)
-            speed[logger].append(summary["steps_per_s"])
-    many, none = statistics.median(speed["many"]), statistics.median(speed["none"])
+    import tracking_overhead
+
+    r = tracking_overhead.main(["--episodes", str(episodes), "--rounds", str(rounds)])
+    cpu, speed = r["trainer_cpu_s"], r["steps_per_s"]
     return {
-        "name": f"REINFORCE with `logger=many` (TensorBoard + MLflow SQLite + W&B offline, "
-        f"every row) vs `logger=none`, {episodes} episodes from scratch, training steps/s, "
-        f"median of {rounds} alternating runs (whole process: "
-        f"{statistics.median(wall['many']):.1f} s vs {statistics.median(wall['none']):.1f} s)",
-        "ours": f"{many:,.0f} steps/s",
-        "reference": f"{none:,.0f} steps/s",
-        "ratio": none / many,
+        "name": "REINFORCE with `logger=many` (TensorBoard + MLflow SQLite + W&B offline, every "
+        f"row) vs `logger=none`, {episodes} episodes from scratch, trainer CPU time (median of "
+        f"{rounds} alternating runs; training steps/s {speed['many']:,.0f} vs "
+        f"{speed['none']:,.0f}, {r['speed_ratio']:.2f}x; the sender process "
+        f"{r['sender_cpu_s']:.2f} s CPU per run on another core)",
+        "ours": f"{cpu['many']:.2f} s",
+        "reference": f"{cpu['none']:.2f} s",
+        "ratio": r["cpu_ratio"],
         "target": "<= 1.05x (time ratio)",
     }
 
@@ -340,10 +327,9 @@ def main() -> None:
         rows.append(sb3_overhead("ppo", args.ppo_steps, work))
         rows.append(sb3_overhead("sac", args.sac_steps, work))
         backends = sac_backends(args.backend_steps, work)
-        tracking = tracking_overhead(args.reinforce_episodes, 3 if not args.quick else 1, work)
     rows.append(test_phase(min(args.ppo_steps, 30_720)))
     rows.append(backends)
-    rows.append(tracking)
+    rows.append(tracking_overhead(args.reinforce_episodes, 3 if not args.quick else 1))
     text = results_markdown(rows, time.perf_counter() - t0)
     if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
         write_section("ratios", text)

@@ -366,7 +366,6 @@ def test_a_killed_run_resumes_into_the_same_tracker_runs(tmp_path, store, wandb_
     assert [m.step for m in history] == list(pd.read_csv(rewards)["timesteps"])
 
 
-@pytest.mark.slow  # a subprocess sweep, like the other sweep tests
 def test_a_sweeps_jobs_share_a_group(cli, tmp_path, store, wandb_env):
     res = cli("-m", "seed=0,1", *TINY, "algo.episodes=20", "logger=many", env=wandb_env)
     assert res.returncode == 0, res.stderr

@@ -68,6 +68,8 @@ ARTIFACTS = (
 )
 MLFLOW_STATUS = {"completed": "FINISHED", "pruned": "FINISHED", "interrupted": "KILLED"}
 FINISH_TIMEOUT_S = 900.0  # the sender's backlog of a long, fast run, then the artifacts
+# The pipe to the sender holds about 150 sends: a trainer never waits on a busy sender.
+PIPE_BYTES = 1 << 20
 _MLFLOW_BATCH = 1000  # MLflow's limit of metrics per log_batch (100 for params)
 
 
@@ -176,6 +178,10 @@ class _Sender:
 
         to_child, self_writer = os.pipe()
         self_reader, from_child = os.pipe()
+        with contextlib.suppress(OSError, AttributeError):  # Linux: 1 MiB, not 64 KiB
+            import fcntl
+
+            fcntl.fcntl(self_writer, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         # the child imports rllab3 from where this process did (a checkout on PYTHONPATH too)
         paths = [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
@@ -258,6 +264,11 @@ def _serve(conn: Any, replies: Any) -> None:
     # A scheduler signals every process of a job: the trainer stops, then tells us to finish.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # Below the trainers in the scheduler's eyes (wandb-core inherits it): on a busy machine
+    # the sending waits for idle CPU rather than slowing training; the backlog is sent by the
+    # end of the run, which waits for it.
+    with contextlib.suppress(OSError):
+        os.nice(10)
     os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")  # not its database set-up lines
     # MLflow 3 posts usage telemetry to config.mlflow-telemetry.io unless told not to; offline
     # first means no connection at all (checked with strace: none left).
@@ -363,13 +374,18 @@ class _TrackedRun:
         for name, backend in list(self.backends.items()):
             sent = self.state[name]["sent"]
             try:
-                for series, rows in batch.items():
-                    new = [r for r in rows if r[0] >= sent.get(series, 0)]
-                    if series == "progress":
-                        new = [r for r in new if r[0] >= 0]
-                    if new:
-                        backend.log(series, new)
-                        sent[series] = new[-1][0] + 1
+                new = {}
+                for series, rows in batch.items():  # only rows past what the tracker has
+                    rows = [r for r in rows if r[0] >= max(sent.get(series, 0), 0)]
+                    if rows:
+                        new[series] = rows
+                if hasattr(backend, "log_batch"):
+                    backend.log_batch(new)
+                else:
+                    for series, rows in new.items():
+                        backend.log(series, rows)
+                for series, rows in new.items():
+                    sent[series] = rows[-1][0] + 1
             except Exception as err:
                 self._drop(name, "stopped sending", err)
         self._save()
@@ -569,6 +585,16 @@ class WandbTracker:
     def log(self, series: str, rows: list[tuple]) -> None:
         for row in rows:
             self.run.log({"global_step": int(row[1]), **row_values(series, row)})
+
+    def log_batch(self, batch: dict[str, list[tuple]]) -> None:
+        """A send's rows of every series, one ``log`` call per env step (an episode and its
+        update share one: half the calls of REINFORCE's rows)."""
+        merged: dict[int, dict[str, float]] = {}
+        for series, rows in batch.items():
+            for row in rows:
+                merged.setdefault(int(row[1]), {}).update(row_values(series, row))
+        for step in sorted(merged):
+            self.run.log({"global_step": step, **merged[step]})
 
     def finish(self, summary: dict[str, Any], files: list[str], status: str) -> None:
         import wandb
