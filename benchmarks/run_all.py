@@ -15,6 +15,10 @@ one after the other on the same machine (nothing here asserts a time):
 5. ``hydra/launcher=vectorized``: env steps/s on one core of a 20-seed REINFORCE group against
    single runs (``vectorized.py throughput``; its Table 1 timing and the grouped-vs-single
    statistics are ``vectorized.py table1``, a longer run of its own).
+6. Tracking (``tracking_overhead.py``): REINFORCE's trainer CPU time with ``logger=many``
+   (TensorBoard, MLflow's SQLite store, W&B offline: every row sent) against ``logger=none``,
+   runs alternating, the median of each; steps/s and the sender's CPU beside it. Target
+   <= 1.05x time.
 
     python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--backend-steps 20000]
         [--quick]
@@ -214,6 +218,34 @@ def sac_backends(steps: int, work: Path) -> dict:
     }
 
 
+def tracking_overhead(episodes: int, rounds: int) -> dict:
+    """REINFORCE with every tracker on vs none (``tracking_overhead.py``): the trainer's CPU
+    time as the ratio, steps/s and the sender's CPU time beside it."""
+    if importlib.util.find_spec("mlflow") is None or importlib.util.find_spec("wandb") is None:
+        return {
+            "name": f"REINFORCE `logger=many` vs `logger=none` ({episodes} episodes)",
+            "ours": "mlflow/wandb not installed (pip install -e '.[tracking]'); not measured",
+            "reference": "",
+            "ratio": float("nan"),
+            "target": "<= 1.05x (time ratio)",
+        }
+    import tracking_overhead
+
+    r = tracking_overhead.main(["--episodes", str(episodes), "--rounds", str(rounds)])
+    cpu, speed = r["trainer_cpu_s"], r["steps_per_s"]
+    return {
+        "name": "REINFORCE with `logger=many` (TensorBoard + MLflow SQLite + W&B offline, every "
+        f"row) vs `logger=none`, {episodes} episodes from scratch, trainer CPU time (median of "
+        f"{rounds} alternating runs; training steps/s {speed['many']:,.0f} vs "
+        f"{speed['none']:,.0f}, {r['speed_ratio']:.2f}x; the sender process "
+        f"{r['sender_cpu_s']:.2f} s CPU per run on another core)",
+        "ours": f"{cpu['many']:.2f} s",
+        "reference": f"{cpu['none']:.2f} s",
+        "ratio": r["cpu_ratio"],
+        "target": "<= 1.05x (time ratio)",
+    }
+
+
 def results_markdown(rows: list[dict], seconds: float) -> str:
     from rllab3.rundir import machine_info, package_versions
 
@@ -231,7 +263,7 @@ def results_markdown(rows: list[dict], seconds: float) -> str:
         "Every ratio compares rllab3 with a plain reference measured in the same run, one after "
         "the other, one torch thread each. Ratios > 1 mean rllab3 is faster, except the SB3 "
         "overhead rows, which are time ratios (rllab3 / plain; <= 1.05 means the framework "
-        "costs at most 5%).",
+        "costs at most 5%), and the tracking row, a time ratio too (logger=many / none).",
         "",
         "| measurement | rllab3 | reference | ratio | target |",
         "|---|---:|---:|---:|---|",
@@ -297,6 +329,7 @@ def main() -> None:
         backends = sac_backends(args.backend_steps, work)
     rows.append(test_phase(min(args.ppo_steps, 30_720)))
     rows.append(backends)
+    rows.append(tracking_overhead(args.reinforce_episodes, 3 if not args.quick else 1))
     text = results_markdown(rows, time.perf_counter() - t0)
     if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
         write_section("ratios", text)
