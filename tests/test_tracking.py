@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -401,3 +402,48 @@ def test_find_runs_skips_the_trackers_copies(tmp_path):
         (folder / "config.yaml").write_text("seed: 0\n")
         (folder / "summary.json").write_text("{}")
     assert [r.path for r in find_runs(tmp_path / "outputs")] == [run]
+
+
+def _open_mlflow_run(uri: str, run_dir: str, start) -> str:
+    """A sweep job's sender opening its MLflow run (in a process of its own)."""
+    from rllab3.tracking import MlflowTracker
+
+    spec = {
+        "run_dir": run_dir,
+        "cwd": str(Path(run_dir).parent),
+        "config": {"seed": Path(run_dir).name},
+        "logger": {"mlflow": {"tracking_uri": uri, "experiment": None}},
+        "group": "adhoc/sweep",
+        "name": Path(run_dir).name,
+        "tags": {"algo": "reinforce", "baseline": "none", "env": "cartpole", "seed": "0"},
+        "git": {},
+        "resumed": False,
+    }
+    start.wait()
+    return MlflowTracker(spec, {}).run_id
+
+
+def test_jobs_starting_together_on_a_new_store_all_get_their_runs(tmp_path):
+    """A sweep's first jobs open a store that does not exist yet at the same moment: MLflow's
+    table creation (and the sweep's experiment) raced, and all but one job went untracked."""
+    import multiprocessing as mp
+
+    from mlflow.tracking import MlflowClient
+
+    uri = f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}"
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as manager:
+        start = manager.Event()
+        with ctx.Pool(3) as pool:
+            jobs = [
+                pool.apply_async(_open_mlflow_run, (uri, str(tmp_path / f"seed={i}"), start))
+                for i in range(3)
+            ]
+            time.sleep(3)  # every process imported mlflow and waits
+            start.set()
+            run_ids = [job.get(timeout=120) for job in jobs]
+    client = MlflowClient(uri)
+    (experiment,) = [e for e in client.search_experiments() if e.name == "adhoc/sweep"]
+    runs = client.search_runs([experiment.experiment_id])
+    assert sorted(r.info.run_id for r in runs) == sorted(run_ids)
+    assert {r.info.run_name for r in runs} == {"seed=0", "seed=1", "seed=2"}

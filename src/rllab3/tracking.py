@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import fcntl
 import numbers
 import os
 import queue
@@ -463,6 +464,26 @@ def _absolute_uri(uri: str, cwd: str) -> str:
     return uri
 
 
+@contextlib.contextmanager
+def _store_lock(uri: str):
+    """One process at a time opens a SQLite store: the first use of a new store creates its
+    tables (MLflow's migrations, which fail in every process but one when a sweep's jobs start
+    together), and two jobs must not both create the sweep's experiment. ``<db>.lock`` beside
+    the database, held with ``flock`` (released if the process dies)."""
+    prefix = "sqlite:///"
+    if not uri.startswith(prefix):  # a tracking server serialises its own store
+        yield
+        return
+    path = Path(uri[len(prefix) :])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 class MlflowTracker:
     """An MLflow run: the experiment is the sweep's group (or ``logger.mlflow.experiment``)."""
 
@@ -471,16 +492,18 @@ class MlflowTracker:
 
         cfg = spec["logger"]["mlflow"]
         uri = old.get("tracking_uri") or _absolute_uri(cfg["tracking_uri"], spec["cwd"])
-        self.client = client = MlflowClient(tracking_uri=uri)
         self._last: dict[str, tuple[int, int]] = {}  # key -> (step, timestamp) of its last metric
-        if spec["resumed"] and old.get("run_id"):
-            self.run_id = old["run_id"]
-            client.update_run(self.run_id, status="RUNNING")
-        else:
-            if old.get("run_id"):  # a fresh start over an earlier attempt: one run, not two
-                with contextlib.suppress(Exception):
-                    client.delete_run(old["run_id"])
-            self.run_id = self._create(spec, cfg, uri)
+        with _store_lock(uri):
+            self.client = client = MlflowClient(tracking_uri=uri)
+            client.search_experiments(max_results=1)  # the store opened (its tables made) here
+            if spec["resumed"] and old.get("run_id"):
+                self.run_id = old["run_id"]
+                client.update_run(self.run_id, status="RUNNING")
+            else:
+                if old.get("run_id"):  # a fresh start over an earlier attempt: one run, not two
+                    with contextlib.suppress(Exception):
+                        client.delete_run(old["run_id"])
+                self.run_id = self._create(spec, cfg, uri)
         self.state = {"run_id": self.run_id, "tracking_uri": uri}
 
     def _create(self, spec: dict[str, Any], cfg: dict[str, Any], uri: str) -> str:
@@ -495,7 +518,13 @@ class MlflowTracker:
             if uri.startswith("sqlite:///"):  # artifacts beside the database, not in ./mlruns
                 root = Path(uri[len("sqlite:///") :]).parent / "mlflow-artifacts"
                 location = (root / name.replace("/", "_")).as_uri()
-            experiment_id = self.client.create_experiment(name, artifact_location=location)
+            try:
+                experiment_id = self.client.create_experiment(name, artifact_location=location)
+            except Exception:  # another job made it meanwhile (a tracking server's store)
+                experiment = self.client.get_experiment_by_name(name)
+                if experiment is None:
+                    raise
+                experiment_id = experiment.experiment_id
         run_dir = spec["run_dir"]
         tags = {
             **{f"rllab3.{k}": v for k, v in spec["tags"].items()},
