@@ -379,7 +379,10 @@ def test_a_sweeps_jobs_share_a_group(cli, tmp_path, store, wandb_env):
 
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
     try:
-        assert mlflow.get_experiment_by_name(group).experiment_id == runs.iloc[0]["experiment_id"]
+        experiment = mlflow.get_experiment_by_name(group)
+        assert experiment.experiment_id == runs.iloc[0]["experiment_id"]
+        # MLflow's UI opens it on its runs, not on its GenAI pages
+        assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
     finally:
         mlflow.set_tracking_uri(None)
     groups = set()

@@ -71,6 +71,9 @@ MLFLOW_STATUS = {"completed": "FINISHED", "pruned": "FINISHED", "interrupted": "
 FINISH_TIMEOUT_S = 900.0  # the sender's backlog of a long, fast run, then the artifacts
 # The pipe to the sender holds about 150 sends: a trainer never waits on a busy sender.
 PIPE_BYTES = 1 << 20
+# MLflow 3's UI opens an experiment without this tag on its GenAI pages (traces, prompts): this
+# kind opens it on the runs, their parameters and metric charts.
+_MLFLOW_EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 _MLFLOW_BATCH = 1000  # MLflow's limit of metrics per log_batch (100 for params)
 
 
@@ -519,7 +522,9 @@ class MlflowTracker:
                 root = Path(uri[len("sqlite:///") :]).parent / "mlflow-artifacts"
                 location = (root / name.replace("/", "_")).as_uri()
             try:
-                experiment_id = self.client.create_experiment(name, artifact_location=location)
+                experiment_id = self.client.create_experiment(
+                    name, artifact_location=location, tags=_MLFLOW_EXPERIMENT_TAGS
+                )
             except Exception:  # another job made it meanwhile (a tracking server's store)
                 experiment = self.client.get_experiment_by_name(name)
                 if experiment is None:
