@@ -1,5 +1,5 @@
 # @package _global_
-# Issue #16, item 6 (not run yet): does tuning REINFORCE beat the lab's settings, or only noise?
+# Issue #16, item 6 (result: docs/results/tuning/): does tuning REINFORCE beat the lab's settings, or only noise?
 # The constant baseline's three numbers, searched on seeds 0-2 at a reduced budget (2000 of the
 # study's 10000 episodes); the pruner compares each seed's 100-episode moving average with the
 # same seed of earlier trials every 100 episodes. About 40 trials x 3 seeds x 2000 episodes.
