@@ -339,7 +339,9 @@ def _wait_for_checkpoints(dirs: list[Path], proc: subprocess.Popen) -> None:
 
 @pytest.mark.slow
 def test_a_killed_group_resumes_to_the_uninterrupted_results(tmp_path):
-    budget = ["algo.episodes=400", "eval.episodes=3", "progress=off"]
+    # 400 episodes were once a fraction of a second's training for the group, which finished
+    # between two polls for its checkpoints: the budget leaves seconds between them and the end
+    budget = ["algo.episodes=3000", "eval.episodes=3", "progress=off"]
     budget.append("checkpoint.every_episodes=25")
     cmd = [sys.executable, "-m", "rllab3", "-m", "seed=0,1,2", *budget, *VECTORIZED]
     env = {**os.environ, "MPLBACKEND": "Agg"}
@@ -373,7 +375,7 @@ def test_a_killed_group_resumes_to_the_uninterrupted_results(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_stops_a_group_with_checkpoints_and_the_sweep_continues_it(tmp_path):
-    budget = ["algo.episodes=1500", "eval.episodes=3", "progress=off"]
+    budget = ["algo.episodes=4000", "eval.episodes=3", "progress=off"]  # seconds, not less
     budget.append("checkpoint.every_episodes=50")
     cmd = [sys.executable, "-m", "rllab3", "-m", "seed=0,1", *budget, *VECTORIZED]
     cmd.append("hydra.sweep.dir=sweep")
