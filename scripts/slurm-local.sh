@@ -95,9 +95,6 @@ ReturnToService=2
 # Short intervals: a laptop's cluster answers quickly; jobs of a few seconds are the norm.
 SlurmctldTimeout=30
 SlurmdTimeout=60
-# But messages get time: on 2 busy cores an srun's first message to slurmctld once took more
-# than the default 10 s ("Socket timed out on send/recv operation"; the job failed unstarted).
-MessageTimeout=60
 InactiveLimit=0
 MinJobAge=300
 KillWait=30
