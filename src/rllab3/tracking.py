@@ -467,17 +467,22 @@ def _absolute_uri(uri: str, cwd: str) -> str:
     return uri
 
 
+def _sqlite_path(uri: str) -> Path | None:
+    """The database file of a ``sqlite:///`` tracking URI (None for a server's URI)."""
+    prefix = "sqlite:///"
+    return Path(uri[len(prefix) :]) if uri.startswith(prefix) else None
+
+
 @contextlib.contextmanager
 def _store_lock(uri: str):
     """One process at a time opens a SQLite store: the first use of a new store creates its
     tables (MLflow's migrations, which fail in every process but one when a sweep's jobs start
     together), and two jobs must not both create the sweep's experiment. ``<db>.lock`` beside
     the database, held with ``flock`` (released if the process dies)."""
-    prefix = "sqlite:///"
-    if not uri.startswith(prefix):  # a tracking server serialises its own store
+    path = _sqlite_path(uri)
+    if path is None:  # a tracking server serialises its own store
         yield
         return
-    path = Path(uri[len(prefix) :])
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_name(path.name + ".lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -518,8 +523,9 @@ class MlflowTracker:
             experiment_id = experiment.experiment_id
         else:
             location = None
-            if uri.startswith("sqlite:///"):  # artifacts beside the database, not in ./mlruns
-                root = Path(uri[len("sqlite:///") :]).parent / "mlflow-artifacts"
+            database = _sqlite_path(uri)
+            if database is not None:  # artifacts beside the database, not in ./mlruns
+                root = database.parent / "mlflow-artifacts"
                 location = (root / name.replace("/", "_")).as_uri()
             try:
                 experiment_id = self.client.create_experiment(
