@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -202,7 +203,11 @@ def wandb_run(offline_dirs: list[Path]) -> dict:
 
 
 def offline_dirs(outputs: Path, run_id: str) -> list[Path]:
-    return sorted((outputs / "wandb").glob(f"offline-run-*-{run_id}"))
+    """W&B's offline directories of one run id, oldest first: ``offline-run-<time>-<id>``, and
+    ``...-<id>-1`` when a second attempt starts within the same second."""
+    pattern = re.compile(rf"offline-run-\d{{8}}_\d{{6}}-{re.escape(run_id)}(-\d+)?")
+    found = [d for d in (outputs / "wandb").iterdir() if pattern.fullmatch(d.name)]
+    return sorted(found)
 
 
 def count(rows: list[dict], key: str) -> int:
