@@ -272,6 +272,65 @@ def test_a_group_gives_the_same_bytes_every_time(tmp_path, baseline):
     assert len({_csvs(tmp_path / "a" / f"seed={s}")["rewards.csv"] for s in (0, 2, 3)}) == 3
 
 
+def _resumed_group(root: Path, seeds: list[int], align: bool) -> None:
+    from rllab3.algorithms.reinforce_group import ReinforceGroup
+
+    dirs = [RunDir(root / f"seed={s}") for s in seeds]
+    if align:
+        assert ReinforceGroup.align_checkpoints(dirs, [True] * len(dirs))
+    runners = [
+        Runner(
+            _run_cfg(f"seed={s}", *TINY, *_KILLED),
+            d,
+            Reinforce(_run_cfg(f"seed={s}", *TINY, *_KILLED)),
+            resume=True,
+        )
+        for s, d in zip(seeds, dirs, strict=True)
+    ]
+    assert [o["status"] for o in _train_group(runners)] == ["completed"] * len(seeds)
+
+
+_KILLED = ["algo.episodes=60", "checkpoint.every_episodes=20"]
+
+
+@pytest.mark.parametrize("killed", ["after some seeds' checkpoints", "during the first ones"])
+def test_a_group_killed_while_it_checkpointed_resumes_every_seed_at_one_episode(tmp_path, killed):
+    """Killed between two seeds' checkpoints, the seeds ahead go back to the one before: the
+    group resumes whole and ends as the uninterrupted group (trained on in two sets, it
+    would not: a batch of other seeds rounds differently)."""
+    import shutil
+
+    seeds = [0, 2, 3]
+    ref = _runners(tmp_path / "ref", seeds, *_KILLED)
+    assert [o["status"] for o in _train_group(ref)] == ["completed"] * 3
+    # the group as it was at episode 40: checkpoints at 40, the ones at 20 kept beside them
+    _train_group(_runners(tmp_path / "run", seeds, "algo.episodes=40", _KILLED[1]))
+    ckpts = {s: tmp_path / "run" / f"seed={s}" / "checkpoints" for s in seeds}
+    assert all((c / "reinforce.prev.pt").is_file() for c in ckpts.values())
+    if killed == "during the first ones":  # seed 0 wrote its first checkpoint, the others none
+        (ckpts[0] / "reinforce.prev.pt").unlink()
+        for s in (2, 3):
+            shutil.rmtree(ckpts[s])
+    else:  # seeds 0 and 2 wrote theirs at 40, seed 3 was still at 20
+        os.replace(ckpts[3] / "reinforce.prev.pt", ckpts[3] / "reinforce.pt")
+        shutil.copytree(tmp_path / "run", tmp_path / "unaligned")
+        _resumed_group(tmp_path / "unaligned", seeds, align=False)
+        assert _csvs(tmp_path / "unaligned" / "seed=0") != _csvs(tmp_path / "ref" / "seed=0")
+    _resumed_group(tmp_path / "run", seeds, align=True)
+    for s in seeds:
+        assert _csvs(tmp_path / "run" / f"seed={s}") == _csvs(tmp_path / "ref" / f"seed={s}")
+
+
+def test_a_seed_more_than_one_checkpoint_ahead_stays_where_it_is(tmp_path):
+    from rllab3.checkpoint import align_group_checkpoints
+
+    _train_group(_runners(tmp_path, [0, 2], "algo.episodes=40", "checkpoint.every_episodes=10"))
+    dirs = [RunDir(tmp_path / f"seed={s}") for s in (0, 2)]
+    # seed 2 starts afresh (a new seed in the sweep): seed 0 is three checkpoints ahead
+    assert align_group_checkpoints(dirs, [True, False]) == []
+    assert (tmp_path / "seed=0" / "checkpoints" / "reinforce.pt").is_file()
+
+
 @pytest.mark.parametrize("env", ["cartpole", "pendulum"])
 def test_a_group_trains_on_any_env(tmp_path, env):
     """Discrete (softmax) and Box actions: each seed's env in turn, the update batched."""
@@ -329,10 +388,8 @@ def test_a_mixed_sweep_groups_reinforce_and_runs_ppo_alone(cli, tmp_path):
 
 
 def _wait_for_checkpoints(dirs: list[Path], proc: subprocess.Popen) -> None:
-    def all_have_one() -> bool:
-        return all(
-            (d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir()) for d in dirs
-        )
+    def all_have_one() -> bool:  # the file in force, not an atomic write's temporary file
+        return all((d / "checkpoints" / "reinforce.pt").is_file() for d in dirs)
 
     wait_for(all_have_one, proc, f"a checkpoint in each of {dirs}")
 

@@ -4,7 +4,9 @@ A REINFORCE checkpoint is written at an episode boundary and holds everything th
 episode depends on: policy and critic weights, both optimisers, every RNG (python, numpy's
 global and the trainer's Generator, torch, the env's), the best-model state and the counters.
 Resuming drops the CSV rows written after it, so the finished files are byte-identical to an
-uninterrupted run (timing column aside).
+uninterrupted run (timing column aside). The checkpoint before it is kept beside it
+(``reinforce.prev.pt``): a group of seeds killed while it wrote its checkpoints, one seed after
+another, resumes every seed at the same episode (:func:`align_group_checkpoints`).
 
 torch and numpy are imported where used: the CLI imports this module for its errors.
 
@@ -16,9 +18,12 @@ hold only tensors and plain data, never code. Anything wrong with a file becomes
 from __future__ import annotations
 
 import math
+import os
 import pickle
+import shutil
 import zipfile
 from collections import deque
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -89,6 +94,23 @@ def _checkpoint_path(rundir: rd.RunDir) -> Path:
     return rundir.checkpoint_dir / REINFORCE_CHECKPOINT
 
 
+def _previous_path(rundir: rd.RunDir) -> Path:
+    return rundir.checkpoint_dir / rd.REINFORCE_PREVIOUS
+
+
+def _keep_previous(path: Path, previous: Path) -> None:
+    """The checkpoint in force (if any) becomes ``previous``: a hard link (no copy), replacing
+    the older one atomically; a copy where the filesystem has no hard links."""
+    if not path.exists():
+        return
+    with rd.atomic_path(previous) as tmp:
+        tmp.unlink()
+        try:
+            os.link(path, tmp)
+        except OSError:
+            shutil.copyfile(path, tmp)
+
+
 def _plain_rng(states: dict[str, Any]) -> dict[str, Any]:
     """RNG states as tensors and plain data (what ``weights_only`` loading accepts)."""
     import numpy as np
@@ -144,8 +166,60 @@ def save_reinforce_checkpoint(
         },
         "rng": _plain_rng(rng_states),
     }
-    with rd.atomic_path(_checkpoint_path(rundir)) as tmp:
+    path = _checkpoint_path(rundir)
+    with rd.atomic_path(path) as tmp:
         torch.save(payload, tmp)
+        _keep_previous(path, _previous_path(rundir))  # then the new one replaces it
+
+
+def _checkpoint_episode(path: Path) -> int | None:
+    """The episode a checkpoint file was written at (None: no file, or an unreadable one)."""
+    try:
+        return int(
+            safe_torch_load(path, expected_format=CHECKPOINT_FORMAT)["train_state"]["episode"]
+        )
+    except (CheckpointError, KeyError, TypeError, ValueError):
+        return None
+
+
+def align_group_checkpoints(rundirs: Sequence[rd.RunDir], resumed: Sequence[bool]) -> list[str]:
+    """Put a group's seeds back at one episode before they resume; returns a line per move.
+
+    A group checkpoints its seeds one after another at the same episode; killed in between,
+    some seeds hold the new checkpoint and the rest the one before (or none yet). Trained on
+    from there, the two sets would train apart, each in a smaller batch, which rounds
+    differently from the whole group: the results would not be the uninterrupted group's.
+    So each seed ahead goes back to its previous checkpoint when that is where the others are,
+    or, when the others start afresh and it holds only its first checkpoint, starts afresh too
+    (its checkpoint kept as the previous one). A seed further ahead than one checkpoint is left
+    where it is (it trains on in a set of its own). ``resumed[i]``: seed ``i`` resumes (else it
+    starts afresh, at episode 0).
+    """
+    paths = [_checkpoint_path(r) for r in rundirs]
+    episodes = [
+        (_checkpoint_episode(p) or 0) if resume else 0
+        for p, resume in zip(paths, resumed, strict=True)
+    ]
+    target = min(episodes, default=0)
+    lines = []
+    for rundir, path, episode in zip(rundirs, paths, episodes, strict=True):
+        if episode == target:
+            continue
+        previous = _previous_path(rundir)
+        before = _checkpoint_episode(previous)
+        if before == target:
+            os.replace(previous, path)
+            where = f"its checkpoint at episode {target}"
+        elif target == 0 and before is None:
+            os.replace(path, previous)
+            where = "a fresh start"
+        else:
+            continue
+        lines.append(
+            f"{rundir.path}: back from episode {episode} to {where}, where the rest of its "
+            "group is (the group was stopped while it wrote its checkpoints)"
+        )
+    return lines
 
 
 def load_reinforce_checkpoint(rundir: rd.RunDir, state_cls: type) -> dict[str, Any] | None:

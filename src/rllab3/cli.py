@@ -797,6 +797,8 @@ def _train_group(jobs: list[_GroupJob]) -> tuple[list[dict[str, Any]], int | Non
     for runner, job in zip(runners, jobs, strict=True):
         runner.ctx.reporter = job.reporter
     group = algorithm.make_group([r.learner for r in runners])
+    for line in group.align_checkpoints([j.rundir for j in jobs], [j.run_cfg.resume for j in jobs]):
+        print(f"rllab3: {line}", flush=True)
     scheduled = jobs[0].scheduled
     extra = [sweep.time_limit_signal()] if scheduled else []
     group_runner = GroupRunner(runners, group.learn)

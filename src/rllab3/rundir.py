@@ -81,9 +81,10 @@ LAYOUT = frozenset((*_FILES, CHECKPOINTS, TENSORBOARD, ".write-test", *HYDRA_OWN
 # Inside checkpoints/: REINFORCE's file or SB3's pointer (a checkpoint is in force), and SB3's
 # per-checkpoint folders.
 REINFORCE_CHECKPOINT = "reinforce.pt"
+REINFORCE_PREVIOUS = "reinforce.prev.pt"  # the one before it (a group's resume may go back)
 SB3_CHECKPOINT_POINTER = "sb3_latest.json"
 CHECKPOINT_FILES = (REINFORCE_CHECKPOINT, SB3_CHECKPOINT_POINTER)
-CHECKPOINT_NAMES = (*CHECKPOINT_FILES, "sb3_[0-9]*")
+CHECKPOINT_NAMES = (*CHECKPOINT_FILES, REINFORCE_PREVIOUS, "sb3_[0-9]*")
 _TEMP_GLOB = ".*.tmp*"  # atomic writes' temporary files
 
 REWARD_FIELDS = ("episode", "timesteps", "return", "length", "wall_time_s")

@@ -245,6 +245,14 @@ class ReinforceGroup:
         self.members = list(members)
         self.run = self.members[0].run
 
+    @staticmethod
+    def align_checkpoints(rundirs: Sequence[Any], resumed: Sequence[bool]) -> list[str]:
+        """Before the seeds restore: the same episode for all of them where one checkpoint
+        apart (:func:`rllab3.checkpoint.align_group_checkpoints`); a line per seed moved."""
+        from rllab3.checkpoint import align_group_checkpoints
+
+        return align_group_checkpoints(rundirs, resumed)
+
     def learn(self, ctxs: Sequence[Any], fail: Callable[[int], None]) -> None:
         """Train every seed to its budget (or a stop request). ``fail(k)``, called inside the
         ``except`` of seed ``k``'s error, ends that seed's run; the others go on. Seeds resumed
