@@ -233,12 +233,15 @@ def tracking_overhead(episodes: int, rounds: int) -> dict:
 
     r = tracking_overhead.main(["--episodes", str(episodes), "--rounds", str(rounds)])
     cpu, speed = r["trainer_cpu_s"], r["steps_per_s"]
+    low, high = r["cpu_ratio_ci"]
+    s_low, s_high = r["speed_ratio_ci"]
     return {
         "name": "REINFORCE with `logger=many` (TensorBoard + MLflow SQLite + W&B offline, every "
-        f"row) vs `logger=none`, {episodes} episodes from scratch, trainer CPU time (median of "
-        f"{rounds} alternating runs; training steps/s {speed['many']:,.0f} vs "
-        f"{speed['none']:,.0f}, {r['speed_ratio']:.2f}x; the sender process "
-        f"{r['sender_cpu_s']:.2f} s CPU per run on another core)",
+        f"row) vs `logger=none`, {episodes} episodes from scratch, trainer CPU time: the median "
+        f"of {rounds} paired runs' ratios [95% bootstrap CI {low:.2f}, {high:.2f}]; training "
+        f"steps/s {speed['many']:,.0f} vs {speed['none']:,.0f}, {r['speed_ratio']:.2f}x "
+        f"[{s_low:.2f}, {s_high:.2f}]; the sender process {r['sender_cpu_s']:.2f} s CPU per run "
+        "on the other core",
         "ours": f"{cpu['many']:.2f} s",
         "reference": f"{cpu['none']:.2f} s",
         "ratio": r["cpu_ratio"],
@@ -329,7 +332,7 @@ def main() -> None:
         backends = sac_backends(args.backend_steps, work)
     rows.append(test_phase(min(args.ppo_steps, 30_720)))
     rows.append(backends)
-    rows.append(tracking_overhead(args.reinforce_episodes, 3 if not args.quick else 1))
+    rows.append(tracking_overhead(args.reinforce_episodes, 7 if not args.quick else 2))
     text = results_markdown(rows, time.perf_counter() - t0)
     if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
         write_section("ratios", text)

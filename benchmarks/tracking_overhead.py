@@ -7,7 +7,12 @@ included) is what it takes from the other cores; training steps/s (the Runner's 
 a busy machine shows, both together. A warm-up run starts the sender first (as the second and
 later runs of a sweep find it).
 
-    python benchmarks/tracking_overhead.py [--episodes 2000] [--rounds 3]
+The runs come in pairs (one of each, the order alternating from pair to pair) and the ratio is
+the median of the pairs' ratios, with a 95% bootstrap CI over the pairs: on a shared virtual
+machine the same run's CPU time varies by +-20% from minute to minute (measured: 2.2-3.4 s for
+one 2000-episode run), more than the effect measured, and a pair's two runs share their minute.
+
+    python benchmarks/tracking_overhead.py [--episodes 2000] [--rounds 7]
 """
 
 from __future__ import annotations
@@ -63,7 +68,7 @@ def measure(episodes: int, rounds: int, work: Path) -> dict:
     speed: dict[str, list[float]] = {"none": [], "many": []}
     sender_cpu: list[float] = []
     for i in range(rounds):
-        for logger in ("none", "many"):
+        for logger in ("none", "many") if i % 2 == 0 else ("many", "none"):
             pid = tracking._sender().process.pid
             before, sender_before = time.process_time(), _cpu_of(pid)
             summary = _train(
@@ -76,19 +81,36 @@ def measure(episodes: int, rounds: int, work: Path) -> dict:
                 sender_cpu.append(_cpu_of(pid) - sender_before)
     med = {k: statistics.median(v) for k, v in cpu.items()}
     fast = {k: statistics.median(v) for k, v in speed.items()}
+    cpu_pairs = [m / n for m, n in zip(cpu["many"], cpu["none"], strict=True)]
+    speed_pairs = [n / m for m, n in zip(speed["many"], speed["none"], strict=True)]
     return {
+        "rounds": rounds,
         "trainer_cpu_s": med,
         "sender_cpu_s": statistics.median(sender_cpu),
         "steps_per_s": fast,
-        "cpu_ratio": med["many"] / med["none"],
-        "speed_ratio": fast["none"] / fast["many"],
+        "cpu_ratio": statistics.median(cpu_pairs),
+        "cpu_ratio_ci": median_ci(cpu_pairs),
+        "cpu_ratios": cpu_pairs,
+        "speed_ratio": statistics.median(speed_pairs),
+        "speed_ratio_ci": median_ci(speed_pairs),
     }
+
+
+def median_ci(values: list[float], resamples: int = 10_000) -> tuple[float, float]:
+    """A 95% percentile-bootstrap CI of the median of ``values`` (fixed seed)."""
+    import numpy as np
+
+    x = np.asarray(values, float)
+    rng = np.random.default_rng(0)
+    medians = np.median(x[rng.integers(0, len(x), (resamples, len(x)))], axis=1)
+    low, high = np.percentile(medians, [2.5, 97.5])
+    return float(low), float(high)
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=2000)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=7, help="pairs of runs")
     args = parser.parse_args(argv)
     here = os.getcwd()
     with tempfile.TemporaryDirectory() as tmp:

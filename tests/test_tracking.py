@@ -128,6 +128,32 @@ def test_a_bad_logger_key_is_one_line_and_no_run_dir(cli, tmp_path):
     assert not (tmp_path / "run").exists() and not (tmp_path / "outputs").exists()
 
 
+def test_the_sender_merges_queued_sends_of_a_run_in_order_and_stops_at_anything_else():
+    import queue
+
+    from rllab3.tracking import _coalesce
+
+    inbox: queue.Queue = queue.Queue()
+    for message in [
+        ("rows", "a", {"episode": [(1,), (2,)]}),
+        ("rows", "a", {"losses": [(2,)], "episode": [(3,)]}),
+        ("rows", "b", {"episode": [(0,)]}),  # another run's: handled next, not merged
+        ("rows", "a", {"episode": [(4,)]}),
+    ]:
+        inbox.put(message)
+    first = {"episode": [(0,)]}
+    merged, pending = _coalesce(inbox, "a", first)
+    assert merged == {"episode": [(0,), (1,), (2,), (3,)], "losses": [(2,)]}
+    assert first == {"episode": [(0,)]}  # the message itself is not changed
+    assert pending == [("rows", "b", {"episode": [(0,)]})]
+    assert inbox.get_nowait() == ("rows", "a", {"episode": [(4,)]})
+    inbox.put(("finish", "a", {}))
+    assert _coalesce(inbox, "a", {"episode": []})[1] == [("finish", "a", {})]
+    inbox.put(None)  # the trainer's end
+    assert _coalesce(inbox, "a", {})[1] == [None]
+    assert _coalesce(inbox, "a", {}) == ({}, [])  # nothing waiting
+
+
 # ----------------------------------------------------------------------------- readers
 def mlflow_runs(outputs: Path) -> pd.DataFrame:
     import mlflow

@@ -290,8 +290,11 @@ def _serve(conn: Any, replies: Any) -> None:
 
     threading.Thread(target=drain, daemon=True).start()
     runs: dict[str, _TrackedRun] = {}
-    while (message := inbox.get()) is not None:
+    pending: list[Any] = []
+    while (message := pending.pop() if pending else inbox.get()) is not None:
         kind, key, payload = message
+        if kind == "rows":  # the sends queued behind it for the same run, as one batch
+            payload, pending = _coalesce(inbox, key, payload)
         if kind == "start":
             if key in runs:  # an attempt that never finished (its trainer raised)
                 runs.pop(key).finish({"status": "interrupted"}, [])
@@ -307,6 +310,22 @@ def _serve(conn: Any, replies: Any) -> None:
                 replies.send((key, warnings))
     for run in runs.values():
         run.finish({"status": "interrupted"}, [])
+
+
+def _coalesce(inbox: queue.Queue, key: str, batch: dict[str, list[tuple]]) -> tuple[dict, list]:
+    """``batch`` with the "rows" messages of run ``key`` already waiting behind it appended, in
+    order (a busy sender catches up in fewer, larger tracker calls: each call's fixed cost, an
+    MLflow transaction, is paid once); the first other message, if any, to handle next."""
+    merged = {series: list(rows) for series, rows in batch.items()}
+    while True:
+        try:
+            message = inbox.get_nowait()
+        except queue.Empty:
+            return merged, []
+        if message is None or message[0] != "rows" or message[1] != key:
+            return merged, [message]
+        for series, rows in message[2].items():
+            merged.setdefault(series, []).extend(rows)
 
 
 # ----------------------------------------------------------------------------- one run's trackers
@@ -555,7 +574,7 @@ class MlflowTracker:
             self.client.log_batch(run.info.run_id, params=params[i : i + 100])
         return run.info.run_id
 
-    def log(self, series: str, rows: list[tuple]) -> None:
+    def _metrics(self, series: str, rows: list[tuple]) -> list[Any]:
         from mlflow.entities import Metric
 
         metrics = []
@@ -567,6 +586,17 @@ class MlflowTracker:
                     ms = last[1] + 1  # same step twice (n_envs > 1): a row of its own
                 self._last[key] = (step, ms)
                 metrics.append(Metric(key, value, ms, step))
+        return metrics
+
+    def log(self, series: str, rows: list[tuple]) -> None:
+        self._send(self._metrics(series, rows))
+
+    def log_batch(self, batch: dict[str, list[tuple]]) -> None:
+        """A send's rows of every series in as few ``log_batch`` calls as MLflow allows (each
+        is one database transaction with its latest-metrics bookkeeping)."""
+        self._send([m for series, rows in batch.items() for m in self._metrics(series, rows)])
+
+    def _send(self, metrics: list[Any]) -> None:
         for i in range(0, len(metrics), _MLFLOW_BATCH):
             self.client.log_batch(self.run_id, metrics=metrics[i : i + _MLFLOW_BATCH])
 
