@@ -163,62 +163,88 @@ class _PruneAt:
         return progress == self.at
 
 
+def _stacked_mlp(gen, n: int, hidden: int, n_out: int) -> list[torch.Tensor]:
+    return [
+        (torch.randn(n, hidden, 4, generator=gen) * 0.5).requires_grad_(),
+        torch.randn(n, hidden, generator=gen).requires_grad_(),
+        (torch.randn(n, n_out, hidden, generator=gen) * 0.3).requires_grad_(),
+        torch.randn(n, n_out, generator=gen).requires_grad_(),
+    ]
+
+
+def _kernel(params):
+    from rllab3.algorithms.reinforce_group import _kernel_params
+
+    return _kernel_params(params)
+
+
+def _close(a, b) -> bool:  # float32 sums in another order: rounding apart, not more
+    return torch.allclose(torch.as_tensor(a, dtype=torch.float64), b.double(), rtol=2e-5, atol=1e-6)
+
+
 @pytest.mark.parametrize(("action_dim", "tanh"), [(1, False), (1, True), (3, False)])
-def test_the_written_out_backward_is_autograds_bit_for_bit(action_dim, tanh):
-    from rllab3.algorithms.reinforce_group import (
-        LOG_SQRT_2PI,
-        mlp_forward,
-        normal_losses_and_grads,
-    )
+def test_the_compiled_policy_gradient_is_autograds(action_dim, tanh):
+    from rllab3.algorithms.reinforce_group import _torch_grads, mlp_forward
+    from rllab3.algorithms.reinforce_group_jit import normal_policy_grads
 
     gen = torch.Generator().manual_seed(action_dim + 2 * tanh)
     n, t_max, hidden, std = 6, 40, 16, 5.0
-    params = [
-        torch.randn(n, hidden, 4, generator=gen).requires_grad_(),
-        torch.randn(n, hidden, generator=gen).requires_grad_(),
-        torch.randn(n, action_dim, hidden, generator=gen).requires_grad_(),
-        torch.randn(n, action_dim, generator=gen).requires_grad_(),
-    ]
-    lengths = torch.tensor([40.0, 1, 7, 23, 40, 2])
+    params = _stacked_mlp(gen, n, hidden, action_dim)
+    lengths = torch.tensor([40, 1, 7, 23, 40, 2])
     mask = (torch.arange(t_max)[None] < lengths[:, None]).float()
     states = torch.randn(n, t_max, 4, generator=gen) * mask[..., None]
     actions = torch.randn(n, t_max, action_dim, generator=gen) * 5
     weights = torch.randn(n, t_max, generator=gen) * 30 * mask
 
-    out = mlp_forward(params, states)  # what the group's autograd update computed
+    out = mlp_forward(params, states)  # autograd over the padded batch
     mean = torch.tanh(out) if tanh else out
-    lp = (-((actions - mean) ** 2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI).sum(-1)
-    losses = -(lp * weights).sum(1) / lengths
+    lp = -((actions - mean) ** 2) / (2 * std**2) - math.log(std) - math.log(math.sqrt(2 * math.pi))
+    losses = -(lp.sum(-1) * weights).sum(1) / lengths
     losses.sum().backward()
 
-    mine, grads = normal_losses_and_grads(params, states, actions, weights, lengths, std, tanh)
-    assert torch.equal(mine, losses.detach())
-    for p, g in zip(params, grads, strict=True):
-        assert g.is_contiguous() and torch.equal(g, p.grad)
+    mine, *grads = normal_policy_grads(
+        *_kernel(params), states.numpy(), actions.numpy(), weights.numpy(), lengths.numpy(),
+        std, tanh,
+    )  # fmt: skip
+    assert _close(mine, losses.detach())
+    for p, g in zip(params, _torch_grads(grads), strict=True):
+        assert g.shape == p.shape and g.is_contiguous() and _close(g, p.grad)
 
 
-def test_the_critics_written_out_backward_is_autograds_bit_for_bit():
-    from rllab3.algorithms.reinforce_group import mlp_forward, mse_losses_and_grads
+def test_the_compiled_critic_gradient_is_autograds():
+    from rllab3.algorithms.reinforce_group import _torch_grads, mlp_forward
+    from rllab3.algorithms.reinforce_group_jit import mse_critic_grads
 
     gen = torch.Generator().manual_seed(11)
     n, t_max, hidden = 5, 30, 16
-    params = [
-        torch.randn(n, hidden, 4, generator=gen).requires_grad_(),
-        torch.randn(n, hidden, generator=gen).requires_grad_(),
-        torch.randn(n, 1, hidden, generator=gen).requires_grad_(),
-        torch.randn(n, 1, generator=gen).requires_grad_(),
-    ]
-    lengths = torch.tensor([30.0, 1, 12, 29, 5])
+    params = _stacked_mlp(gen, n, hidden, 1)
+    lengths = torch.tensor([30, 1, 12, 29, 5])
     mask = (torch.arange(t_max)[None] < lengths[:, None]).float()
     states = torch.randn(n, t_max, 4, generator=gen) * mask[..., None]
     target = torch.randn(n, t_max, generator=gen).abs() * 50 * mask
-    values = mlp_forward(params, states).squeeze(-1)  # the group's autograd critic update
+    values = mlp_forward(params, states).squeeze(-1)
     mse = (((values - target) ** 2) * mask).sum(1) / lengths
     mse.sum().backward()
-    mine, grads = mse_losses_and_grads(params, states, target, mask, lengths)
-    assert torch.equal(mine, mse.detach())
-    for p, g in zip(params, grads, strict=True):
-        assert g.is_contiguous() and torch.equal(g, p.grad)
+    mine, mine_values, *grads = mse_critic_grads(
+        *_kernel(params), states.numpy(), target.numpy(), lengths.numpy()
+    )
+    assert _close(mine, mse.detach())
+    assert _close(mine_values, values.detach() * mask) and not mine_values[1, 1:].any()
+    for p, g in zip(params, _torch_grads(grads), strict=True):
+        assert g.shape == p.shape and _close(g, p.grad)
+
+
+@pytest.mark.parametrize("baseline", ["constant", "value"])
+def test_a_seeds_numbers_do_not_depend_on_its_group(tmp_path, baseline):
+    """The same seed, bit for bit, in a group of three, of two (another partner) and alone:
+    which seeds a sweep groups (and how the launcher splits them) changes nothing."""
+    args = [f"baseline={baseline}", "algo.episodes=200"]
+    for name, seeds in [("three", [0, 2, 3]), ("two", [4, 2]), ("alone", [2])]:
+        outcomes = _train_group(_runners(tmp_path / name, seeds, *args))
+        assert [o["status"] for o in outcomes] == ["completed"] * len(seeds)
+    alone = _csvs(tmp_path / "alone" / "seed=2")
+    assert _csvs(tmp_path / "three" / "seed=2") == alone == _csvs(tmp_path / "two" / "seed=2")
+    assert len(alone["rewards.csv"].splitlines()) == 201
 
 
 def test_a_noise_stream_draws_ahead_and_syncs_its_generator_to_the_draws_used():
@@ -296,8 +322,7 @@ _KILLED = ["algo.episodes=60", "checkpoint.every_episodes=20"]
 @pytest.mark.parametrize("killed", ["after some seeds' checkpoints", "during the first ones"])
 def test_a_group_killed_while_it_checkpointed_resumes_every_seed_at_one_episode(tmp_path, killed):
     """Killed between two seeds' checkpoints, the seeds ahead go back to the one before: the
-    group resumes whole and ends as the uninterrupted group (trained on in two sets, it
-    would not: a batch of other seeds rounds differently)."""
+    group resumes whole and ends as the uninterrupted group."""
     import shutil
 
     seeds = [0, 2, 3]
@@ -314,8 +339,14 @@ def test_a_group_killed_while_it_checkpointed_resumes_every_seed_at_one_episode(
     else:  # seeds 0 and 2 wrote theirs at 40, seed 3 was still at 20
         os.replace(ckpts[3] / "reinforce.prev.pt", ckpts[3] / "reinforce.pt")
         shutil.copytree(tmp_path / "run", tmp_path / "unaligned")
+        # trained on in two sets, the seeds still end as the reference: a Normal policy's
+        # numbers do not depend on the group (the alignment matters for softmax policies,
+        # whose update is batched over the group, and it keeps one set, not two)
         _resumed_group(tmp_path / "unaligned", seeds, align=False)
-        assert _csvs(tmp_path / "unaligned" / "seed=0") != _csvs(tmp_path / "ref" / "seed=0")
+        for s in seeds:
+            assert _csvs(tmp_path / "unaligned" / f"seed={s}") == _csvs(
+                tmp_path / "ref" / f"seed={s}"
+            )
     _resumed_group(tmp_path / "run", seeds, align=True)
     for s in seeds:
         assert _csvs(tmp_path / "run" / f"seed={s}") == _csvs(tmp_path / "ref" / f"seed={s}")

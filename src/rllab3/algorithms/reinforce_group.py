@@ -3,8 +3,9 @@
 S runs that differ only in their seed train together, one round at a time::
 
     every seed plays one episode with its own policy, env and noise     (acting: numpy / numba)
-    one batched forward and backward over the S padded episodes          (weights shaped (S, ...))
-    one Adam step over the stacked parameters                            (elementwise: each
+    each seed's loss and gradient from its own episode                   (compiled: numba)
+    one Adam step over the stacked parameters                            (weights shaped (S, ...);
+                                                                          elementwise: each
                                                                           seed's own Adam)
     each seed's rows, best model and checkpoints, as a single run's      (its own RunContext)
 
@@ -12,19 +13,23 @@ Each seed is still a :class:`~rllab3.algorithms.reinforce.Reinforce` learner beh
 Runner: it builds (the same initial weights as alone), restores, checkpoints, saves its models
 and is tested exactly as a single run, so every seed's run directory is a complete run. This
 module only replaces ``learn``: it stacks the seeds' parameters and optimiser states, trains,
-and writes each seed's slice back before a checkpoint and at the end. For a Normal policy
-(and the value baseline's critic) the backward pass is written out, node by node as autograd
-runs it (:func:`normal_losses_and_grads`, :func:`mse_losses_and_grads`: the same bits, with no
-graph to record and walk), and Adam steps through :func:`rllab3.optim.adam_step`.
+and writes each seed's slice back before a checkpoint and at the end. For a Normal policy (and
+the value baseline's critic) each seed's gradient is computed step by step over its own
+episode in a compiled kernel (:func:`~rllab3.algorithms.reinforce_group_jit.normal_policy_grads`,
+:func:`~rllab3.algorithms.reinforce_group_jit.mse_critic_grads`): no padding and no sums across
+seeds, so **a seed's numbers do not depend on its group** (which seeds, how many, how the
+launcher split them): the same seed gives the same bytes in any group. Adam steps through
+:func:`rllab3.optim.adam_step` (elementwise). A softmax policy's update goes through autograd
+over the padded batch (and so does depend on its group).
 
 What is and is not the same as training each seed alone:
 
 * the same maths, initial weights, env transitions and random streams per seed (the lab
   CartPole's episodes run in a numba kernel whose physics is the env's bit for bit, its noise
   drawn from the seed's own generator exactly as the single run draws it);
-* not the same bits: batched float32 sums round differently from one episode's, so a seed's
-  trajectory drifts from its single-run twin after some episodes; the same group gives the
-  same bytes every time, and over seeds the two are statistically indistinguishable
+* not the same bits: the kernel sums a seed's gradient in another order than torch's matrix
+  products in the single run, so a seed's trajectory drifts from its single-run twin after
+  some episodes; over seeds the two are statistically indistinguishable
   (``python benchmarks/vectorized.py fidelity``).
 """
 
@@ -39,15 +44,17 @@ import numpy as np
 import torch
 
 from rllab3.algorithms.reinforce import Reinforce
-from rllab3.algorithms.reinforce_group_jit import discounted_returns
+from rllab3.algorithms.reinforce_group_jit import (
+    discounted_returns,
+    mse_critic_grads,
+    normal_policy_grads,
+)
 from rllab3.baselines import baseline_weights
 from rllab3.checkpoint import NumericalError
 from rllab3.envs import is_lab_cartpole
 from rllab3.envs.cartpole import RESET_BOUND
 from rllab3.optim import adam_step
 from rllab3.progress import Progress
-
-LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
 # ----------------------------------------------------------------------------- stacking
@@ -66,90 +73,6 @@ def mlp_forward(params: Sequence[torch.Tensor], x: torch.Tensor) -> torch.Tensor
     w1, b1, w2, b2 = params
     hidden = torch.relu(torch.baddbmm(b1.unsqueeze(1), x, w1.transpose(1, 2)))
     return torch.baddbmm(b2.unsqueeze(1), hidden, w2.transpose(1, 2))
-
-
-def mlp_forward_hidden(
-    params: Sequence[torch.Tensor], x: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """:func:`mlp_forward` without autograd, its hidden layer too: (S, T, h), (S, T, out)."""
-    w1, b1, w2, b2 = params
-    with torch.no_grad():
-        hidden = torch.relu(torch.baddbmm(b1.unsqueeze(1), x, w1.transpose(1, 2)))
-        return hidden, torch.baddbmm(b2.unsqueeze(1), hidden, w2.transpose(1, 2))
-
-
-def mlp_backward(
-    params: Sequence[torch.Tensor], x: torch.Tensor, hidden: torch.Tensor, g: torch.Tensor
-) -> list[torch.Tensor]:
-    """The gradient of each stacked parameter from ``g`` = d loss / d output (S, T, out):
-    autograd's nodes for :func:`mlp_forward` (baddbmm's backward for each layer, the ReLU's
-    between them), the same ops on the same views, so the same bits; contiguous, as autograd
-    leaves them in ``.grad``."""
-    w2t = params[2].transpose(1, 2)
-    with torch.no_grad():
-        grad_b2 = g.sum(1, keepdim=True).squeeze(1)
-        grad_w2 = hidden.transpose(1, 2).bmm(g).transpose(1, 2)
-        g = torch.ops.aten.threshold_backward(g.bmm(w2t.transpose(1, 2)), hidden, 0)
-        grad_b1 = g.sum(1, keepdim=True).squeeze(1)
-        grad_w1 = x.transpose(1, 2).bmm(g).transpose(1, 2)
-    return [grad.contiguous() for grad in (grad_w1, grad_b1, grad_w2, grad_b2)]
-
-
-def normal_losses_and_grads(
-    params: Sequence[torch.Tensor],
-    states: torch.Tensor,
-    actions: torch.Tensor,
-    weights: torch.Tensor,
-    lengths: torch.Tensor,
-    std: float,
-    tanh: bool,
-) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """Each seed's loss ``-(1/T) sum_t log N(a_t; mu(s_t), std) G'_t`` for a Normal policy
-    (``states`` (S, T, in), ``actions`` shaped as the mean (S, T, A), ``weights`` (S, T) zero
-    after each episode's end) and the gradient of their sum, one per stacked parameter.
-
-    The backward pass written out: the nodes autograd runs for these losses, in the same order
-    with the same float32 ops (but two negations that cancel exactly), so the same bits
-    (``tests/test_group.py`` compares them) without recording and walking a graph.
-    """
-    hidden, out = mlp_forward_hidden(params, states)
-    with torch.no_grad():
-        mean = torch.tanh(out) if tanh else out
-        diff = actions - mean
-        log_probs = (-(diff**2) / (2 * std**2) - math.log(std) - LOG_SQRT_2PI).sum(-1)
-        losses = -(log_probs * weights).sum(1) / lengths
-        # d sum(losses) = 1: div (1 / T), neg, sum(1)'s expand, mul (the weights), sum(-1)'s
-        # expand, the two subtractions pass it on, div (2 var); neg, pow 2 (times 2 diff) and
-        # (actions - mean)'s negation: the two negations cancel exactly, so they are left out
-        g = -(torch.ones_like(lengths) / lengths)
-        g = g.unsqueeze(1).expand_as(weights) * weights
-        g = g.unsqueeze(-1).expand_as(mean) / (2 * std**2)
-        g = g * (2.0 * diff)
-        if tanh:
-            g = torch.ops.aten.tanh_backward(g, mean)
-    return losses, mlp_backward(params, states, hidden, g)
-
-
-def mse_losses_and_grads(
-    params: Sequence[torch.Tensor],
-    states: torch.Tensor,
-    target: torch.Tensor,
-    mask: torch.Tensor,
-    lengths: torch.Tensor,
-    forward: tuple[torch.Tensor, torch.Tensor] | None = None,
-) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """Each seed's critic loss ``(1/T) sum_t (V(s_t) - G_t)^2`` over its episode (``mask``)
-    and the gradient of their sum, written out as :func:`normal_losses_and_grads` (the same
-    bits as autograd). ``forward``: :func:`mlp_forward_hidden` of these states, if done."""
-    hidden, out = forward if forward is not None else mlp_forward_hidden(params, states)
-    with torch.no_grad():
-        diff = out.squeeze(-1) - target
-        losses = ((diff**2) * mask).sum(1) / lengths
-        # div (1 / T), sum(1)'s expand, mul (the mask), pow 2 (times 2 diff); the subtraction
-        # and the squeeze pass it on
-        g = (torch.ones_like(lengths) / lengths).unsqueeze(1).expand_as(mask) * mask
-        g = (g * (2.0 * diff)).unsqueeze(-1)
-    return losses, mlp_backward(params, states, hidden, g)
 
 
 def stack_adam(
@@ -454,39 +377,42 @@ class _Lockstep:
         n, t_max = ep.rewards.shape
         mask = np.arange(t_max) < ep.lengths[:, None]
         returns = discounted_returns(ep.rewards, algo.gamma)
-        states = torch.from_numpy(np.ascontiguousarray(ep.states))
         weights = np.zeros((n, t_max), np.float64)
         values_loss = None
-        critic_values = None
+        critic_first = None
+        lengths = ep.lengths.astype(np.int64)
+        states = np.ascontiguousarray(ep.states, np.float32)
         if self.critic_params is not None:
-            # V(s_t) before the critic's update: its first epoch's forward, reused there
-            critic_values = mlp_forward_hidden(self.critic_params, states)
-            values = critic_values[1].squeeze(-1).double().numpy()
+            # V(s_t) before the critic's update: computed with its first epoch's gradient
+            targets = returns.astype(np.float32)
+            critic_first = mse_critic_grads(
+                *_kernel_params(self.critic_params), states, targets, lengths
+            )
+            values = critic_first[1].astype(np.float64)
             weights = np.where(mask, returns - values, 0.0)
         else:
             for i, length in enumerate(ep.lengths):
                 g = returns[i, :length]
                 weights[i, :length] = baseline_weights(base, g, None, None)
-        weights_t = torch.from_numpy(weights.astype(np.float32))
-        lengths_t = torch.from_numpy(ep.lengths.astype(np.float32))
-
         grads = None
-        if policy0.discrete:
-            out = mlp_forward(self.params, states)
+        if policy0.discrete:  # autograd over the padded batch
+            weights_t = torch.from_numpy(weights.astype(np.float32))
+            lengths_t = torch.from_numpy(ep.lengths.astype(np.float32))
+            out = mlp_forward(self.params, torch.from_numpy(states))
             actions = torch.from_numpy(ep.actions.astype(np.int64))
             log_probs = torch.log_softmax(out, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
             losses = -(log_probs * weights_t).sum(1) / lengths_t  # each seed's -(1/T) sum_t ...
-        else:
-            actions = torch.from_numpy(ep.actions.astype(np.float32))
-            losses, grads = normal_losses_and_grads(
-                self.params,
+        else:  # each seed's own episode, compiled: the same numbers in any group
+            loss_np, *grads_np = normal_policy_grads(
+                *_kernel_params(self.params),
                 states,
-                actions.reshape(n, t_max, policy0.action_dim),
-                weights_t,
-                lengths_t,
-                policy0.std,
+                ep.actions.astype(np.float32).reshape(n, t_max, policy0.action_dim),
+                weights.astype(np.float32),
+                lengths,
+                float(policy0.std),
                 policy0.squash == "tanh",
             )
+            losses, grads = torch.from_numpy(loss_np), _torch_grads(grads_np)
         loss_values = losses.detach().numpy().astype(np.float64)
         bad = [k for k, v in zip(self.ks, loss_values, strict=True) if not math.isfinite(v)]
         if bad:
@@ -513,7 +439,7 @@ class _Lockstep:
                 p.grad = grad
         adam_step(self.opt)
         if self.critic_params is not None:
-            values_loss = self._update_critic(states, returns, mask, ep.lengths, critic_values)
+            values_loss = self._update_critic(states, targets, lengths, critic_first)
 
         for i, k in enumerate(self.ks):
             m, ctx, length = self.group.members[k], self.ctxs[k], int(ep.lengths[i])
@@ -537,29 +463,32 @@ class _Lockstep:
             ctx.episode(episode_return, length, timesteps, loss=float(loss_values[i]))
 
     def _update_critic(
-        self,
-        states: torch.Tensor,
-        returns: np.ndarray,
-        mask: np.ndarray,
-        lengths: np.ndarray,
-        forward: tuple[torch.Tensor, torch.Tensor],
+        self, states: np.ndarray, targets: np.ndarray, lengths: np.ndarray, first: tuple
     ) -> np.ndarray:
-        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t (``forward``:
-        the first epoch's forward, already done)."""
-        target = torch.from_numpy(returns.astype(np.float32))
-        mask_t = torch.from_numpy(mask.astype(np.float32))
-        lengths_t = torch.from_numpy(lengths.astype(np.float32))
-        mse = torch.zeros(len(lengths))
+        """``epochs`` full-batch Adam steps of each seed's MSE of V(s_t) to G_t (``first``: the
+        first epoch's losses, values and gradient, already computed)."""
+        mse = np.zeros(len(lengths))
         for epoch in range(self.run.baseline.epochs):
-            mse, grads = mse_losses_and_grads(
-                self.critic_params,
-                states,
-                target,
-                mask_t,
-                lengths_t,
-                forward if epoch == 0 else None,
-            )
-            for p, grad in zip(self.critic_params, grads, strict=True):
+            if epoch == 0:
+                mse, _, *grads = first
+            else:
+                mse, _, *grads = mse_critic_grads(
+                    *_kernel_params(self.critic_params), states, targets, lengths
+                )
+            for p, grad in zip(self.critic_params, _torch_grads(grads), strict=True):
                 p.grad = grad
             adam_step(self.critic_opt)
-        return mse.numpy().astype(np.float64)
+        return mse
+
+
+def _kernel_params(params: Sequence[torch.Tensor]) -> tuple[np.ndarray, ...]:
+    """The stacked MLP as the compiled kernels take it: W1 transposed to (S, in, hidden)."""
+    w1, b1, w2, b2 = (p.detach().numpy() for p in params)
+    return np.ascontiguousarray(w1.transpose(0, 2, 1)), b1, w2, b2
+
+
+def _torch_grads(grads: Sequence[np.ndarray]) -> list[torch.Tensor]:
+    """The kernels' gradients as each stacked parameter's ``.grad`` (W1 back to (S, h, in))."""
+    gw1t, gb1, gw2, gb2 = grads
+    gw1 = np.ascontiguousarray(gw1t.transpose(0, 2, 1))
+    return [torch.from_numpy(g) for g in (gw1, gb1, gw2, gb2)]

@@ -72,3 +72,117 @@ def discounted_returns(rewards, gamma):
             running = rewards[s, t] + gamma * running
             out[s, t] = running
     return out
+
+
+# ----------------------------------------------------------------------------- the update
+# Each seed's loss and gradient from its own episode alone, step by step in float32: no
+# padding and no batch-wide sums, so a seed's numbers do not depend on the other seeds of its
+# group (nor on how many there are). Weights as the rollout takes them: ``w1t`` (S, in, hidden),
+# ``b1`` (S, hidden), ``w2`` (S, out, hidden), ``b2`` (S, out); the gradients in the same shapes.
+@numba.njit(cache=True, inline="always")
+def _hidden(x, w1t, b1, h):
+    """``h = relu(b1 + x @ w1t)`` for one state (inputs outer, units inner: vectorisable)."""
+    h[:] = b1
+    for i in range(x.shape[0]):
+        xi = x[i]
+        for j in range(h.shape[0]):
+            h[j] += xi * w1t[i, j]
+    for j in range(h.shape[0]):
+        if h[j] < np.float32(0.0):
+            h[j] = np.float32(0.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _output(h, w2, b2, a):
+    acc = np.float32(0.0)
+    for j in range(h.shape[0]):
+        acc += h[j] * w2[a, j]
+    return acc + b2[a]
+
+
+@numba.njit(cache=True, inline="always")
+def _backward(x, h, dout, w2, gw1t, gb1, gw2, gb2, gh):
+    """Accumulate one state's gradient from ``dout`` = d loss / d output."""
+    gh[:] = np.float32(0.0)
+    for a in range(dout.shape[0]):
+        d = dout[a]
+        gb2[a] += d
+        for j in range(h.shape[0]):
+            gw2[a, j] += d * h[j]
+            gh[j] += d * w2[a, j]
+    for j in range(h.shape[0]):
+        if h[j] <= np.float32(0.0):  # the ReLU's gradient (zero where it was cut)
+            gh[j] = np.float32(0.0)
+        gb1[j] += gh[j]
+    for i in range(x.shape[0]):
+        xi = x[i]
+        for j in range(h.shape[0]):
+            gw1t[i, j] += xi * gh[j]
+
+
+@numba.njit(cache=True)
+def normal_policy_grads(w1t, b1, w2, b2, states, actions, weights, lengths, std, tanh):
+    """Each seed's REINFORCE loss ``-(1/T) sum_t w_t log N(a_t; mu(s_t), std)`` over its episode
+    of ``lengths[s]`` steps (``states`` (S, T, in), ``actions`` (S, T, out), ``weights`` (S, T),
+    all float32) and its gradient: (losses (S,) float64, gw1t, gb1, gw2, gb2)."""
+    n_seeds, _, hidden = w1t.shape
+    n_out = w2.shape[1]
+    var = np.float32(std * std)
+    log_norm = math.log(std) + 0.5 * math.log(2.0 * math.pi)
+    losses = np.zeros(n_seeds)
+    gw1t, gb1 = np.zeros_like(w1t), np.zeros_like(b1)
+    gw2, gb2 = np.zeros_like(w2), np.zeros_like(b2)
+    h = np.empty(hidden, np.float32)
+    gh = np.empty(hidden, np.float32)
+    dout = np.empty(n_out, np.float32)
+    for s in range(n_seeds):
+        length = lengths[s]
+        scale = np.float32(1.0) / np.float32(length)
+        total = 0.0
+        for t in range(length):
+            x = states[s, t]
+            _hidden(x, w1t[s], b1[s], h)
+            log_prob = 0.0
+            coeff = -weights[s, t] * scale / var  # d loss / d mean = coeff * (a - mean)
+            for a in range(n_out):
+                mean = _output(h, w2[s], b2[s], a)
+                if tanh:
+                    mean = np.float32(math.tanh(mean))
+                diff = actions[s, t, a] - mean
+                log_prob += -0.5 * float(diff) * float(diff) / float(var) - log_norm
+                d = coeff * diff
+                dout[a] = d * (np.float32(1.0) - mean * mean) if tanh else d
+            total += log_prob * float(weights[s, t])
+            _backward(x, h, dout, w2[s], gw1t[s], gb1[s], gw2[s], gb2[s], gh)
+        losses[s] = -total / length
+    return losses, gw1t, gb1, gw2, gb2
+
+
+@numba.njit(cache=True)
+def mse_critic_grads(w1t, b1, w2, b2, states, targets, lengths):
+    """Each seed's critic loss ``(1/T) sum_t (V(s_t) - G_t)^2`` over its episode and its
+    gradient, and ``V(s_t)`` before the step: (losses (S,) float64, values (S, T) float32
+    zero-padded, gw1t, gb1, gw2, gb2)."""
+    n_seeds, _, hidden = w1t.shape
+    losses = np.zeros(n_seeds)
+    values = np.zeros(targets.shape, np.float32)
+    gw1t, gb1 = np.zeros_like(w1t), np.zeros_like(b1)
+    gw2, gb2 = np.zeros_like(w2), np.zeros_like(b2)
+    h = np.empty(hidden, np.float32)
+    gh = np.empty(hidden, np.float32)
+    dout = np.empty(1, np.float32)
+    for s in range(n_seeds):
+        length = lengths[s]
+        scale = np.float32(2.0) / np.float32(length)
+        total = 0.0
+        for t in range(length):
+            x = states[s, t]
+            _hidden(x, w1t[s], b1[s], h)
+            value = _output(h, w2[s], b2[s], 0)
+            values[s, t] = value
+            diff = value - targets[s, t]
+            total += float(diff) * float(diff)
+            dout[0] = scale * diff
+            _backward(x, h, dout, w2[s], gw1t[s], gb1[s], gw2[s], gb2[s], gh)
+        losses[s] = total / length
+    return losses, values, gw1t, gb1, gw2, gb2
