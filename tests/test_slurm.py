@@ -182,7 +182,10 @@ def test_a_job_at_its_time_limit_checkpoints_and_the_rerun_completes_it(tmp_path
     # SLURM's 1-minute limit, its warning (USR2) 5 s before it: SLURM checks every 30 s, so the
     # signal comes 25-55 s after the start, while training runs; the job checkpoints, ends
     # interrupted, and the re-run (default limit) continues it to the uninterrupted results.
-    budget = ["algo.episodes=30000", "eval.episodes=3", "progress=off"]
+    # 60000 episodes train for about 2 minutes on an idle 2-core machine (30000 once finished
+    # in 41 s, before the signal: a CI failure).
+    episodes = 60_000
+    budget = [f"algo.episodes={episodes}", "eval.episodes=3", "progress=off"]
     budget.append("checkpoint.every_episodes=500")
     env = {**os.environ, "MPLBACKEND": "Agg"}
     ref = subprocess.Popen(  # the uninterrupted run, on the node's other core meanwhile
@@ -195,7 +198,7 @@ def test_a_job_at_its_time_limit_checkpoints_and_the_rerun_completes_it(tmp_path
     assert first.returncode == 1, first.stderr
     (run,) = job_dirs(tmp_path / "sweep").values()
     summary = run.read_summary()
-    assert summary["status"] == "interrupted" and 0 < summary["train_episodes"] < 30000
+    assert summary["status"] == "interrupted" and 0 < summary["train_episodes"] < episodes
     assert sweep.has_checkpoint(run)
     assert "SIGUSR2 received" in _job_logs(tmp_path / "sweep")
     assert "1 interrupted" in last_line(first) and "re-run the sweep" in last_line(first)
