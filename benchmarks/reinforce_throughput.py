@@ -4,8 +4,9 @@ Both train the same policy with the same maths (lab settings, constant baseline 
 same env, in this process, one torch thread each, alternating rounds so that machine noise hits
 both alike. The naive reference is how the lab's code (and most tutorials) does it: a torch
 forward with autograd for every env step, the log-probs collected one by one, then
-``stack(log_probs)`` for the update. rllab3's trainer acts in numpy without autograd and
-computes the episode's log-probs in one batched forward.
+``stack(log_probs)`` for the update. rllab3's trainer is the registry's REINFORCE learner
+(``CompiledReinforce``: the episode played and the update computed in compiled kernels, as a
+vectorized group of one seed), run through the Runner with its CSV logs and checkpoints.
 
     python benchmarks/reinforce_throughput.py [--episodes 200] [--rounds 3] [--warmup 3000]
 
@@ -24,10 +25,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rllab3.algorithms.reinforce import Policy, Reinforce, TrainState, reinforce_loss, returns_to_go
+from rllab3.algorithms.reinforce import Policy, TrainState, reinforce_loss, returns_to_go
 from rllab3.cli import conf_dir
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
-from rllab3.registry import validate
+from rllab3.registry import ALGORITHMS, validate
 from rllab3.rundir import RunDir
 from rllab3.runner import Runner
 
@@ -82,8 +83,9 @@ def _run_config(episodes: int, seed: int, checkpoint_every: int) -> object:
 
 
 def train(run: object, rundir: RunDir, resume: bool = False) -> dict:
-    """The real trainer through the Runner, as the CLI runs it."""
-    return Runner(run, rundir, Reinforce(run), resume=resume).train()
+    """The real trainer (the registry's learner) through the Runner, as the CLI runs it."""
+    learner = ALGORITHMS["reinforce"].make_learner(run)
+    return Runner(run, rundir, learner, resume=resume).train()
 
 
 def rllab3_reinforce(episodes: int, seed: int, warmup: int = 0) -> tuple[int, float, dict]:

@@ -11,7 +11,6 @@ import torch
 from rllab3.algorithms.reinforce import (
     Policy,
     reinforce_loss,
-    reinforce_loss_and_grads,
     returns_to_go,
 )
 from rllab3.baselines import (
@@ -150,11 +149,11 @@ def test_batched_log_probs_equal_per_step_log_probs():
         (3, (), "none", 5.0),
     ],
 )
-def test_trainer_gradient_is_autograd_of_the_distribution_bit_for_bit(
+def test_closed_form_log_prob_is_the_distributions_bit_for_bit(
     n_actions, action_shape, squash, std
 ):
-    """The trainer's written-out backward (and closed-form log-prob) against torch.distributions
-    and autograd: equal bits, for episode lengths on either side of the SIMD widths."""
+    """``Policy.log_prob`` (closed form) against torch.distributions, values and autograd's
+    gradient: equal bits, for episode lengths on either side of the SIMD widths."""
     gen = torch.Generator().manual_seed(0)
     for length in [*range(1, 20), 31, 32, 33, 64, 129, 500]:
         torch.manual_seed(length)
@@ -171,12 +170,7 @@ def test_trainer_gradient_is_autograd_of_the_distribution_bit_for_bit(
             log_probs = log_probs.sum(-1)
         want = reinforce_loss(log_probs, weights)
         want.backward()
-        want_grads = [p.grad for p in policy.parameters()]
-        loss, grads = reinforce_loss_and_grads(policy, states, actions, weights)
-        assert loss == want.item()  # the same float32 value (NaN aside)
-        for grad, want_grad in zip(grads, want_grads, strict=True):
-            assert torch.equal(grad, want_grad) and grad.stride() == want_grad.stride()
-        # Policy.log_prob (closed form) with autograd: the same values and gradient too
+        want_grads = [p.grad.clone() for p in policy.parameters()]
         policy.zero_grad()
         closed = policy.log_prob(states, actions)
         assert torch.equal(closed, log_probs)

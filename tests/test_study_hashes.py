@@ -2,7 +2,8 @@
 
 The fixture (``tests/golden/study_hashes.json``) was recorded before the Runner redesign of
 issue #13 and is regenerated only for an intended change of numbers (see
-``tests/golden/study_hashes.py``).
+``tests/golden/study_hashes.py``); the REINFORCE single runs were last regenerated when they
+moved onto the group's compiled kernels (issue #14), the grouped seeds when those came.
 """
 
 from __future__ import annotations
@@ -35,3 +36,13 @@ def test_study_cell_gives_the_recorded_csv_bytes(cell, tmp_path):
 def test_study_cell_trained_as_a_group_gives_the_recorded_csv_bytes(grouped, tmp_path):
     """How ``make reproduce`` trains REINFORCE (hydra/launcher=vectorized): docs/results' bytes."""
     assert study_hashes.run_group(grouped, tmp_path / "sweep") == RECORDED[grouped]
+
+
+@pytest.mark.parametrize("grouped", study_hashes.GROUPED)
+def test_a_single_run_is_recorded_with_its_seeds_grouped_bytes(grouped):
+    """A single REINFORCE run trains as a group of one (``CompiledReinforce``) and a seed's
+    numbers do not depend on its group, so the fixture's single run of seed 0 (checked by
+    the test above) and seed 0 in a group of three must be the same bytes."""
+    cell = grouped.removesuffix("@vectorized")
+    seed0 = {k.removeprefix("seed=0/"): v for k, v in RECORDED[grouped].items() if "seed=0/" in k}
+    assert RECORDED[cell] == seed0

@@ -117,7 +117,7 @@ def sb3_algorithm(
 ALGORITHMS: dict[str, Algorithm] = {
     "reinforce": Algorithm(
         schema_source=ReinforceConfig,
-        learner="rllab3.algorithms.reinforce:Reinforce",
+        learner="rllab3.algorithms.reinforce_group:CompiledReinforce",
         actor_loader="rllab3.algorithms.reinforce:load_actor",
         uses_baseline=True,
         discrete_actions=True,

@@ -7,11 +7,16 @@ The maths mirrors the report's equations:
     loss     = -1/T sum_t log pi(a_t|s_t) G'_t             reinforce_loss
     theta   <- theta - lr * Adam(grad loss)                one update per episode
 
-Speed: acting needs no autograd. The policy's mean (or logits) for each step is computed in
-numpy from the current weights; after the episode, one batched forward of all its states gives
-the log-probabilities, and one backward the gradient (``reinforce_loss_and_grads``: autograd's
-backward pass written out for a Normal policy, the same bits). It is the same gradient as
-building the graph step by step (``benchmarks/reinforce_throughput.py`` measures both).
+Acting needs no autograd: the policy's mean (or logits) for each step is computed in numpy
+from the current weights; after the episode, one batched forward of all its states gives the
+log-probabilities and ``loss.backward()`` the gradient.
+
+This file is the reference. What trains a run is the registry's learner,
+:class:`rllab3.algorithms.reinforce_group.CompiledReinforce`: this class, with a Normal
+policy's episodes and updates run by the compiled kernels of ``hydra/launcher=vectorized``
+as a group of one seed (the same maths; the kernels are tested against this file's autograd
+loss), so a single run gives the same bytes as its seed in any vectorized sweep. A softmax
+policy trains with :meth:`Reinforce.learn` below.
 
 The lab's choices kept here (see ``docs/lab-setup.md``): Normal(mean, std=5) with the raw,
 unclipped sample sent to the env (the env clips it) and its log-prob used; weights N(0, 1),
@@ -233,58 +238,6 @@ class Policy(nn.Module):
         }
 
 
-def reinforce_loss_and_grads(
-    policy: Policy, states: torch.Tensor, actions: torch.Tensor, weights: torch.Tensor
-) -> tuple[float, list[torch.Tensor]]:
-    """``reinforce_loss(policy.log_prob(states, actions), weights)`` (its value) and its
-    gradient, one per ``policy.parameters()``: the trainer's update.
-
-    A Normal policy's gradient is written out: the backward pass autograd runs for that loss,
-    node by node with the same float32 ops (but two negations that cancel exactly), so the
-    same bits (``tests/test_reinforce_math.py`` compares them), at half the cost on an
-    episode's tiny batch: no graph to record and walk. A softmax policy (or one not in
-    float32) goes through autograd.
-    """
-    fc1, fc2 = policy.fc1, policy.fc2
-    if policy.discrete or fc1.weight.dtype != torch.float32:
-        loss = reinforce_loss(policy.log_prob(states, actions), weights)
-        return loss.item(), list(torch.autograd.grad(loss, list(policy.parameters())))
-    with torch.no_grad():
-        # forward: Policy.forward (``linear`` is ``addmm(bias, x, weight.t())``, called
-        # directly: the same kernel without the dispatch around it), then normal_log_prob and
-        # reinforce_loss; in-place ops where autograd's graph would hold a temporary (the
-        # same kernels, so the same bits, fewer allocations)
-        h = torch.addmm(fc1.bias, states, fc1.weight.t()).relu_()
-        out = torch.addmm(fc2.bias, h, fc2.weight.t())
-        out_ = out.squeeze(-1) if policy.scalar else out
-        mean = torch.tanh(out_) if policy.squash == "tanh" else out_
-        diff = actions.reshape(mean.shape) - mean
-        two_var, log_scale = _normal_constants(float(policy.std), torch.float32)
-        log_probs = (diff**2).neg_().div_(two_var).sub_(log_scale).sub_(_LOG_SQRT_2PI)
-        if not policy.scalar:
-            log_probs = log_probs.sum(-1)
-        n_steps = log_probs.numel()
-        loss = -log_probs.mul_(weights).mean().item()  # -x is exact: negated in python
-        # backward from d loss = 1, in float32 as autograd: neg and mean give -1/T, mul times
-        # the weights, the two subtractions pass it on, div by 2 var; then neg, pow 2 (times
-        # 2 diff: x.pow(1) is x) and (actions - mean)'s negation: the two negations cancel
-        # exactly, so they are left out
-        minus_one_over_t = float(np.float32(-1.0) / np.float32(n_steps))
-        g = (weights * minus_one_over_t).div_(two_var)
-        if not policy.scalar:  # sum(-1)
-            g = g.unsqueeze(-1).expand(mean.shape)
-        g = g * diff.mul_(2.0)
-        if policy.squash == "tanh":
-            g = torch.ops.aten.tanh_backward(g, mean)
-        if policy.scalar:  # squeeze(-1)
-            g = g.unsqueeze(-1)
-        # the two Linear layers (addmm's backward) and the ReLU between them
-        grad_w2, grad_b2 = g.t().mm(h), g.sum(0)
-        g = torch.ops.aten.threshold_backward(g.mm(fc2.weight), h, 0)
-        grad_w1, grad_b1 = g.t().mm(states), g.sum(0)
-    return loss, [grad_w1, grad_b1, grad_w2, grad_b2]
-
-
 def save_policy(
     path: Path, policy: Policy, state_dict: dict[str, torch.Tensor], info: dict[str, Any]
 ) -> None:
@@ -477,7 +430,6 @@ class Reinforce:
         algo, base, c = self.run.algo, self.run.baseline, ctx.counters
         env, policy, optimizer, critic = self.env, self.policy, self.optimizer, self.critic
         action_dtype = np.int64 if self.n_actions else np.float32
-        params = list(policy.parameters())
         scalar = is_lab_cartpole(self.run.env)  # its actions are plain floats (the fast path)
         episode_states: list[np.ndarray] = []
         episode_actions: list[float | int | np.ndarray] = []
@@ -502,21 +454,21 @@ class Reinforce:
             length = len(episode_actions)
             rewards = np.asarray(episode_rewards, dtype=np.float64)  # the env's, failing step too
 
-            # ---- one update: one batched forward of the episode, its gradient written out
-            # (np.array casts in the same round-to-nearest as the tensors' own casts; from_numpy
-            # shares the memory: the cheapest way in for these tiny per-episode arrays)
+            # ---- one update: one batched forward of the episode, then autograd's backward
+            # (np.array casts in the same round-to-nearest as the tensors' own casts)
             returns = returns_to_go(rewards, algo.gamma)
             states_t = torch.from_numpy(
                 np.array(episode_states, dtype=np.float32).reshape(length, -1)
             )
             actions_t = torch.from_numpy(np.array(episode_actions, dtype=action_dtype))
             weights = baseline_weights(base, returns, states_t, critic)
-            loss_value, grads = reinforce_loss_and_grads(
-                policy, states_t, actions_t, torch.from_numpy(weights.astype(np.float32))
+            loss = reinforce_loss(
+                policy.log_prob(states_t, actions_t), torch.from_numpy(weights.astype(np.float32))
             )
+            loss_value = loss.item()
             guard_finite(loss_value, "loss", f"episode {c.episodes}")
-            for p, grad in zip(params, grads, strict=True):  # what loss.backward() would leave
-                p.grad = grad
+            optimizer.zero_grad()
+            loss.backward()
             adam_step(optimizer)  # optimizer.step(), the same bits, less overhead
             value_loss = critic.update(states_t, returns) if critic is not None else None
 

@@ -46,6 +46,7 @@ import torch
 from rllab3.algorithms.reinforce import Reinforce
 from rllab3.algorithms.reinforce_group_jit import (
     discounted_returns,
+    load_kernels,
     mse_critic_grads,
     normal_policy_grads,
 )
@@ -176,27 +177,65 @@ class ReinforceGroup:
 
         return align_group_checkpoints(rundirs, resumed)
 
-    def learn(self, ctxs: Sequence[Any], fail: Callable[[int], None]) -> None:
+    def learn(
+        self, ctxs: Sequence[Any], fail: Callable[[int], None], progress: bool = True
+    ) -> None:
         """Train every seed to its budget (or a stop request). ``fail(k)``, called inside the
         ``except`` of seed ``k``'s error, ends that seed's run; the others go on. Seeds resumed
         at different episodes (a group killed while it wrote its checkpoints) train in lockstep
-        sets of equal episode counts, one set after the other."""
+        sets of equal episode counts, one set after the other. ``progress``: the group's own
+        display (off: each run's Runner shows its own)."""
         by_count: dict[int, list[int]] = {}
         for k, ctx in enumerate(ctxs):
             by_count.setdefault(ctx.counters.episodes, []).append(k)
         for _, ks in sorted(by_count.items()):
-            _Lockstep(self, ks, ctxs, fail).train()
+            _Lockstep(self, ks, ctxs, fail, progress).train()
             if ctxs[0].stopping and not ctxs[0].pruned:  # a stop request: every seed stops
                 return
+
+
+class CompiledReinforce(Reinforce):
+    """One REINFORCE run (``python -m rllab3``, a joblib or SLURM job) trained as a group of
+    one: the registry's REINFORCE learner.
+
+    A Normal policy's run goes through the compiled rollout (the lab CartPole) and update of
+    :class:`ReinforceGroup` with S = 1, the maths of :mod:`rllab3.algorithms.reinforce` (the
+    kernels are tested against its autograd loss) at about twice the speed of its torch
+    update on an episode's tiny batch; and since a seed's numbers do not depend on its group,
+    a single run gives exactly the bytes the same seed gives in any vectorized sweep. A
+    softmax policy trains with :meth:`Reinforce.learn` (its grouped update depends on the
+    group). Building, checkpoints, models and the test are :class:`Reinforce`'s.
+    """
+
+    def build(self, ctx: Any) -> None:
+        super().build(ctx)
+        if not self.policy.discrete:
+            load_kernels()
+
+    def learn(self, ctx: Any) -> None:
+        if self.policy.discrete:
+            super().learn(ctx)
+            return
+        ReinforceGroup([self]).learn([ctx], _reraise, progress=False)
+
+
+def _reraise(k: int) -> None:
+    """A single run's ``fail``: its error ends the run, as any learner's (the Runner's)."""
+    raise  # called inside the except of the seed's error: re-raises it
 
 
 class _Lockstep:
     """Seeds at the same episode count, trained round by round."""
 
     def __init__(
-        self, group: ReinforceGroup, ks: list[int], ctxs: Sequence[Any], fail: Callable[[int], None]
+        self,
+        group: ReinforceGroup,
+        ks: list[int],
+        ctxs: Sequence[Any],
+        fail: Callable[[int], None],
+        progress: bool = True,
     ) -> None:
-        self.group, self.fail = group, fail
+        self.group, self.fail, self.show_progress = group, fail, progress
         self.run = group.run
         self.ks = list(ks)  # indices into group.members / ctxs, the live seeds
         self.ctxs = ctxs
@@ -261,7 +300,7 @@ class _Lockstep:
         progress = Progress(
             algo.episodes,
             "episode",
-            first.run.progress.value,
+            first.run.progress.value if self.show_progress else "off",
             desc=f"{len(self.ks)} seeds: ",
             line_every=algo.log_every,
             start=first.counters.episodes,
