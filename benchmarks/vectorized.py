@@ -1,22 +1,29 @@
 """hydra/launcher=vectorized: speed and fidelity of REINFORCE seeds trained in lockstep.
 
     python benchmarks/vectorized.py throughput [--seeds 20] [--episodes 2000]
+    python benchmarks/vectorized.py processes [--seeds 20] [--episodes 2000]
     python benchmarks/vectorized.py table1 [--seeds 20] [--episodes 10000] [--joblib-dir DIR]
     python benchmarks/vectorized.py fidelity SINGLE_SWEEP GROUP_SWEEP
 
 ``throughput``: env steps/s on one core (one thread, this process) of a group of ``--seeds``
 seeds trained together (``GroupRunner``) against single runs of three of those seeds, one after
-the other (the one-seed-per-process path), both from scratch on the lab's CartPole with the
-constant baseline; training time only (not the test phase).
+the other (the one-seed-per-process path: the registry's learner, the same compiled engine as a
+group of one), both from scratch on the lab's CartPole with the constant baseline; training
+time only (not the test phase): what the group saves per episode.
+
+``processes``: the same seeds as whole processes, one ``python -m rllab3 seed=k`` each, against
+one vectorized process: what a seed costs a sweep on one core (start-up, imports and test
+phase included); also checks that both give each seed the same test returns (bytes).
 
 ``table1``: the study's Table 1 sweep (4 baselines x ``--seeds`` seeds, ``--episodes`` each,
 100 test episodes, threads=1) through ``python -m rllab3 -m`` with ``hydra/launcher=vectorized``
 and with ``hydra/launcher=joblib`` (both on every core), wall time of the whole command; then
-``fidelity`` on the two. ``--joblib-dir`` reuses a joblib sweep already run (its time read
-from ``--joblib-seconds``).
+checks that the two sweeps gave every run the same CSV bytes. ``--joblib-dir`` reuses a joblib
+sweep already run (its time read from ``--joblib-seconds``).
 
-``fidelity``: per baseline, grouped vs single runs over seeds: the best and the final model's
-test return and the mean of the last 100 training returns, compared with a two-sample
+``fidelity``: per baseline, two sweeps of the same jobs trained two ways (kept: reinforce.py's
+torch update against the compiled engine), over seeds: the best and the final model's test
+return and the mean of the last 100 training returns, compared with a two-sample
 Kolmogorov-Smirnov test and a Mann-Whitney U test (two-sided, scipy).
 
 Each writes its section of benchmarks/results.md (``--no-write``: print only).
@@ -110,6 +117,55 @@ def throughput(seeds: int, episodes: int, write: bool) -> dict:
     return {"group_steps_per_s": group_sps, "single_steps_per_s": single_sps, "ratio": ratio}
 
 
+def processes(seeds: int, episodes: int, write: bool) -> dict:
+    """One seed per process as a sweep runs it: ``seeds`` ``python -m rllab3 seed=k`` commands
+    one after another on one core, against one ``python -m rllab3 -m`` process training the
+    same seeds as one vectorized group; env steps per second of wall time (per core: each side
+    uses one core, one thread), each process's start-up, imports and test phase included."""
+    common = [f"algo.episodes={episodes}", "threads=1", "progress=off", "eval.episodes=10"]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        for seed in range(seeds):
+            cmd = [sys.executable, "-m", "rllab3", f"seed={seed}", *common,
+                   f"hydra.run.dir={tmp}/single/seed={seed}"]  # fmt: skip
+            subprocess.run(cmd, check=True, capture_output=True, env=env)
+        single_wall = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        cmd = [sys.executable, "-m", "rllab3", "-m", f"seed=range(0,{seeds})", *common,
+               "hydra/launcher=vectorized", "hydra.launcher.n_jobs=1",
+               f"hydra.launcher.max_group={seeds}", f"hydra.sweep.dir={tmp}/group",
+               "hydra.sweep.subdir=seed=${seed}"]  # fmt: skip
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        group_wall = time.perf_counter() - t0
+        steps = [
+            json.loads((Path(tmp) / side / f"seed={seed}" / "summary.json").read_text())[
+                "train_timesteps"
+            ]
+            for side in ("single", "group")
+            for seed in range(seeds)
+        ]
+        same = sum(
+            (Path(tmp) / "single" / f"seed={k}" / name).read_bytes()
+            == (Path(tmp) / "group" / f"seed={k}" / name).read_bytes()
+            for k in range(seeds)
+            for name in ("eval.csv",)
+        )
+    single_sps, group_sps = sum(steps[:seeds]) / single_wall, sum(steps[seeds:]) / group_wall
+    ratio = group_sps / single_sps
+    text = (
+        f"| whole processes: {seeds} seeds x {episodes} episodes + 10 test episodes, one "
+        f"`python -m rllab3 seed=k` each vs one vectorized process, one core, wall time "
+        f"(start-up and test included) | {group_sps:,.0f} steps/s ({group_wall:.0f} s) | "
+        f"{single_sps:,.0f} steps/s ({single_wall:.0f} s) | {ratio:.1f}x | >= 10x (goal 30x) |"
+    )
+    print(text)
+    print(f"the same test returns (eval.csv bytes) single and grouped: {same} of {seeds} seeds")
+    if write:
+        _write("processes", text)
+    return {"group_steps_per_s": group_sps, "single_steps_per_s": single_sps, "ratio": ratio}
+
+
 # ----------------------------------------------------------------------------- table 1
 def _sweep(workdir: Path, name: str, seeds: int, episodes: int, launcher: list[str]) -> float:
     cmd = [sys.executable, "-m", "rllab3", "-m", "+experiment=table1", f"seed=range(0,{seeds})",
@@ -144,7 +200,26 @@ def table1(args: argparse.Namespace) -> None:
     print(text)
     if args.write:
         _write("table1", text)
-    fidelity(joblib_dir, work / "vectorized", args.write)
+    same, total = identical(joblib_dir, work / "vectorized")
+    print(f"joblib and vectorized: the same CSV bytes (but timing) for {same} of {total} runs")
+
+
+def identical(single: Path, group: Path) -> tuple[int, int]:
+    """How many of ``single``'s runs have the same CSV bytes (timing columns aside) as the
+    same job in ``group``: a single run is a group of one, so all of them."""
+    sys.path.insert(0, str(HERE.parent / "tests" / "golden"))
+    from study_hashes import CSVS, csv_hash
+
+    runs = sorted(p.parent for p in single.glob("*/summary.json"))
+    same = sum(
+        all(
+            csv_hash(run / name) == csv_hash(group / run.name / name)
+            for name in CSVS
+            if (run / name).exists()
+        )
+        for run in runs
+    )
+    return same, len(runs)
 
 
 # ----------------------------------------------------------------------------- fidelity
@@ -188,30 +263,28 @@ def fidelity(single: Path, group: Path, write: bool) -> str:
     if write:
         _write(
             "fidelity",
-            text
-            + "\n\nSingle runs: the joblib sweep of the Table 1 row (each seed alone); grouped: "
-            "its vectorized sweep (groups of 10 seeds); the same 20 seeds, 10000 episodes and 100 "
-            "test episodes each.",
+            text + f"\n\nSingle: the runs in `{single}`; grouped: the runs in `{group}`.",
         )
     return text
 
 
 # ----------------------------------------------------------------------------- results.md
 def _write(part: str, text: str) -> None:
-    """Keep the three parts (throughput, table1, fidelity) in one section, each replaceable."""
+    """Keep the parts (throughput, processes, table1, fidelity) in one section, each
+    replaceable."""
     store = HERE / "sections" / "vectorized.json"
     parts = json.loads(store.read_text()) if store.exists() else {}
     parts[part] = {"text": text, "measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
     store.write_text(json.dumps(parts, indent=1) + "\n")
     lines = ["## Many seeds in one process (`hydra/launcher=vectorized`)", ""]
-    if "throughput" in parts or "table1" in parts:
+    rows = [p for p in ("throughput", "processes", "table1") if p in parts]
+    if rows:
         lines += ["| what | vectorized | reference | ratio | target |", "|---|---:|---:|---:|---|"]
-        lines += [parts[p]["text"] for p in ("throughput", "table1") if p in parts]
+        lines += [parts[p]["text"] for p in rows]
         lines += [""]
         lines += [
             f"- {p}: `python benchmarks/vectorized.py {p}`, measured {parts[p]['measured']}"
-            for p in ("throughput", "table1")
-            if p in parts
+            for p in rows
         ]
         lines += [""]
     if "fidelity" in parts:
@@ -231,6 +304,9 @@ def main() -> None:
     t = sub.add_parser("throughput")
     t.add_argument("--seeds", type=int, default=20)
     t.add_argument("--episodes", type=int, default=2000)
+    pr = sub.add_parser("processes")
+    pr.add_argument("--seeds", type=int, default=20)
+    pr.add_argument("--episodes", type=int, default=2000)
     t1 = sub.add_parser("table1")
     t1.add_argument("--seeds", type=int, default=20)
     t1.add_argument("--episodes", type=int, default=10000)
@@ -240,11 +316,13 @@ def main() -> None:
     f = sub.add_parser("fidelity")
     f.add_argument("single")
     f.add_argument("group")
-    for p in (t, t1, f):
+    for p in (t, pr, t1, f):
         p.add_argument("--no-write", dest="write", action="store_false")
     args = parser.parse_args()
     if args.what == "throughput":
         throughput(args.seeds, args.episodes, args.write)
+    elif args.what == "processes":
+        processes(args.seeds, args.episodes, args.write)
     elif args.what == "table1":
         table1(args)
     else:
