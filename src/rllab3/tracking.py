@@ -402,11 +402,7 @@ class _TrackedRun:
                     rows = [r for r in rows if r[0] >= max(sent.get(series, 0), 0)]
                     if rows:
                         new[series] = rows
-                if hasattr(backend, "log_batch"):
-                    backend.log_batch(new)
-                else:
-                    for series, rows in new.items():
-                        backend.log(series, rows)
+                backend.log_batch(new)
                 for series, rows in new.items():
                     sent[series] = rows[-1][0] + 1
             except Exception as err:
@@ -462,9 +458,10 @@ class TensorBoardTracker:
         summary = Summary(value=[Summary.Value(tag=k, simple_value=v) for k, v in values.items()])
         self.writer.add_event(Event(wall_time=wall_time, step=step, summary=summary))
 
-    def log(self, series: str, rows: list[tuple]) -> None:
-        for row in rows:
-            self._scalars(row_values(series, row), int(row[1]), row[2])
+    def log_batch(self, batch: dict[str, list[tuple]]) -> None:
+        for series, rows in batch.items():
+            for row in rows:
+                self._scalars(row_values(series, row), int(row[1]), row[2])
 
     def finish(self, summary: dict[str, Any], files: list[str], status: str) -> None:
         step = int(summary.get("train_timesteps") or 0)
@@ -588,15 +585,10 @@ class MlflowTracker:
                 metrics.append(Metric(key, value, ms, step))
         return metrics
 
-    def log(self, series: str, rows: list[tuple]) -> None:
-        self._send(self._metrics(series, rows))
-
     def log_batch(self, batch: dict[str, list[tuple]]) -> None:
         """A send's rows of every series in as few ``log_batch`` calls as MLflow allows (each
         is one database transaction with its latest-metrics bookkeeping)."""
-        self._send([m for series, rows in batch.items() for m in self._metrics(series, rows)])
-
-    def _send(self, metrics: list[Any]) -> None:
+        metrics = [m for series, rows in batch.items() for m in self._metrics(series, rows)]
         for i in range(0, len(metrics), _MLFLOW_BATCH):
             self.client.log_batch(self.run_id, metrics=metrics[i : i + _MLFLOW_BATCH])
 
@@ -651,10 +643,6 @@ class WandbTracker:
         self.run.define_metric("global_step")
         self.run.define_metric("*", step_metric="global_step")
         self.state = {"run_id": self.run.id, "dir": str(root), "mode": cfg["mode"]}
-
-    def log(self, series: str, rows: list[tuple]) -> None:
-        for row in rows:
-            self.run.log({"global_step": int(row[1]), **row_values(series, row)})
 
     def log_batch(self, batch: dict[str, list[tuple]]) -> None:
         """A send's rows of every series, one ``log`` call per env step (an episode and its
