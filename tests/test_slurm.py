@@ -76,7 +76,12 @@ def four_jobs(tmp_path_factory):
     return cwd, args, _run(cwd, args)
 
 
-def _run(cwd: Path, args: list[str], timeout: float = 300) -> subprocess.CompletedProcess:
+# A safety net against a hung sweep, not a speed check: with a long study on the same 2 cores a
+# 4-job sweep of 20 episodes each took more than 300 s (its jobs 1.5-4 min each; 10-20 s idle).
+TIMEOUT_S = 900
+
+
+def _run(cwd: Path, args: list[str], timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
     return run_cli(args, cwd, timeout=timeout)
 
 
@@ -163,11 +168,11 @@ def test_a_job_slurm_kills_is_one_line_that_says_how_to_continue(tmp_path):
         return any((tmp_path / "sweep").glob("*/checkpoints/*"))
 
     try:
-        wait_for(checkpointed, proc, "the job's first checkpoint", limit=120)
+        wait_for(checkpointed, proc, "the job's first checkpoint", limit=600)
     finally:  # SIGKILL to submitit's srun step (0) itself, as the OOM killer would: no handler runs
         (job_id,) = [p.name for p in (tmp_path / "sweep" / ".submitit").glob("[0-9]*")]
         subprocess.run(["scancel", "--signal=KILL", f"{job_id}.0"], check=True)
-    out, err = proc.communicate(timeout=300)
+    out, err = proc.communicate(timeout=TIMEOUT_S)
     assert proc.returncode == 1, out + err
     assert "Traceback" not in err
     line = err.strip().splitlines()[-1] if err.strip() else out
@@ -203,11 +208,11 @@ def test_a_job_at_its_time_limit_checkpoints_and_the_rerun_completes_it(tmp_path
     assert "SIGUSR2 received" in _job_logs(tmp_path / "sweep")
     assert "1 interrupted" in last_line(first) and "re-run the sweep" in last_line(first)
 
-    again = _run(tmp_path, args, timeout=600)
+    again = _run(tmp_path, args)
     assert again.returncode == 0, again.stderr
     assert "resuming from its checkpoint" in _job_logs(tmp_path / "sweep")
     assert last_line(again) == "rllab3: sweep finished: 1 completed, 0 failed (sweep)"
-    _, err = ref.communicate(timeout=600)
+    _, err = ref.communicate(timeout=TIMEOUT_S)
     assert ref.returncode == 0, err
     assert_same_results(run, tmp_path / "ref")
 
