@@ -96,15 +96,13 @@ def measure(episodes: int, rounds: int, work: Path) -> dict:
     }
 
 
-def median_ci(values: list[float], resamples: int = 10_000) -> tuple[float, float]:
-    """A 95% percentile-bootstrap CI of the median of ``values`` (fixed seed)."""
+def median_ci(values: list[float]) -> tuple[float, float]:
+    """The report's 95% percentile-bootstrap CI (fixed seed), of the median."""
     import numpy as np
 
-    x = np.asarray(values, float)
-    rng = np.random.default_rng(0)
-    medians = np.median(x[rng.integers(0, len(x), (resamples, len(x)))], axis=1)
-    low, high = np.percentile(medians, [2.5, 97.5])
-    return float(low), float(high)
+    from rllab3.report.stats import bootstrap_ci
+
+    return bootstrap_ci(np.asarray(values, float), statistic=np.median)
 
 
 def main(argv: list[str] | None = None) -> dict:

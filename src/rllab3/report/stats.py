@@ -15,6 +15,7 @@ checked against rliable's own test vectors instead (tests/test_stats.py).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,9 +41,13 @@ class SeedStats:
 
 
 def bootstrap_ci(
-    values: np.ndarray, confidence: float = CONFIDENCE, seed: int = BOOTSTRAP_SEED
+    values: np.ndarray,
+    confidence: float = CONFIDENCE,
+    seed: int = BOOTSTRAP_SEED,
+    statistic: Callable[..., Any] = np.mean,
 ) -> tuple[float, float]:
-    """Percentile bootstrap CI of the mean over ``values``; (NaN, NaN) for fewer than 2."""
+    """Percentile bootstrap CI of ``statistic`` (the mean) over ``values``; (NaN, NaN) for
+    fewer than 2."""
     values = np.asarray(values, dtype=np.float64)
     if values.size < 2:
         return float("nan"), float("nan")
@@ -50,7 +55,7 @@ def bootstrap_ci(
         return float(values[0]), float(values[0])
     res = stats.bootstrap(
         (values,),
-        np.mean,
+        statistic,
         n_resamples=BOOTSTRAP_RESAMPLES,
         confidence_level=confidence,
         method="percentile",
