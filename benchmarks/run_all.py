@@ -13,8 +13,9 @@ one after the other on the same machine (nothing here asserts a time):
    evaluation vs SB3's ``evaluate_policy``. Target >= 10x; the returns must be equal.
 4. SAC backends: SB3 and, if the optional ``sbx-rl`` package is installed, sbx (steps/s).
 5. ``hydra/launcher=vectorized``: env steps/s on one core of a 20-seed REINFORCE group against
-   single runs (``vectorized.py throughput``; its Table 1 timing and the grouped-vs-single
-   statistics are ``vectorized.py table1``, a longer run of its own).
+   single runs, in training time (``vectorized.py throughput``) and as whole processes
+   (``vectorized.py processes``: start-up and test included); its Table 1 timing is
+   ``vectorized.py table1``, a longer run of its own.
 6. Tracking (``tracking_overhead.py``): REINFORCE's trainer CPU time with ``logger=many``
    (TensorBoard, MLflow's SQLite store, W&B offline: every row sent) against ``logger=none``,
    runs alternating, the median of each; steps/s and the sender's CPU beside it. Target
@@ -99,6 +100,22 @@ def group_ratio(seeds: int, episodes: int) -> dict:
     return {
         "name": f"a {seeds}-seed REINFORCE group (`hydra/launcher=vectorized`) vs one seed per "
         f"process, {episodes} episodes from scratch, env steps/s per core",
+        "ours": f"{r['group_steps_per_s']:,.0f} steps/s",
+        "reference": f"{r['single_steps_per_s']:,.0f} steps/s",
+        "ratio": r["ratio"],
+        "target": ">= 10x (goal 30x)",
+    }
+
+
+def group_processes(seeds: int, episodes: int) -> dict:
+    """The same seeds as whole processes: one ``python -m rllab3`` per seed vs one group."""
+    import vectorized
+
+    r = vectorized.processes(seeds, episodes, write=False)
+    return {
+        "name": f"the same as whole processes: {seeds} x `python -m rllab3 seed=k` vs one "
+        f"vectorized process, {episodes} episodes + 10 test episodes each, one core, wall time "
+        "(start-up and test included)",
         "ours": f"{r['group_steps_per_s']:,.0f} steps/s",
         "reference": f"{r['single_steps_per_s']:,.0f} steps/s",
         "ratio": r["ratio"],
@@ -324,6 +341,7 @@ def main() -> None:
             warmup=3 * args.reinforce_episodes // 2,
         ),
         group_ratio(20, args.group_episodes),
+        group_processes(20, args.group_episodes),
     ]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)

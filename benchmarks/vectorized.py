@@ -128,26 +128,26 @@ def processes(seeds: int, episodes: int, write: bool) -> dict:
         t0 = time.perf_counter()
         for seed in range(seeds):
             cmd = [sys.executable, "-m", "rllab3", f"seed={seed}", *common,
-                   f"hydra.run.dir={tmp}/single/seed={seed}"]  # fmt: skip
+                   f"hydra.run.dir={tmp}/single/seed_{seed}"]  # fmt: skip
             subprocess.run(cmd, check=True, capture_output=True, env=env)
         single_wall = time.perf_counter() - t0
         t0 = time.perf_counter()
         cmd = [sys.executable, "-m", "rllab3", "-m", f"seed=range(0,{seeds})", *common,
                "hydra/launcher=vectorized", "hydra.launcher.n_jobs=1",
                f"hydra.launcher.max_group={seeds}", f"hydra.sweep.dir={tmp}/group",
-               "hydra.sweep.subdir=seed=${seed}"]  # fmt: skip
+               "hydra.sweep.subdir=seed_${seed}"]  # fmt: skip
         subprocess.run(cmd, check=True, capture_output=True, env=env)
         group_wall = time.perf_counter() - t0
         steps = [
-            json.loads((Path(tmp) / side / f"seed={seed}" / "summary.json").read_text())[
+            json.loads((Path(tmp) / side / f"seed_{seed}" / "summary.json").read_text())[
                 "train_timesteps"
             ]
             for side in ("single", "group")
             for seed in range(seeds)
         ]
         same = sum(
-            (Path(tmp) / "single" / f"seed={k}" / name).read_bytes()
-            == (Path(tmp) / "group" / f"seed={k}" / name).read_bytes()
+            (Path(tmp) / "single" / f"seed_{k}" / name).read_bytes()
+            == (Path(tmp) / "group" / f"seed_{k}" / name).read_bytes()
             for k in range(seeds)
             for name in ("eval.csv",)
         )
