@@ -191,17 +191,17 @@ def table1(args: argparse.Namespace) -> None:
         joblib_wall = _sweep(work, "joblib", args.seeds, args.episodes, ["hydra/launcher=joblib"])
         joblib_dir = work / "joblib"
     jobs = 4 * args.seeds
+    same, total = identical(joblib_dir, work / "vectorized")
     text = (
         f"| Table 1 sweep: 4 baselines x {args.seeds} seeds x {args.episodes} episodes + 100 "
-        f"test episodes ({jobs} runs, 2 cores, the whole `python -m rllab3 -m` command) | "
-        f"{group_wall:.0f} s (vectorized) | {joblib_wall:.0f} s (joblib, n_jobs=-1) | "
+        f"test episodes ({jobs} runs, 2 cores, the whole `python -m rllab3 -m` command; the "
+        f"same CSV bytes from both for {same} of {total} runs) | {group_wall:.0f} s "
+        f"(vectorized) | {joblib_wall:.0f} s (joblib, n_jobs=-1) | "
         f"{joblib_wall / group_wall:.1f}x | <= 180 s (goal 120 s) |"
     )
     print(text)
     if args.write:
         _write("table1", text)
-    same, total = identical(joblib_dir, work / "vectorized")
-    print(f"joblib and vectorized: the same CSV bytes (but timing) for {same} of {total} runs")
 
 
 def identical(single: Path, group: Path) -> tuple[int, int]:
