@@ -120,21 +120,25 @@ def _backward(x, h, dout, w2, gw1t, gb1, gw2, gb2, gh):
             gw1t[i, j] += xi * gh[j]
 
 
+@numba.njit(cache=True, inline="always")
+def _buffers(w1t, b1, w2, b2, n_out):
+    """A kernel's zeroed losses (S,) and gradients (the weights' shapes), and its per-step
+    scratch: the hidden layer, its gradient and d loss / d output."""
+    hidden = w1t.shape[2]
+    grads = (np.zeros_like(w1t), np.zeros_like(b1), np.zeros_like(w2), np.zeros_like(b2))
+    scratch = (np.empty(hidden, np.float32), np.empty(hidden, np.float32))
+    return np.zeros(w1t.shape[0]), grads, scratch, np.empty(n_out, np.float32)
+
+
 @numba.njit(cache=True)
 def normal_policy_grads(w1t, b1, w2, b2, states, actions, weights, lengths, std, tanh):
     """Each seed's REINFORCE loss ``-(1/T) sum_t w_t log N(a_t; mu(s_t), std)`` over its episode
     of ``lengths[s]`` steps (``states`` (S, T, in), ``actions`` (S, T, out), ``weights`` (S, T),
     all float32) and its gradient: (losses (S,) float64, gw1t, gb1, gw2, gb2)."""
-    n_seeds, _, hidden = w1t.shape
-    n_out = w2.shape[1]
+    n_seeds, n_out = w1t.shape[0], w2.shape[1]
     var = np.float32(std * std)
     log_norm = math.log(std) + 0.5 * math.log(2.0 * math.pi)
-    losses = np.zeros(n_seeds)
-    gw1t, gb1 = np.zeros_like(w1t), np.zeros_like(b1)
-    gw2, gb2 = np.zeros_like(w2), np.zeros_like(b2)
-    h = np.empty(hidden, np.float32)
-    gh = np.empty(hidden, np.float32)
-    dout = np.empty(n_out, np.float32)
+    losses, (gw1t, gb1, gw2, gb2), (h, gh), dout = _buffers(w1t, b1, w2, b2, n_out)
     for s in range(n_seeds):
         length = lengths[s]
         scale = np.float32(1.0) / np.float32(length)
@@ -163,14 +167,9 @@ def mse_critic_grads(w1t, b1, w2, b2, states, targets, lengths):
     """Each seed's critic loss ``(1/T) sum_t (V(s_t) - G_t)^2`` over its episode and its
     gradient, and ``V(s_t)`` before the step: (losses (S,) float64, values (S, T) float32
     zero-padded, gw1t, gb1, gw2, gb2)."""
-    n_seeds, _, hidden = w1t.shape
-    losses = np.zeros(n_seeds)
+    n_seeds = w1t.shape[0]
     values = np.zeros(targets.shape, np.float32)
-    gw1t, gb1 = np.zeros_like(w1t), np.zeros_like(b1)
-    gw2, gb2 = np.zeros_like(w2), np.zeros_like(b2)
-    h = np.empty(hidden, np.float32)
-    gh = np.empty(hidden, np.float32)
-    dout = np.empty(1, np.float32)
+    losses, (gw1t, gb1, gw2, gb2), (h, gh), dout = _buffers(w1t, b1, w2, b2, 1)
     for s in range(n_seeds):
         length = lengths[s]
         scale = np.float32(2.0) / np.float32(length)
