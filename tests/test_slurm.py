@@ -187,11 +187,13 @@ def test_a_job_at_its_time_limit_checkpoints_and_the_rerun_completes_it(tmp_path
     # SLURM's 1-minute limit, its warning (USR2) 5 s before it: SLURM checks every 30 s, so the
     # signal comes 25-55 s after the start, while training runs; the job checkpoints, ends
     # interrupted, and the re-run (default limit) continues it to the uninterrupted results.
-    # 60000 episodes train for about 2 minutes on an idle 2-core machine (30000 once finished
-    # in 41 s, before the signal: a CI failure).
-    episodes = 60_000
+    # The training must outlast the signal whatever the trainer's speed: the value baseline with
+    # 20 critic steps an episode costs about 4 ms an episode (5000 episodes in 19 s idle), so
+    # 30000 episodes train for about 2 minutes (a budget of plain b = 20 episodes did not: 60000
+    # finished in under 55 s once single runs ran compiled, a CI failure; 30000 earlier).
+    episodes = 30_000
     budget = [f"algo.episodes={episodes}", "eval.episodes=3", "progress=off"]
-    budget.append("checkpoint.every_episodes=500")
+    budget += ["checkpoint.every_episodes=500", "baseline=value", "baseline.epochs=20"]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     ref = subprocess.Popen(  # the uninterrupted run, on the node's other core meanwhile
         [sys.executable, "-m", "rllab3", "seed=0", *budget, "hydra.run.dir=ref"],
