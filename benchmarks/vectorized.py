@@ -13,7 +13,7 @@ time only (not the test phase): what the group saves per episode.
 
 ``processes``: the same seeds as whole processes, one ``python -m rllab3 seed=k`` each, against
 one vectorized process: what a seed costs a sweep on one core (start-up, imports and test
-phase included); also checks that both give each seed the same test returns (bytes).
+phase included); also checks that both give each seed the same CSV bytes.
 
 ``table1``: the study's Table 1 sweep (4 baselines x ``--seeds`` seeds, ``--episodes`` each,
 100 test episodes, threads=1) through ``python -m rllab3 -m`` with ``hydra/launcher=vectorized``
@@ -145,12 +145,7 @@ def processes(seeds: int, episodes: int, write: bool) -> dict:
             for side in ("single", "group")
             for seed in range(seeds)
         ]
-        same = sum(
-            (Path(tmp) / "single" / f"seed_{k}" / name).read_bytes()
-            == (Path(tmp) / "group" / f"seed_{k}" / name).read_bytes()
-            for k in range(seeds)
-            for name in ("eval.csv",)
-        )
+        same, _ = identical(Path(tmp) / "single", Path(tmp) / "group")
     single_sps, group_sps = sum(steps[:seeds]) / single_wall, sum(steps[seeds:]) / group_wall
     ratio = group_sps / single_sps
     text = (
@@ -160,7 +155,7 @@ def processes(seeds: int, episodes: int, write: bool) -> dict:
         f"{single_sps:,.0f} steps/s ({single_wall:.0f} s) | {ratio:.1f}x | >= 10x (goal 30x) |"
     )
     print(text)
-    print(f"the same test returns (eval.csv bytes) single and grouped: {same} of {seeds} seeds")
+    print(f"the same CSV bytes (but timing) single and grouped: {same} of {seeds} seeds")
     if write:
         _write("processes", text)
     return {"group_steps_per_s": group_sps, "single_steps_per_s": single_sps, "ratio": ratio}
