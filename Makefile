@@ -1,43 +1,68 @@
-# rllab3: every target sets up what it needs (a project .venv with torch==2.13.0 CPU first).
+# rllab3: every target sets up what it needs: a project .venv synced from the committed lockfile
+# uv.lock (exact versions and hashes, torch the 2.13.0 CPU build) by uv, itself pinned with its
+# hashes in tools/uv.txt and installed into .tools/. `uv sync --locked` refuses a lock that
+# pyproject.toml has moved away from: `make lock` updates it (docs/install.md).
 PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
-PIP    := $(PY) -m pip
-TORCH  := torch==2.13.0
-STAMP  := $(VENV)/.installed
+TOOLS  := .tools
+UV     := $(TOOLS)/bin/uv
 ARGS   ?=
+# the extras `make setup` / `make run` install besides the core, e.g. EXTRAS="tracking tune";
+# `make test` installs every extra and the test tools.
+EXTRAS ?=
+export UV_PYTHON := $(PYTHON)
+export UV_PYTHON_DOWNLOADS := never
+SYNC      := $(UV) sync --locked --quiet
+WITH      := $(foreach extra,$(EXTRAS),--extra $(extra))
 
-.PHONY: setup run test test-slow test-all test-slurm slurm-up slurm-down lint format bench report \
-	reproduce ablations envs clean help
+.PHONY: setup setup-core setup-all setup-test lock lock-upgrade lock-check run test test-slow test-all \
+	test-slurm slurm-up slurm-down lint format bench report reproduce ablations envs clean help
 
 help:  ## list the targets
-	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
 
-$(PY):
+$(UV): tools/uv.txt
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH"; exit 1; }
-	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
+	$(PYTHON) -m venv $(TOOLS)
+	$(TOOLS)/bin/pip install --quiet --disable-pip-version-check --require-hashes -r tools/uv.txt
+	@touch $(UV)
 
-# torch first, pinned: an unpinned torch (asked for by any package) pulls a multi-GB CUDA build.
-$(STAMP): $(PY) pyproject.toml
-	$(PIP) install --quiet $(TORCH)
-	$(PIP) install --quiet -e ".[dev]"
-	@touch $(STAMP)
+# setup is exact (removes what the lock and EXTRAS do not name); run and test only add what
+# they need (--inexact), so that alternating them does not reinstall anything.
+setup: $(UV)  ## .venv exactly as uv.lock has it: the core, plus EXTRAS="tracking tune jax cluster tensorboard all"
+	$(SYNC) $(WITH)
 
-setup: $(STAMP)  ## create .venv and install torch (CPU) + rllab3 with its dev extras
+setup-core: $(UV)
+	$(SYNC) --inexact $(WITH)
 
-run: setup  ## train the default experiment (REINFORCE, constant baseline b=20, seed 0) and test it
+setup-all: $(UV)
+	$(SYNC) --inexact --all-extras
+
+setup-test: $(UV)
+	$(SYNC) --inexact --all-extras --group test
+
+lock: $(UV)  ## update uv.lock after a change to pyproject.toml (keeps every other pin)
+	$(UV) lock
+
+lock-upgrade: $(UV)  ## move every pin in uv.lock to the newest release pyproject.toml allows
+	$(UV) lock --upgrade
+
+lock-check: $(UV)  ## fail when uv.lock is not current with pyproject.toml (CI runs it)
+	$(UV) lock --check
+
+run: setup-core  ## train the default experiment (REINFORCE, constant baseline b=20, seed 0) and test it
 	$(PY) -m rllab3 $(ARGS)
 
 # The suite runs on every core (pytest-xdist): each test works in its own tmp_path, and most
 # of its time is single-threaded CLI subprocesses (measured: 310 s with -n 2 vs 517 s serial).
-test: setup  ## the test suite without the slow tests, on every core
+test: setup-test  ## the test suite without the slow tests, on every core
 	$(PY) -m pytest -m "not slow and not slurm" -q -n auto $(ARGS)
 
-test-slow: setup  ## only the slow tests (submitit signals, sweep resume, the quick study), one at a time
+test-slow: setup-test  ## only the slow tests (submitit signals, sweep resume, the quick study), one at a time
 	$(PY) -m pytest -m "slow and not slurm" -q $(ARGS)
 
-test-all: setup  ## every test, slow ones included (not the SLURM ones: make test-slurm)
+test-all: setup-test  ## every test, slow ones included (not the SLURM ones: make test-slurm)
 	$(PY) -m pytest -m "not slurm" -q -n auto $(ARGS)
 
 # ----------------------------------------------------------------------------- SLURM
@@ -55,7 +80,7 @@ slurm-down:  ## stop it (its files stay in SLURM_LOCAL_DIR)
 	scripts/slurm-local.sh down
 
 # sinfo and the jobs' sacct states after the tests, for the log.
-test-slurm: setup  ## the SLURM tests against the cluster of make slurm-up, one at a time
+test-slurm: setup-test  ## the SLURM tests against the cluster of make slurm-up, one at a time
 	@start=$$(date +%Y-%m-%dT%H:%M:%S); export $(SLURM_ENV); status=0; \
 	$(PY) -m pytest -m slurm -q -rs $(ARGS) || status=$$?; \
 	echo "--- sinfo"; sinfo 2>&1 || true; \
@@ -63,15 +88,15 @@ test-slurm: setup  ## the SLURM tests against the cluster of make slurm-up, one 
 	sacct -X -S $$start --format=JobID,JobName,State,Elapsed,ExitCode 2>&1 || true; \
 	exit $$status
 
-lint: setup  ## ruff lint and format check
+lint: setup-test  ## ruff lint and format check
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/ruff format --check src tests benchmarks
 
-format: setup  ## apply ruff's fixes and formatting
+format: setup-test  ## apply ruff's fixes and formatting
 	$(VENV)/bin/ruff check --fix src tests benchmarks
 	$(VENV)/bin/ruff format src tests benchmarks
 
-bench: setup  ## speed ratios against plain references -> benchmarks/results.md (ARGS=--quick)
+bench: setup-all  ## speed ratios against plain references -> benchmarks/results.md (ARGS=--quick)
 	$(PY) benchmarks/run_all.py $(ARGS)
 
 # ----------------------------------------------------------------------------- the study
@@ -95,7 +120,7 @@ SWEEP_DIR  := outputs/multirun/$(EXPERIMENT)/$(shell date +%Y-%m-%d_%H-%M-%S)
 endif
 REPORT_DIR ?= outputs/report/$(EXPERIMENT)
 
-report: setup  ## Tables 1-4, Figures 1-5 and report.md from outputs/ (ARGS="ROOT --out DIR")
+report: setup-core  ## Tables 1-4, Figures 1-5 and report.md from outputs/ (ARGS="ROOT --out DIR")
 	$(PY) -m rllab3.report $(ARGS)
 
 # The study is two sweeps into one directory: experiments/study.yaml (every cell x seeds 0-9),
@@ -104,7 +129,7 @@ report: setup  ## Tables 1-4, Figures 1-5 and report.md from outputs/ (ARGS="ROO
 MORE_SEEDS := $(if $(filter quick,$(EXPERIMENT)),,$(PY) -m rllab3 -m +experiment=study_seeds \
 	experiment_name=$(EXPERIMENT) hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(SWEEP_DIR) $(ARGS) &&)
 
-reproduce: setup  ## the whole study (Table 1: 20 seeds, Table 2: 10), then its report; QUICK=1: tiny budgets
+reproduce: setup-all  ## the whole study (Table 1: 20 seeds, Table 2: 10), then its report; QUICK=1: tiny budgets
 	@echo "reproduce: experiment=$(EXPERIMENT) launcher=$(LAUNCHER) -> $(SWEEP_DIR)"
 	@start=$$(date +%s); \
 	$(PY) -m rllab3 -m +experiment=$(EXPERIMENT) hydra/launcher=$(LAUNCHER) \
@@ -122,7 +147,7 @@ ABLATIONS ?= std truncation model force
 ABL_DIR   ?= outputs/multirun/ablations/$(shell date +%Y-%m-%d_%H-%M-%S)
 STUDY_DIR ?= $(patsubst %/,%,$(lastword $(sort $(wildcard outputs/multirun/study/*/))))
 
-ablations: setup  ## the four ablations (10 seeds per cell), then the study's report with them
+ablations: setup-all  ## the four ablations (10 seeds per cell), then the study's report with them
 	@test -n "$(STUDY_DIR)" || { echo "ablations: no study under outputs/multirun/study/;" \
 		"run make reproduce first, or name it: make ablations STUDY_DIR=..."; exit 2; }
 	@echo "ablations: $(ABLATIONS) -> $(ABL_DIR) (the lab's settings: $(STUDY_DIR))"
@@ -138,9 +163,9 @@ ablations: setup  ## the four ablations (10 seeds per cell), then the study's re
 # REINFORCE with each baseline on three gymnasium envs; about an hour on 2 cores), then its report.
 ENVS_DIR ?= outputs/multirun/envs/$(shell date +%Y-%m-%d_%H-%M-%S)
 
-envs: setup  ## the envs experiment (5 seeds per cell, conf/cell/envs/), then its report
+envs: setup-all  ## the envs experiment (5 seeds per cell, conf/cell/envs/), then its report
 	$(PY) -m rllab3 -m +experiment=envs hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(ENVS_DIR) $(ARGS) && \
 	$(PY) -m rllab3.report $(ENVS_DIR) --out outputs/report/envs
 
 clean:  ## remove the venv and caches (not outputs/)
-	rm -rf $(VENV) .pytest_cache .ruff_cache build dist src/*.egg-info
+	rm -rf $(VENV) $(TOOLS) .pytest_cache .ruff_cache build dist src/*.egg-info

@@ -267,7 +267,7 @@ def tracking_overhead(episodes: int, rounds: int) -> dict:
 
 
 def results_markdown(rows: list[dict], seconds: float) -> str:
-    from rllab3.rundir import machine_info, package_versions
+    from rllab3.provenance import machine_info, package_versions
 
     m = machine_info()
     lines = [

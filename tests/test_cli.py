@@ -58,8 +58,11 @@ def test_each_baseline_writes_the_full_run_directory(cli, tmp_path, baseline):
     ev = pd.read_csv(run / "eval.csv")
     assert len(ev) == 5 and ev["return"].mean() == pytest.approx(summary["eval_return_mean"])
     meta = json.loads((run / "meta.json").read_text())
-    assert {"git", "packages", "machine", "started_at"} <= set(meta)
+    assert {"git", "packages", "environment", "machine", "started_at"} <= set(meta)
     assert "torch" in meta["packages"]
+    # the run's interpreter is the venv make test synced from uv.lock, and nothing differs from it
+    assert meta["environment"]["matches_lock"] is True, meta["environment"]
+    assert meta["environment"]["lockfile"]["path"].endswith("uv.lock")
     policy = load_policy(run / "best_model.pt")
     assert policy(torch.zeros(1, 4)).shape == (1,)
     assert f"baseline={baseline}" in (run / "command.txt").read_text()

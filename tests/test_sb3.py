@@ -567,7 +567,8 @@ def test_sbx_backend_without_the_jax_extra_is_a_one_line_error(compose_cfg, monk
     with pytest.raises(ConfigError) as err:
         validate(compose_cfg(["algo=sac", "algo.backend=sbx"]))
     assert err.value.key == "algo.backend"
-    assert "pip install -e '.[jax]'" in str(err.value) and "\n" not in str(err.value)
+    assert "needs the jax extra: make setup EXTRAS=jax" in str(err.value)
+    assert "\n" not in str(err.value)
     assert validate(compose_cfg(["algo=sac"])).algo.backend == "sb3"  # the default
 
 

@@ -1,6 +1,6 @@
 """``algo=sac algo.backend=sbx``: sbx's JAX SAC writing the same run directory as SB3's.
 
-Needs the optional jax extra (``pip install -e '.[jax]'``); without it every test here skips.
+Needs the optional jax extra (``make setup EXTRAS=jax``); without it every test here skips.
 The tests that need no sbx (the missing-extra error, the report label) are in test_sb3.py.
 """
 
@@ -16,9 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-pytest.importorskip(
-    "sbx", reason="sbx-rl is not installed (the optional extra: pip install -e '.[jax]')"
-)
+pytest.importorskip("sbx", reason="sbx-rl is not installed (the jax extra: make setup EXTRAS=jax)")
 
 from conftest import run_cli
 from rllab3.config import ConfigError

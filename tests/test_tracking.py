@@ -9,8 +9,10 @@ from __future__ import annotations
 import json
 import os
 import re
+import struct
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import pandas as pd
@@ -114,7 +116,8 @@ def test_a_missing_tracker_package_names_the_extra(compose_cfg, monkeypatch):
     with pytest.raises(ConfigError) as err:
         check_logger(run.logger)
     assert str(err.value) == (
-        "logger.wandb: needs the wandb package: pip install 'rllab3[tracking]' (or make setup)"
+        "logger.wandb: the wandb package needs the tracking extra: make setup EXTRAS=tracking "
+        "(or uv sync --extra tracking; pip install 'rllab3[tracking]')"
     )
 
 
@@ -178,16 +181,36 @@ def mlflow_artifacts(outputs: Path, run_id: str) -> set[str]:
     return {a.path for a in client.list_artifacts(run_id)}
 
 
+def leveldb_log_records(path: Path) -> list[bytes]:
+    """The records of a LevelDB-format log (leveldb's doc/log_format.md), which W&B's offline
+    ``.wandb`` transaction log is: a 7-byte file header, then 32 KiB blocks of records (crc32,
+    length, type: FULL, or FIRST MIDDLE* LAST), a block's last < 7 bytes zero padding. Read here
+    rather than through W&B's reader, a private module that wandb 0.31 removed."""
+    data = path.read_bytes()
+    ident, magic, version = struct.unpack_from("<4sHB", data)
+    assert (ident, magic, version) == (b":W&B", 0xBEE1, 0), f"{path}: not a W&B log"
+    records, pending, pos, block = [], b"", 7, 32768
+    while pos + 7 <= len(data):
+        if block - pos % block < 7:  # the block's trailer
+            pos += block - pos % block
+            continue
+        checksum, length, kind = struct.unpack_from("<IHB", data, pos)
+        chunk = data[pos + 7 : pos + 7 + length]
+        assert checksum == zlib.crc32(chunk, zlib.crc32(bytes([kind]))), f"{path}: bad crc"
+        pos += 7 + length
+        pending = chunk if kind in (1, 2) else pending + chunk
+        if kind in (1, 4):  # FULL or LAST: a whole record
+            records.append(pending)
+    return records
+
+
 def wandb_records(offline_dir: Path) -> list:
-    """The records of an offline run's ``.wandb`` transaction log (W&B's own reader)."""
+    """The records of an offline run's ``.wandb`` transaction logs."""
     from wandb.proto import wandb_internal_pb2 as pb
-    from wandb.sdk.internal.datastore import DataStore
 
     records = []
     for path in sorted(offline_dir.glob("*.wandb")):
-        store = DataStore()
-        store.open_for_scan(str(path))
-        while (data := store.scan_data()) is not None:
+        for data in leveldb_log_records(path):
             record = pb.Record()
             record.ParseFromString(data)
             records.append(record)

@@ -40,6 +40,7 @@ from rllab3 import rundir as rd
 from rllab3 import sweep
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import ConfigError, RunConfig, to_container
+from rllab3.extras import needs_extra
 from rllab3.registry import ALGORITHMS, load_run_config, validate
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
@@ -155,9 +156,7 @@ def _tuning_jobs(controller: DictConfig, lines: list[str]) -> list[list[str]]:
     try:
         import optuna  # noqa: F401
     except ImportError:
-        raise ConfigError(
-            "hydra/sweeper", "optuna needs Optuna 5: pip install 'rllab3[tune]'"
-        ) from None
+        raise ConfigError("hydra/sweeper", needs_extra("optuna (Optuna 5)", "tune")) from None
     settings = OmegaConf.to_container(controller.hydra.sweeper)
     check_settings(settings)
     space = parse_space(lines)

@@ -26,6 +26,8 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, ValidationError
 
+from rllab3.extras import needs_extra
+
 
 class ConfigError(ValueError):
     """A bad config value: ``key`` and a human sentence saying what is allowed."""
@@ -566,9 +568,7 @@ def check_logger(logger: LoggerConfig) -> None:
         module, extra = TRACKER_PACKAGES[name]
         if importlib.util.find_spec(module) is None:
             key = "logger.tensorboard" if name == "tensorboard" else f"logger.{name}"
-            raise ConfigError(
-                key, f"needs the {module} package: pip install 'rllab3[{extra}]' (or make setup)"
-            )
+            raise ConfigError(key, needs_extra(f"the {module} package", extra))
 
 
 def to_container(run: RunConfig) -> dict[str, Any]:

@@ -30,6 +30,7 @@ from rllab3.config import MAX_TEST_EPISODES, ConfigError, RunConfig
 from rllab3.envs import make_env
 from rllab3.envs.render import check_renders, rollout_frames, save_gif, save_video
 from rllab3.evaluation import evaluate_policy
+from rllab3.extras import needs_extra
 
 Actor = Callable[[np.ndarray], np.ndarray]
 PROG = "rllab3.evaluate"
@@ -150,7 +151,7 @@ def _check_output(path: Path, flag: str, run: RunConfig) -> None:
     except OSError as err:
         raise _Refused(f"{flag}: cannot write {path}: {err.strerror or err}") from None
     if flag == "--video" and importlib.util.find_spec("imageio_ffmpeg") is None:
-        raise _Refused("--video needs the imageio-ffmpeg package: pip install 'rllab3[tracking]'")
+        raise _Refused(needs_extra("--video (imageio-ffmpeg)", "tracking"))
     _check_renders(run, flag)
 
 

@@ -5,7 +5,8 @@ Layout (every algorithm)::
     <run dir>/
       config.yaml      resolved config of the run (validated, every default filled in)
       command.txt      the command line that started it
-      meta.json        git commit, package versions, host, start time
+      meta.json        git commit, package versions, the environment against uv.lock, host,
+                       start time
       rewards.csv      one row per training episode, flushed as training goes (every
                        half second, and before every checkpoint)
       losses.csv       one row per update (REINFORCE) / SB3 training log step
@@ -38,20 +39,19 @@ import io
 import itertools
 import json
 import os
-import platform
 import socket
-import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
+
+from rllab3.provenance import provenance
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -92,22 +92,6 @@ EVAL_FIELDS = ("episode", "return", "length")
 EVALUATION_FIELDS = ("evaluation", "timesteps", "return_mean", "return_std", "length_mean", "best")
 # Columns every row of a file must hold a number in (losses.csv varies by algorithm).
 REQUIRED_FIELDS = {REWARDS: REWARD_FIELDS, EVAL: EVAL_FIELDS, LOSSES: ()}
-
-TRACKED_PACKAGES = (
-    "rllab3",
-    "torch",
-    "numpy",
-    "gymnasium",
-    "stable-baselines3",
-    "hydra-core",
-    "omegaconf",
-    "pandas",
-    "matplotlib",
-    "scipy",
-    "sbx-rl",
-    "jax",
-)
-
 
 # ----------------------------------------------------------------------------- atomic writes
 _UMASK = os.umask(0)
@@ -468,50 +452,6 @@ def busy_message(path: Path, holder: str) -> str:
     )
 
 
-# ----------------------------------------------------------------------------- metadata
-def git_commit() -> dict[str, Any]:
-    """Commit of the source tree rllab3 was imported from (None when not a git checkout)."""
-    src = Path(__file__).resolve().parent
-
-    def git(*args: str) -> str:
-        return subprocess.run(
-            ["git", *args], cwd=src, capture_output=True, text=True, timeout=5, check=True
-        ).stdout.strip()
-
-    try:
-        commit = git("rev-parse", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
-        return {"commit": commit, "dirty": dirty}
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
-
-
-def package_versions() -> dict[str, str | None]:
-    out: dict[str, str | None] = {}
-    for name in TRACKED_PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            continue
-    return out
-
-
-_HAS_AFFINITY = hasattr(os, "sched_getaffinity")  # Linux; not macOS
-
-
-def machine_info() -> dict[str, Any]:
-    return {
-        "hostname": socket.gethostname(),
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "processor": platform.processor() or None,
-        "cpu_count": os.cpu_count(),
-        # the cores this process may run on: a scheduler's binding (SLURM's --cpus-per-task)
-        "cpu_affinity": sorted(os.sched_getaffinity(0)) if _HAS_AFFINITY else None,
-        "python": sys.version.split()[0],
-    }
-
-
 def now_iso() -> str:
     return datetime.now(UTC).astimezone().isoformat(timespec="seconds")
 
@@ -556,9 +496,7 @@ class RunDir:
             self.file(META),
             {
                 "started_at": now_iso(),
-                "git": git_commit(),
-                "packages": package_versions(),
-                "machine": machine_info(),
+                **provenance(),
                 "argv": command,
                 "cwd": os.getcwd(),
                 **(meta or {}),

@@ -49,6 +49,7 @@ from rllab3.config import (
     non_negative,
     positive,
 )
+from rllab3.extras import needs_extra
 
 # Keys of the algo section that are rllab3's, not SB3 constructor arguments.
 RLLAB3_KEYS = (
@@ -85,7 +86,7 @@ POLICY_NOT_FROM_CONFIG = {
 CLASS_BY_NAME_KWARGS = {"activation_fn": "torch.nn", "optimizer_class": "torch.optim"}
 # algo.backend=sbx: the same names resolve to flax.linen / optax functions (ReLU -> nn.relu).
 SBX_FUNCTION_BY_NAME_KWARGS = {"activation_fn": "flax.linen", "optimizer_class": "optax"}
-SBX_MISSING = "algo.backend=sbx needs the optional jax extra: pip install -e '.[jax]'"
+SBX_MISSING = needs_extra("algo.backend=sbx", "jax")
 
 
 class Backend(enum.StrEnum):

@@ -16,6 +16,7 @@ from rllab3 import rundir as rd
 from rllab3.envs import make_env
 from rllab3.envs.cartpole import render_cartpole
 from rllab3.evaluation import action_converter
+from rllab3.extras import needs_extra
 
 Actor = Callable[[np.ndarray], np.ndarray]
 
@@ -76,9 +77,7 @@ def save_video(frames: list[np.ndarray], path: Path, fps: int = 50) -> None:
     try:
         import imageio_ffmpeg
     except ImportError:
-        raise ImportError(
-            "videos need the imageio-ffmpeg package: pip install 'rllab3[tracking]'"
-        ) from None
+        raise ImportError(needs_extra("a video (imageio-ffmpeg)", "tracking")) from None
     height, width = frames[0].shape[:2]
     pad = ((0, height % 2), (0, width % 2), (0, 0))
     path.parent.mkdir(parents=True, exist_ok=True)
