@@ -25,7 +25,8 @@ help:  ## list the targets
 $(UV): tools/uv.txt
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH"; exit 1; }
 	$(PYTHON) -m venv $(TOOLS)
-	$(TOOLS)/bin/pip install --quiet --disable-pip-version-check --require-hashes -r tools/uv.txt
+	PIP_CONFIG_FILE=/dev/null $(TOOLS)/bin/pip install --quiet --disable-pip-version-check \
+		--require-hashes -r tools/uv.txt
 	@touch $(UV)
 
 # setup is exact (removes what the lock and EXTRAS do not name); run and test only add what
