@@ -12,8 +12,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SECTIONS = HERE / "sections"
 RESULTS = HERE / "results.md"
-# make bench's ratio table, then the SAC backends, the whole study, how cost grows.
-ORDER = ("ratios", "startup", "vectorized", "sac_backends", "study_time", "scaling")
+# set-up from nothing, make bench's ratio table, then the SAC backends, the whole study, how cost grows.
+ORDER = ("setup", "ratios", "startup", "vectorized", "sac_backends", "study_time", "scaling")
 
 
 def write_section(name: str, text: str) -> Path:
