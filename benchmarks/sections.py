@@ -12,7 +12,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SECTIONS = HERE / "sections"
 RESULTS = HERE / "results.md"
-# set-up from nothing, make bench's ratio table, then the SAC backends, the whole study, how cost grows.
+# set-up from nothing, make bench's ratio table, then the SAC backends, the whole study, how
+# cost grows.
 ORDER = ("setup", "ratios", "startup", "vectorized", "sac_backends", "study_time", "scaling")
 
 

@@ -1,6 +1,6 @@
-"""Set-up from nothing: a fresh clone, empty package caches, then ``make run`` and ``make test``'s set-up.
+"""Set-up from nothing: a fresh clone, empty caches, then ``make run`` and ``make test``'s set-up.
 
-    python benchmarks/setup_time.py            # measures, prints, writes benchmarks/sections/setup.md
+    python benchmarks/setup_time.py      # measures, prints, writes benchmarks/sections/setup.md
 
 Each measurement clones the committed HEAD into a temporary directory and gives uv and pip an
 empty cache of their own, so every package is downloaded (or, for torch, copied from the
@@ -55,7 +55,11 @@ def time_make_run(clone: Path, env: dict[str, str]) -> tuple[float, float]:
     start = time.perf_counter()
     setup_done = None
     proc = subprocess.Popen(
-        ["make", "run"], cwd=clone, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        ["make", "run"],
+        cwd=clone,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         text=True,
     )
     assert proc.stdout is not None
@@ -96,6 +100,17 @@ def measure() -> dict[str, float]:
 
 
 def section(m: dict[str, float], commit: str) -> str:
+    size = f"{m['core_mib']:,.0f} MiB on disk ({m['core_apparent_mib']:,.0f} MiB apparent)"
+    rows = "\n".join(
+        [
+            "| `make run`: set-up of the core (uv itself, then `uv sync --locked`) | "
+            f"{m['core_setup_s']:.1f} s | {size} | <= 60 s, <= 1.2 GB |",
+            "| `make run`: to its first result line (set-up, kernel compile, 10000 episodes, "
+            f"the test) | {m['run_first_result_s']:.1f} s | | |",
+            "| `make test`'s set-up from nothing (every extra and the test tools) | "
+            f"{m['full_setup_s']:.1f} s | {m['full_mib']:,.0f} MiB | <= 120 s |",
+        ]
+    )
     when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     return f"""## Set-up
 
@@ -104,9 +119,7 @@ pip caches of its own, on this machine kind (2 cores, Python {sys.version.split(
 
 | what | time | `.venv` size | target |
 |---|---:|---:|---|
-| `make run`: set-up of the core (uv itself, then `uv sync --locked`) | {m["core_setup_s"]:.1f} s | {m["core_mib"]:,.0f} MiB on disk ({m["core_apparent_mib"]:,.0f} MiB apparent) | <= 60 s, <= 1.2 GB |
-| `make run`: to its first result line (set-up, kernel compile, 10000 episodes, the test) | {m["run_first_result_s"]:.1f} s | | |
-| `make test`'s set-up from nothing (every extra and the test tools) | {m["full_setup_s"]:.1f} s | {m["full_mib"]:,.0f} MiB | <= 120 s |
+{rows}
 
 Of the core, torch's CPU wheel is about 700 MiB and numba's llvmlite about 170 MiB; the rest is
 numpy, scipy, pandas, matplotlib and SB3."""
