@@ -16,7 +16,7 @@ export UV_PYTHON_DOWNLOADS := never
 SYNC      := $(UV) sync --locked --quiet
 WITH      := $(foreach extra,$(EXTRAS),--extra $(extra))
 
-.PHONY: setup setup-core setup-all setup-test lock lock-upgrade lock-check run test test-slow test-all \
+.PHONY: setup setup-core setup-all setup-test setup-docs docs lock lock-upgrade lock-check run test test-slow test-all \
 	test-slurm slurm-up slurm-down lint format bench report reproduce ablations envs clean help
 
 help:  ## list the targets
@@ -42,6 +42,13 @@ setup-all: $(UV)
 
 setup-test: $(UV)
 	$(SYNC) --inexact --all-extras --group test
+
+setup-docs: $(UV)
+	$(SYNC) --inexact --group docs
+
+docs: setup-docs  ## the documentation site -> docs/_build/html (Sphinx; a warning fails the build)
+	$(VENV)/bin/sphinx-build -E -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
 
 lock: $(UV)  ## update uv.lock after a change to pyproject.toml (keeps every other pin)
 	$(UV) lock
@@ -169,4 +176,4 @@ envs: setup-all  ## the envs experiment (5 seeds per cell, conf/cell/envs/), the
 	$(PY) -m rllab3.report $(ENVS_DIR) --out outputs/report/envs
 
 clean:  ## remove the venv and caches (not outputs/)
-	rm -rf $(VENV) $(TOOLS) .pytest_cache .ruff_cache build dist src/*.egg-info
+	rm -rf $(VENV) $(TOOLS) docs/_build .pytest_cache .ruff_cache build dist src/*.egg-info
