@@ -97,3 +97,19 @@ def test_eval_model_tests_the_weights_it_names(best_run, selected):
         assert _same_weights(
             _weights(rundir.model_path(which, ".pt")), _weights(other.model_path(which, ".pt"))
         )
+
+
+def test_the_reference_learner_keeps_the_first_of_tied_best_episodes(tmp_path):
+    """The softmax learner (env=cartpole trains through ``Reinforce.learn``, not the compiled
+    engine) applies the same strict rule: with episodes capped at 12 steps most of them tie at
+    the cap, and the best model is the first to reach it."""
+    rundir, summary = train_run(
+        ["env=cartpole", "env.max_episode_steps=12", "algo.episodes=20", "eval.episodes=2"],
+        tmp_path / "softmax",
+    )
+    returns = pd.read_csv(rundir.file("rewards.csv"))["return"].to_numpy()
+    at_max = np.flatnonzero(returns == returns.max())
+    assert len(at_max) >= 2, "the fixture needs a tie at the maximum"
+    assert summary["best_episode"] == at_max[0]
+    info = torch.load(rundir.model_path("best", ".pt"), weights_only=True)["info"]
+    assert info["episode"] == at_max[0]

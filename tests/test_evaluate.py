@@ -81,15 +81,28 @@ def test_batched_evaluation_equals_sequential_for_reinforce(squash):
 
     torch.manual_seed(0)
     policy = Policy(4, None, hidden_size=64, init="default", squash=squash)
-    # Scale the weights so some episodes fail early and some reach the limit.
+    # Scale the weights so some episodes fail early and some reach the limit, and (raw means)
+    # so that the actions go past the env's +-1 N clip.
     with torch.no_grad():
-        policy.fc2.weight.mul_(3.0)
+        policy.fc2.weight.mul_(3.0 if squash == "tanh" else 40.0)
     env_cfg = EnvConfig(max_episode_steps=500, time_limit_terminal=True)
-    seq = evaluate_sequential(policy.deterministic_action, env_cfg, 30, seed=123)
+    actions = []
+
+    def act(obs):
+        out = policy.deterministic_action(obs)
+        actions.append(np.ravel(out))
+        return out
+
+    seq = evaluate_sequential(act, env_cfg, 30, seed=123)
     bat = evaluate_batched_cartpole(policy.deterministic_action, 500, 30, seed=123)
     np.testing.assert_array_equal(seq[0], bat[0])
     np.testing.assert_array_equal(seq[1], bat[1])
     assert len(set(seq[1].tolist())) > 1
+    # The raw means go past the env's +-1 N clip, often and by far: a batched evaluator that
+    # clipped elsewhere (+-2 N, say) or not at all would step other states.
+    if squash == "none":
+        magnitude = np.abs(np.concatenate(actions))
+        assert (magnitude > 1).mean() > 0.3 and (magnitude > 2).mean() > 0.1, magnitude.mean()
 
 
 def test_reevaluation_reproduces_a_ppo_run(cli, tmp_path):

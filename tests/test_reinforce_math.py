@@ -177,3 +177,53 @@ def test_closed_form_log_prob_is_the_distributions_bit_for_bit(
         reinforce_loss(closed, weights).backward()
         for p, want_grad in zip(policy.parameters(), want_grads, strict=True):
             assert torch.equal(p.grad, want_grad)
+
+
+def test_normalized_returns_divide_by_the_std_not_the_variance():
+    # mean 2, unbiased std 2 (variance 4): a variance in the denominator would give +-0.5
+    np.testing.assert_allclose(normalized_returns(np.array([4.0, 0.0, 2.0])), [1.0, -1.0, 0.0])
+    g = np.array([10.0, 7.0, 1.0, 0.5])
+    np.testing.assert_allclose(normalized_returns(g), (g - g.mean()) / g.std(ddof=1))
+
+
+@pytest.mark.parametrize("shape", [(2,), (3, 2)])
+def test_vector_action_sampler_draws_mean_plus_std_times_a_standard_normal(shape):
+    """The sampler that trains every Box env but the lab's CartPole: action = mean + std * z, z
+    the generator's standard normals in order (a twin generator replays them exactly), so a
+    variance in place of the std, or any other scale, fails."""
+    torch.manual_seed(0)
+    policy = Policy(obs_dim=4, n_actions=None, hidden_size=8, std=3.0, action_shape=shape)
+    obs = np.array([0.1, -0.2, 0.3, 0.05], dtype=np.float32)
+    act = policy.actor(np.random.default_rng(7), scalar=False)
+    twin = np.random.default_rng(7)
+    mean = policy.deterministic_action(obs[None])[0]
+    for _ in range(3):
+        want = (mean.reshape(-1) + 3.0 * twin.standard_normal(int(np.prod(shape)))).reshape(shape)
+        np.testing.assert_allclose(act(obs), want.astype(np.float32), rtol=1e-6, atol=1e-6)
+    draws = np.stack([act(obs) for _ in range(4000)]) - mean
+    assert draws.std() == pytest.approx(3.0, rel=0.05)
+
+
+def test_value_baseline_learns_the_discounted_returns_to_go(tmp_path, monkeypatch):
+    """The reference learner (a softmax env) regresses its critic on G_t = sum_k gamma^k r_t+k,
+    not on undiscounted sums: CartPole-v1 pays 1 a step, so each episode's targets are the
+    discounted returns-to-go of a vector of ones."""
+    from inprocess import train_run
+
+    targets = []
+    real = ValueBaseline.update
+
+    def record(self, states, returns):
+        targets.append(np.array(returns, copy=True))
+        return real(self, states, returns)
+
+    monkeypatch.setattr(ValueBaseline, "update", record)
+    rundir, _ = train_run(
+        ["env=cartpole", "baseline=value", "algo.gamma=0.9", "algo.episodes=4", "eval.episodes=1"],
+        tmp_path / "run",
+    )
+    lengths = np.loadtxt(rundir.file("rewards.csv"), delimiter=",", skiprows=1, usecols=3)
+    assert len(targets) == len(lengths) == 4
+    for got, length in zip(targets, lengths, strict=True):
+        np.testing.assert_allclose(got, returns_to_go(np.ones(int(length)), 0.9))
+        assert got[0] < length - 1  # discounted: below the undiscounted sum

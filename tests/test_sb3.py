@@ -26,7 +26,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from conftest import run_cli
 from rllab3.algorithms import sb3_io
-from rllab3.algorithms.sb3 import build_model, make_train_env
+from rllab3.algorithms.sb3 import build_model, deterministic_actor, make_train_env
 from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG, RLLAB3_KEYS, sb3_base_class, sb3_kwargs
 from rllab3.config import ConfigError
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
@@ -324,7 +324,24 @@ def test_bad_sb3_settings_are_one_line_errors(compose_cfg, overrides, key, messa
     ],
 )
 def test_any_sb3_argument_can_be_set(compose_cfg, overrides):
-    validate(compose_cfg(overrides))
+    """Every value the config sets reaches the SB3 model built from it (the learning rate set
+    off SB3's default too, since a dropped argument keeps the default and would pass)."""
+    run = validate(compose_cfg([*overrides, "algo.learning_rate=0.00123"]))
+    kwargs = sb3_kwargs(run.algo)
+    model = build_model(run, make_train_env(run.env), seed=0)
+    assert model.learning_rate == 0.00123
+    optimizers = [m.optimizer for m in model.policy.modules() if hasattr(m, "optimizer")]
+    assert optimizers and all(o.param_groups[0]["lr"] == 0.00123 for o in optimizers)
+    checked = 0
+    for name, value in kwargs.items():
+        held = getattr(model, name, None)
+        if isinstance(value, bool | int | float | str) and isinstance(held, type(value)):
+            assert held == value, name
+            checked += 1
+    assert checked >= 4, kwargs
+    if kwargs.get("policy_kwargs"):
+        for key, value in kwargs["policy_kwargs"].items():
+            assert model.policy_kwargs[key] == value, key
 
 
 def test_cli_refuses_before_any_run_directory(cli, tmp_path):
@@ -361,9 +378,10 @@ def test_batched_evaluation_equals_sequential_for_sb3_policies(tiny_runs, algo):
     # models are trained ones (tiny budgets), whose episodes end at many different steps.
     cls = PPO if algo == "ppo" else SAC
     model = cls.load(tiny_runs[algo, "a"] / "final_model.zip", device="cpu")
-
-    def act(obs):
-        return model.predict(obs, deterministic=True)[0]
+    act = deterministic_actor(model)  # the test phase's own actor, not a copy of it
+    obs = np.random.default_rng(0).uniform(-0.05, 0.05, size=(64, 4)).astype(np.float32)
+    np.testing.assert_array_equal(act(obs), model.predict(obs, deterministic=True)[0])
+    assert not np.array_equal(act(obs), model.predict(obs, deterministic=False)[0])
 
     seq_returns, seq_lengths = evaluate_sequential(act, CARTPOLE, 10, seed=7)
     batched_returns, batched_lengths = evaluate_policy(act, CARTPOLE, 10, seed=7)
