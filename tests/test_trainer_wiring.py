@@ -102,9 +102,17 @@ def _replay(overrides: list[str]) -> tuple[list[int], list[float], list[float]]:
     return lengths, losses, value_losses
 
 
+@pytest.mark.parametrize("update", ["compiled", "autograd"])
 @pytest.mark.parametrize("baseline", list(BASELINES))
-def test_logged_losses_are_the_replayed_episodes_losses(tmp_path, baseline):
-    overrides = [*SETTINGS, *BASELINES[baseline], f"algo.episodes={EPISODES}", "eval.episodes=1"]
+def test_logged_losses_are_the_replayed_episodes_losses(tmp_path, baseline, update):
+    """Both update engines (``algo.update``) train what the replay computes by hand."""
+    overrides = [
+        *SETTINGS,
+        *BASELINES[baseline],
+        f"algo.update={update}",
+        f"algo.episodes={EPISODES}",
+        "eval.episodes=1",
+    ]
     rundir, _ = train_run(overrides, tmp_path / "run")
     rewards = pd.read_csv(rundir.file("rewards.csv"))
     logged = pd.read_csv(rundir.file("losses.csv"))
@@ -136,3 +144,20 @@ def test_fifty_episodes_equal_the_golden_files(tmp_path, baseline):
         want = (GOLDEN / f"reinforce_{baseline}" / name).read_text(encoding="utf-8")
         assert len(text.splitlines()) == golden.EPISODES + 1
         assert text == want, f"{name} of baseline={baseline} differs from tests/golden"
+
+
+def test_the_autograd_update_trains_through_reinforce_py_and_alone(monkeypatch, tmp_path):
+    """``algo.update=autograd`` runs reinforce.py's loop (the reference), not the compiled
+    group engine, and the vectorized launcher never groups it."""
+    from rllab3.algorithms import reinforce_group
+    from rllab3.cli import group_key
+
+    def no_group(*args, **kwargs):
+        raise AssertionError("the compiled group engine ran")
+
+    monkeypatch.setattr(reinforce_group.ReinforceGroup, "learn", no_group)
+    train_run(["algo.update=autograd", "algo.episodes=2", "eval.episodes=1"], tmp_path / "a")
+    with pytest.raises(AssertionError, match="group engine"):
+        train_run(["algo.episodes=2", "eval.episodes=1"], tmp_path / "c")
+    assert group_key(run_config(["algo.update=autograd"])) is None
+    assert group_key(run_config(["algo.update=compiled"])) is not None

@@ -678,6 +678,8 @@ def group_key(run_cfg: RunConfig) -> str | None:
 
     if ALGORITHMS[run_cfg.algo.name].group_learner is None:
         return None
+    if getattr(run_cfg.algo, "update", None) == "autograd":  # the reference runs alone
+        return None
     config = sweep.comparable(to_container(run_cfg))
     config.pop("seed", None)
     return json.dumps(config, sort_keys=True, default=str)

@@ -93,6 +93,13 @@ class ModelChoice(enum.StrEnum):
     final = "final"
 
 
+class ReinforceUpdate(enum.StrEnum):
+    """How a REINFORCE update is computed (a Normal policy's; a softmax policy's is autograd)."""
+
+    compiled = "compiled"  # numba kernels: the default, a seed's bytes the same in any group
+    autograd = "autograd"  # reinforce.py's torch loss.backward(): the reference it is tested on
+
+
 class Progress(enum.StrEnum):
     auto = "auto"
     bar = "bar"
@@ -116,6 +123,7 @@ class ReinforceConfig:
     lr: float = field(default=5e-3, metadata=positive())
     gamma: float = field(default=0.98, metadata=in_unit_interval())
     policy: PolicyConfig = field(default_factory=PolicyConfig)
+    update: ReinforceUpdate = ReinforceUpdate.compiled
     log_every: int = field(default=100, metadata=positive("integer"))
 
 
@@ -173,11 +181,15 @@ PRESET_IDS = {"continuous_cartpole": "ContinuousCartPole-v0", "cartpole": "CartP
 
 def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     """A run's config.yaml with the keys added since it was written filled in as it ran
-    (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off); a copy,
+    (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off,
+    REINFORCE's ``algo.update`` the compiled engine); a copy,
     the input is unchanged."""
     logger = config.get("logger")
     if isinstance(logger, dict) and "send_every" not in logger:  # before the logger group
         config = {**config, "logger": {**dataclasses.asdict(LoggerConfig()), **logger}}
+    algo = config.get("algo")
+    if isinstance(algo, dict) and algo.get("name") == "reinforce" and "update" not in algo:
+        config = {**config, "algo": {**algo, "update": ReinforceUpdate.compiled.value}}
     env = config.get("env")
     if not isinstance(env, dict) or ("id" in env and "kwargs" in env):
         return config

@@ -52,6 +52,7 @@ from rllab3.algorithms.reinforce_group_jit import (
 )
 from rllab3.baselines import baseline_weights
 from rllab3.checkpoint import NumericalError
+from rllab3.config import ReinforceUpdate
 from rllab3.envs import is_lab_cartpole
 from rllab3.envs.cartpole import RESET_BOUND
 from rllab3.optim import adam_step
@@ -204,17 +205,24 @@ class CompiledReinforce(Reinforce):
     update on an episode's tiny batch; and since a seed's numbers do not depend on its group,
     a single run gives exactly the bytes the same seed gives in any vectorized sweep. A
     softmax policy trains with :meth:`Reinforce.learn` (its grouped update depends on the
-    group). Building, checkpoints, models and the test are :class:`Reinforce`'s.
+    group), and so does ``algo.update=autograd``: reinforce.py's own loop, the reference the
+    kernels are compared with. Building, checkpoints, models and the test are
+    :class:`Reinforce`'s.
     """
 
     def build(self, ctx: Any) -> None:
         super().build(ctx)
-        if not self.policy.discrete:
+        if self.compiled:
             load_kernels()
 
+    @property
+    def compiled(self) -> bool:
+        """The compiled update (``algo.update=compiled``, a Normal policy), else autograd's."""
+        return not self.policy.discrete and self.run.algo.update == ReinforceUpdate.compiled
+
     def learn(self, ctx: Any) -> None:
-        if self.policy.discrete:
-            super().learn(ctx)
+        if not self.compiled:
+            super().learn(ctx)  # reinforce.py's loop: the torch update
             return
         ReinforceGroup([self]).learn([ctx], _reraise, progress=False)
 

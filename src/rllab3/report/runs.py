@@ -144,6 +144,7 @@ IMPLIED_WHEN_ABSENT = {
     ("ppo", "algo.n_envs"): 1,
     ("sac", "algo.n_envs"): 1,
     ("sac", "algo.action_noise"): None,
+    ("reinforce", "algo.update"): "compiled",
 }
 
 
