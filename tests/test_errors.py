@@ -186,7 +186,11 @@ def _options(group: str) -> list[str]:
 @pytest.mark.parametrize(
     ("argv", "key", "expected"),
     [
-        (["algo.foo=1"], "algo.foo", "algo takes: name, episodes, lr, gamma, policy, update, log_every"),
+        (
+            ["algo.foo=1"],
+            "algo.foo",
+            "algo takes: name, episodes, lr, gamma, policy, update, log_every",
+        ),
         (["algo=ppo", "algo.foo=1"], "algo.foo", "algo takes: name, total_timesteps,"),
         (["foo=1"], "foo", "the config takes: algo, baseline, env, seed"),
         (["-m", "seed=0,1", "algo.foo=1"], "algo.foo", "algo takes: name, episodes"),
