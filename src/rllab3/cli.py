@@ -40,7 +40,7 @@ from rllab3 import rundir as rd
 from rllab3 import sweep
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import ConfigError, RunConfig, to_container
-from rllab3.extras import needs_extra
+from rllab3.extras import PLUGIN_OPTIONS, needs_extra
 from rllab3.registry import ALGORITHMS, load_run_config, validate
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
@@ -286,6 +286,9 @@ def _composition_error(err: Exception, overrides: list[str]) -> ConfigError:
 
     if isinstance(err, MissingConfigException) and err.missing_cfg_file:
         group, _, option = err.missing_cfg_file.rpartition("/")
+        if (group, option) in PLUGIN_OPTIONS:  # e.g. hydra/launcher=slurm builds on submitit's
+            chosen = next((o for o in overrides if o.startswith(f"{group}=")), f"{group}={option}")
+            return ConfigError(group, needs_extra(chosen, PLUGIN_OPTIONS[group, option]))
         options = err.options or GlobalHydra.instance().config_loader().get_group_options(group)
         return ConfigError(group, f"no option {option!r}; choose one of: {', '.join(options)}")
     cause = err.__cause__

@@ -7,6 +7,13 @@ is an extra the user picks: ``make setup EXTRAS="tracking tune"`` or ``uv sync -
 
 from __future__ import annotations
 
+# The Hydra plugins' config options an extra brings (their YAML is in the plugin's package).
+PLUGIN_OPTIONS = {
+    ("hydra/launcher", "joblib"): "cluster",
+    ("hydra/launcher", "submitit_local"): "cluster",
+    ("hydra/launcher", "submitit_slurm"): "cluster",
+}
+
 
 def install_hint(extra: str) -> str:
     """How to install an extra, as every 'needs the ... extra' message words it."""
