@@ -482,3 +482,21 @@ def test_resume_hint_is_shell_quoted(tmp_path):
     assert proc.wait(timeout=60) == 143
     hint = proc.stderr.read().split("resume with: ")[1].strip()
     assert shlex.split(hint) == ["python", "-m", "rllab3", "resume=true", f"hydra.run.dir={run}"]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "missing", "chosen"),
+    [
+        (["hydra/launcher=slurm"], "hydra/launcher/submitit_slurm", "hydra/launcher=slurm"),
+        (["hydra/launcher=joblib"], "hydra/launcher/joblib", "hydra/launcher=joblib"),
+    ],
+)
+def test_a_plugin_option_without_its_extra_names_the_extra(overrides, missing, chosen):
+    """Without the cluster extra Hydra finds no launcher YAML: the error says which extra."""
+    from hydra.errors import MissingConfigException
+
+    from rllab3.cli import _composition_error
+
+    err = _composition_error(MissingConfigException("missing", missing), overrides)
+    assert err.key == "hydra/launcher"
+    assert str(err).startswith(f"hydra/launcher: {chosen} needs the cluster extra: make setup")
