@@ -378,7 +378,11 @@ class RunDirError(RuntimeError):
 
 
 class RunDirBusy(RunDirError):
-    """Another process holds the run directory's lock."""
+    """Another process holds the run directory's lock (``holder``: its lock file's line)."""
+
+    def __init__(self, message: str, holder: str = "another process") -> None:
+        super().__init__(message)
+        self.holder = holder
 
 
 @contextlib.contextmanager
@@ -401,7 +405,8 @@ def locked(path: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise RunDirBusy(busy_message(path, _holder(fd))) from None
+            holder = _holder(fd)
+            raise RunDirBusy(busy_message(path, holder), holder) from None
         except OSError as err:  # a filesystem without locks (e.g. Lustre without -o flock)
             if err.errno not in (errno.ENOLCK, errno.ENOSYS, errno.EOPNOTSUPP, errno.EINVAL):
                 raise
@@ -445,10 +450,12 @@ def _holder(fd: int) -> str:
     return "another process"
 
 
-def busy_message(path: Path, holder: str) -> str:
+def busy_message(
+    path: Path, holder: str, what: str = "rllab3 run", key: str = "hydra.run.dir"
+) -> str:
     return (
-        f"{path} is in use by another rllab3 run ({holder}); wait for it to end, or choose "
-        "another hydra.run.dir"
+        f"{path} is in use by another {what} ({holder}); wait for it to end, or choose "
+        f"another {key}"
     )
 
 

@@ -256,6 +256,12 @@ class SweepTally:
     def all_completed(self) -> bool:
         return not (self.failed or self.interrupted or self.unfinished)
 
+    def _below(self, run: rd.RunDir) -> str:
+        try:
+            return run.path.relative_to(self.sweep_dir).as_posix()
+        except ValueError:
+            return run.path.name
+
     def line(self) -> str:
         counts = [f"{len(self.completed)} completed", f"{len(self.failed)} failed"]
         if self.pruned:
@@ -268,7 +274,8 @@ class SweepTally:
         if len(self.failed) == 1:
             text += f" (see {self.failed[0].file(ERROR_LOG)})"
         elif self.failed:
-            names = [r.path.name for r in self.failed[:_MAX_NAMED]]
+            # by the path below the sweep directory: a tuning trial's seeds share their names
+            names = [self._below(r) for r in self.failed[:_MAX_NAMED]]
             more = len(self.failed) - len(names)
             text += (
                 f" (see {ERROR_LOG} in {self.sweep_dir}/: {', '.join(names)}"
