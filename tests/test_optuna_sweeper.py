@@ -8,7 +8,9 @@ tiny REINFORCE budgets. A trial is pruned on purpose by capping its episodes at 
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -19,6 +21,7 @@ import yaml
 from omegaconf import OmegaConf
 from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 
+from rllab3 import rundir as rd
 from rllab3.cli import job_overrides
 from rllab3.config import ConfigError
 from rllab3.registry import validate
@@ -29,7 +32,7 @@ from rllab3.sweep import SweepTally
 from rllab3.tuning import results
 from rllab3.tuning.settings import check_settings
 from rllab3.tuning.space import parse_space, probe_jobs
-from rllab3.tuning.study import make_pruner, objective, open_storage, trial_outcome
+from rllab3.tuning.study import make_pruner, make_sampler, objective, open_storage, trial_outcome
 from rllab3.tuning.trial import PRUNED_ATTR, TrialLink, TrialReporter
 
 TINY = ["algo.episodes=20", "eval.episodes=2", "progress=off"]
@@ -47,6 +50,7 @@ DEFAULTS = {
     "n_startup_trials": 5,
     "n_warmup": 0,
     "report_every": 10,
+    "allow_space_change": False,
 }
 
 
@@ -102,12 +106,24 @@ def test_probe_jobs_cover_every_option_and_both_ends():
         ("algo.lr=interval(0.1, 0.01)", "algo.lr"),  # the ends the wrong way round
         ("algo.lr=tag(log, interval(0, 1))", "algo.lr"),  # log of 0
         ("algo.lr=tag(log, choice(1, 2))", "algo.lr"),  # log is for intervals
+        ("algo.lr=tag(exp, interval(1e-4, 1e-2))", "algo.lr"),  # an unknown tag
+        ("algo.lr=tag(lg, interval(1e-4, 1e-2))", "algo.lr"),  # a typo of log
     ],
 )
 def test_a_space_optuna_cannot_search_names_its_key(line, key):
     with pytest.raises(ConfigError) as err:
         parse_space([line])
     assert err.value.key == key
+
+
+def test_an_unknown_tag_is_one_line_listing_the_tags_before_anything_runs(cli, tmp_path):
+    res = cli(*TUNE, "algo.lr=tag(lg, interval(1e-4, 1e-2))", "hydra.sweep.dir=sweep")
+    assert res.returncode == 2
+    assert res.stderr == (
+        "rllab3: error: algo.lr: unknown tag 'lg' in tag(lg, interval(1e-4, 1e-2)); the tags "
+        "are: log (tag(log, interval(a, b)): log-uniform)\n"
+    )
+    assert not (tmp_path / "sweep").exists()
 
 
 def test_grid_needs_finite_parameters():
@@ -396,3 +412,231 @@ def test_an_sb3_trial_is_pruned_at_a_model_selection_evaluation(cli, tmp_path):
     assert [r["state"] for r in found["trials"]] == ["complete", "pruned"]
     (pruned,) = _summaries(tmp_path / "sweep", 1, [0])
     assert pruned["status"] == "pruned" and pruned["train_timesteps"] < 2048
+
+
+# ----------------------------------------------------------------------------- one driver a study
+# The sweeper in this process, its launcher replaced by one that writes each job's summary (its
+# value from the job's algo.lr, or failed): the sweeper's own logic, without training.
+class _SummaryLauncher:
+    def __init__(self, sweep_dir: Path, fail: bool = False) -> None:
+        self.sweep_dir, self.fail, self.jobs = sweep_dir, fail, 0
+
+    def launch(self, jobs: list[list[str]], initial_job_idx: int) -> None:
+        for job in jobs:
+            over = dict(line.split("=", 1) for line in job)
+            run = RunDir(self.sweep_dir / over["hydra.sweep.subdir"].strip("'"))
+            run.ensure_writable()
+            value = 1000 * float(over["algo.lr"])
+            run.write_summary(
+                {"status": "failed"}
+                if self.fail
+                else {"status": "completed", "eval_return_mean": value}
+            )
+        self.jobs += len(jobs)
+
+
+def _sweep(sweep_dir: Path, space: list[str], fail: bool = False, **settings):
+    """Run a study of ``space`` in ``sweep_dir`` (one seed; no plots); the sweeper."""
+    from hydra_plugins.rllab3_optuna_sweeper.optuna_sweeper import OptunaSweeper
+
+    sweeper = OptunaSweeper(**{**DEFAULTS, "seeds": [0], "pruner": "none", **settings})
+    sweeper.config = OmegaConf.create({"hydra": {"sweep": {"dir": str(sweep_dir)}}})
+    sweeper.launcher = _SummaryLauncher(sweep_dir, fail)
+    sweeper.sweep(space)
+    return sweeper
+
+
+@pytest.fixture
+def no_plots(monkeypatch):
+    monkeypatch.setattr(results, "write_plots", lambda study, sweep_dir: [])
+
+
+def _refused(capsys, run) -> str:
+    """``run()``'s one error line (it must exit with status 2)."""
+    with pytest.raises(SystemExit) as stop:
+        run()
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rllab3: error: "), err
+    return err.strip()
+
+
+def test_a_second_sweeper_on_a_driven_sweep_directory_is_refused_and_changes_nothing(cli, tmp_path):
+    """Issue 28 item 2: the second sweeper "continued" the first's running trial and failed it."""
+    from hydra_plugins.rllab3_optuna_sweeper.optuna_sweeper import SWEEP_DIR_ATTR
+
+    sweep = tmp_path / "sweep"
+    space = "algo.lr=tag(log, interval(1e-3, 1e-2))"
+    study = optuna.create_study(
+        storage=open_storage(str(sweep / "optuna.journal")), study_name="rllab3"
+    )
+    running = study.ask(parse_space([space]).distributions())  # the first sweeper's trial 0
+    running.set_user_attr(SWEEP_DIR_ATTR, str(sweep))
+    with rd.locked(sweep):  # the first sweeper, as it holds the directory
+        before = {p: p.read_bytes() for p in sweep.rglob("*")}
+        res = cli(*TUNE, space, "hydra.sweeper.n_trials=2", "hydra.sweep.dir=sweep")
+        assert res.returncode == 2, res.stderr
+        assert res.stderr.startswith(
+            f"rllab3: error: hydra.sweep.dir: sweep is in use by another Optuna sweeper "
+            f"(pid {os.getpid()} on "
+        )
+        assert res.stderr.count("\n") == 1 and "Launching" not in res.stdout
+        assert {p: p.read_bytes() for p in sweep.rglob("*")} == before  # nothing written
+    (trial,) = optuna.load_study(
+        study_name="rllab3", storage=open_storage(str(sweep / "optuna.journal"))
+    ).trials
+    assert trial.state.name == "RUNNING"  # the first sweeper's trial, untouched
+
+
+def test_the_lock_is_held_for_the_sweepers_whole_life(tmp_path, no_plots):
+    sweep = tmp_path / "sweep"
+    holders = []
+
+    class Watching(_SummaryLauncher):
+        def launch(self, jobs, initial_job_idx):
+            holders.append(rd.lock_holder(sweep))
+            super().launch(jobs, initial_job_idx)
+
+    from hydra_plugins.rllab3_optuna_sweeper.optuna_sweeper import OptunaSweeper
+
+    sweeper = OptunaSweeper(**{**DEFAULTS, "seeds": [0], "n_trials": 2})
+    sweeper.config = OmegaConf.create({"hydra": {"sweep": {"dir": str(sweep)}}})
+    sweeper.launcher = Watching(sweep)
+    sweeper.sweep(["algo.lr=interval(1e-3, 1e-2)"])
+    assert len(holders) == 2 and all(f"pid {os.getpid()} on " in h for h in holders)
+    assert rd.lock_holder(sweep) is None  # released at the end
+
+
+@pytest.mark.parametrize("sampler", ["tpe", "random"])
+def test_a_continued_study_and_two_workers_never_replay_a_draw(tmp_path, sampler):
+    """Issue 28 item 4: with sampler_seed fixed, a continued study's trial repeated trial 0."""
+    spec = str(tmp_path / "optuna.journal")
+    space = {"algo.lr": FloatDistribution(1e-4, 1e-2, log=True)}
+
+    def driver(storage: str = spec) -> optuna.Study:  # as a sweeper process opens the study
+        return optuna.create_study(
+            storage=open_storage(storage), study_name="s", direction="maximize",
+            sampler=make_sampler(sampler, 0, None), load_if_exists=True,
+        )  # fmt: skip
+
+    first = driver()
+    trial_0 = first.ask(space)
+    first.tell(trial_0, 1.0)
+    again = driver()  # the same command again: the study continues
+    trial_1 = again.ask(space)
+    again.tell(trial_1, 2.0)
+    worker_a, worker_b = driver(), driver()  # two workers open the study in the same state
+    drawn = [trial_0, trial_1, worker_a.ask(space), worker_b.ask(space)]
+    assert len({t.params["algo.lr"] for t in drawn}) == 4
+    assert driver(str(tmp_path / "other.journal")).ask(space).params == trial_0.params  # seeded
+
+
+def test_continuing_with_another_search_space_is_refused_unless_allowed(tmp_path, capsys, no_plots):
+    sweep = tmp_path / "sweep"
+    _sweep(sweep, ["algo.lr=tag(log, interval(1e-3, 1e-2))"], n_trials=1)
+    journal = (sweep / "optuna.journal").read_bytes()
+    changed = ["algo.lr=tag(log, interval(1e-3, 1e-1))", "baseline.value=int(interval(0, 9))"]
+    err = _refused(capsys, lambda: _sweep(sweep, changed, n_trials=2))
+    assert err.startswith("rllab3: error: hydra.sweeper.params: the study 'rllab3' in ")
+    assert (
+        "(1 trials) was searched over another space: algo.lr was tag(log, interval(0.001, 0.01)), "
+        "now tag(log, interval(0.001, 0.1)); baseline.value is new (int(interval(0, 9))); "
+    ) in err
+    assert "hydra.sweeper.allow_space_change=true" in err
+    assert (sweep / "optuna.journal").read_bytes() == journal  # nothing told, nothing recorded
+    allowed = _sweep(sweep, changed, n_trials=2, allow_space_change=True)
+    assert allowed.launcher.jobs == 1
+    assert _sweep(sweep, changed, n_trials=3).launcher.jobs == 1  # the space it now records
+    linear = ["algo.lr=interval(1e-3, 1e-1)", "baseline.value=int(interval(0, 9))"]
+    err = _refused(capsys, lambda: _sweep(sweep, linear, n_trials=4, allow_space_change=True))
+    assert err.startswith("rllab3: error: algo.lr: the study 'rllab3' in ")
+    assert "cannot set different log configuration to the same parameter name (Optuna)" in err
+    found = yaml.safe_load((sweep / results.RESULTS).read_text())
+    assert [set(r["params"]) for r in found["trials"]] == [
+        {"algo.lr"}, {"algo.lr", "baseline.value"}, {"algo.lr", "baseline.value"},
+    ]  # fmt: skip
+
+
+def test_a_shared_storage_workers_log_and_results_agree_and_name_the_other_sweep_dir(
+    tmp_path, caplog, no_plots
+):
+    caplog.set_level(logging.INFO)
+    storage = str(tmp_path / "shared.journal")
+    space = ["algo.lr=interval(1e-3, 1e-2)"]
+    _sweep(tmp_path / "a", space, n_trials=2, storage=storage)
+    caplog.clear()
+    _sweep(tmp_path / "b", space, n_trials=3, storage=storage)
+    found = yaml.safe_load((tmp_path / "b" / results.RESULTS).read_text())
+    assert [r.get("sweep_dir") for r in found["trials"]] == [str(tmp_path / "a")] * 2 + [None]
+    best = found["trials"][found["best_trial"]]
+    assert found["best_value"] == best["value"] == max(r["value"] for r in found["trials"])
+    (line,) = [r.getMessage() for r in caplog.records if r.getMessage().startswith("best trial")]
+    run_by = f" (run by {tmp_path / 'a'})" if "sweep_dir" in best else ""
+    assert line.startswith(f"best trial {found['best_trial']}{run_by}: {found['best_value']:.4g} ")
+
+
+def test_a_failed_trial_is_named_with_its_params_and_run_directories(tmp_path, caplog, no_plots):
+    caplog.set_level(logging.INFO)
+    _sweep(tmp_path / "sweep", ["algo.lr=choice(0.001, 0.002)"], fail=True, n_trials=2)
+    lines = [r.getMessage() for r in caplog.records if ": fail with " in r.getMessage()]
+    assert sorted(lines) == [
+        "trial 0: fail with {'algo.lr': 0.001} (error.log in trial_0000/seed=0)",
+        "trial 1: fail with {'algo.lr': 0.002} (error.log in trial_0001/seed=0)",
+    ] or sorted(lines) == [
+        "trial 0: fail with {'algo.lr': 0.002} (error.log in trial_0000/seed=0)",
+        "trial 1: fail with {'algo.lr': 0.001} (error.log in trial_0001/seed=0)",
+    ]
+    tally = SweepTally.scan(tmp_path / "sweep")  # the sweep's last line: each trial's seed dir
+    assert f"(see error.log in {tmp_path / 'sweep'}/: trial_0000/seed=0, trial_0001/seed=0)" in (
+        tally.line()
+    )
+
+
+# ----------------------------------------------------------------------------- bad storages
+def _bad_storage(tmp_path: Path, case: str) -> tuple[str, str]:
+    """A storage of ``case`` and the message's expected part."""
+    (tmp_path / "a_file").write_text("x")
+    if case == "directory":
+        return str(tmp_path), f"{tmp_path} is a directory; give a journal file's path"
+    if case == "no driver":
+        return "mysql://user:secret@nohost/db", "mysql://user:***@nohost/db: no database driver"
+    if case == "under a file":
+        return str(tmp_path / "a_file" / "x.journal"), f"{tmp_path / 'a_file'} is not a directory"
+    if case == "unwritable":
+        if os.geteuid() == 0:
+            pytest.skip("root writes into a read-only directory ('under a file' covers it)")
+        (tmp_path / "ro").mkdir(mode=0o500)
+        return str(tmp_path / "ro" / "sub" / "x.journal"), "Permission denied"
+    if case == "corrupt journal (bytes)":
+        (tmp_path / "bad.journal").write_bytes(b"\xff\n")
+        return str(tmp_path / "bad.journal"), "is not a readable Optuna journal (UnicodeDecodeError"
+    if case == "corrupt journal (json)":
+        (tmp_path / "bad.journal").write_bytes(b"\xff\xfe\x00bad")
+        return str(tmp_path / "bad.journal"), "is not a readable Optuna journal (AssertionError"
+    assert case == "corrupt sqlite"
+    (tmp_path / "bad.db").write_text("not a database")
+    return f"sqlite:///{tmp_path / 'bad.db'}", "file is not a database"
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["directory", "no driver", "under a file", "unwritable", "corrupt journal (bytes)",
+     "corrupt journal (json)", "corrupt sqlite"],
+)  # fmt: skip
+def test_a_bad_storage_is_one_line_and_leaves_no_sweep_directory(tmp_path, capsys, case):
+    storage, expected = _bad_storage(tmp_path, case)
+    sweep = tmp_path / "outputs" / "opt"
+    err = _refused(capsys, lambda: _sweep(sweep, ["algo.lr=interval(1e-3, 1e-2)"], storage=storage))
+    assert err.startswith("rllab3: error: hydra.sweeper.storage: ") and expected in err, err
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_a_bad_storage_on_the_command_line_is_one_line(cli, tmp_path):
+    res = cli(*TUNE, "algo.lr=interval(1e-3, 1e-2)", f"hydra.sweeper.storage={tmp_path}",
+              "hydra.sweep.dir=sweep")  # fmt: skip
+    assert res.returncode == 2
+    assert res.stderr == (
+        f"rllab3: error: hydra.sweeper.storage: {tmp_path} is a directory; give a journal file's "
+        f"path (e.g. {tmp_path}/optuna.journal) or an RDB URL (sqlite:///study.db)\n"
+    )
+    assert not (tmp_path / "sweep").exists()

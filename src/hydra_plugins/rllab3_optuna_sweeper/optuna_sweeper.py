@@ -8,7 +8,10 @@ launcher (basic, joblib, submitit, vectorized), ``n_jobs // len(seeds)`` trials 
 trial's value is the ``objective`` over its seeds' test returns. Jobs report to the study's
 storage (default: a journal file in the sweep directory) and the pruner stops the hopeless
 ones (``rllab3.tuning.trial``). Re-running the command into the same ``hydra.sweep.dir``
-continues the study up to ``n_trials`` trials in all. See docs/tuning.md.
+continues the study up to ``n_trials`` trials in all (with the same search space, unless
+``allow_space_change``). One sweeper drives a sweep directory: it holds the directory's lock
+(``rllab3.rundir.locked``) for its whole life, and drives only the trials it asked for (several
+sweep directories on one storage are workers of one study). See docs/tuning.md.
 """
 
 # No ``from __future__ import annotations``: Hydra executes plugin modules before they are in
@@ -24,9 +27,12 @@ from hydra.plugins.sweeper import Sweeper
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf
 
+from rllab3.tuning.results import SWEEP_DIR_ATTR
+
+__all__ = ["SWEEP_DIR_ATTR", "OptunaSweeper", "OptunaSweeperConf"]
 log = logging.getLogger(__name__)
 
-SWEEP_DIR_ATTR = "rllab3_sweep_dir"  # user attribute: the sweep directory that runs the trial
+SPACE_ATTR = "rllab3_space"  # study user attribute: the searched parameters' distributions
 
 
 @dataclass
@@ -44,6 +50,7 @@ class OptunaSweeperConf:
     n_startup_trials: int = 5  # completed trials before the pruner stops any
     n_warmup: int = 0  # episodes (SB3: env steps) of a run before it may be pruned
     report_every: int = 10  # episodes between reports (SB3 selecting by evaluation: each one)
+    allow_space_change: bool = False  # continue a study whose searched parameters differ
     params: Dict[str, str] = field(default_factory=dict)  # noqa: UP006
 
 
@@ -68,6 +75,7 @@ class OptunaSweeper(Sweeper):
         self.config: DictConfig | None = None
         self.hydra_context: HydraContext | None = None
         self.launcher: Any = None
+        self._created_files: list[Path] = []  # by a study that is starting (see _study)
 
     def setup(
         self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig
@@ -79,23 +87,47 @@ class OptunaSweeper(Sweeper):
 
     # ---- the study
     def sweep(self, arguments: list[str]) -> Any:
-        from rllab3.tuning import results
+        """Run the study; a study that cannot start (bad settings, space or storage, a sweep
+        directory another sweeper drives) is one ``rllab3: error:`` line and exit status 2,
+        with nothing left behind (no trial told, no file written)."""
+        from rllab3 import rundir as rd
+        from rllab3.cli import error_exit
+        from rllab3.config import ConfigError
         from rllab3.tuning.settings import check_settings
         from rllab3.tuning.space import parse_space
 
         assert self.config is not None
-        check_settings(self.settings)  # rllab3.cli checked it already; a plain Hydra app too
-        s = self.settings
-        space = parse_space([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
         self.sweep_dir = Path(str(self.config.hydra.sweep.dir))
-        self.sweep_dir.mkdir(parents=True, exist_ok=True)
-        OmegaConf.save(self.config, self.sweep_dir / "multirun.yaml")
-        study = self._study(space)
+        try:
+            check_settings(self.settings)  # rllab3.cli checked it already; a plain Hydra app too
+            space = parse_space([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
+            created = _missing_dirs(self.sweep_dir)
+            with rd.locked(self.sweep_dir):
+                try:
+                    study = self._study(space)
+                except ConfigError:
+                    _remove_created(self.sweep_dir, created, self._created_files)
+                    raise
+                OmegaConf.save(self.config, self.sweep_dir / "multirun.yaml")
+                self._run(study, space)
+        except rd.RunDirBusy as busy:
+            error_exit(
+                "hydra.sweep.dir: "
+                + rd.busy_message(self.sweep_dir, busy.holder, "Optuna sweeper", _ANOTHER_DIR)
+            )
+        except (ConfigError, rd.RunDirError) as err:
+            error_exit(str(err))
+        return None
+
+    def _run(self, study: Any, space: Any) -> None:
+        from rllab3.tuning import results
+
+        s = self.settings
         n_trials = s["n_trials"]
         if s["sampler"] == "grid":
             n_trials = min(n_trials, space.grid_size())
         per_batch = self._trials_per_batch()
-        stale = self._stale_trials(study)
+        stale = self._stale_trials(study, space)
         log.info(
             f"Optuna study {study.study_name!r} ({self.storage}): "
             f"{len(study.get_trials(deepcopy=False))} trials so far, {n_trials} in all, "
@@ -107,11 +139,10 @@ class OptunaSweeper(Sweeper):
             jobs = [job for number, params in batch for job in self._jobs(space, number, params)]
             self.launcher.launch(jobs, initial_job_idx=job_idx)
             job_idx += len(jobs)
-            for number, _ in batch:
-                self._tell(study, number)
+            for number, params in batch:
+                self._tell(study, number, params)
             results.write_results(study, self.sweep_dir, s)
         self._finish(study)
-        return None
 
     def _next_batch(
         self,
@@ -136,22 +167,97 @@ class OptunaSweeper(Sweeper):
         return batch
 
     def _study(self, space: Any) -> Any:
+        """The study, created or loaded, its search space checked against the one it was
+        searched with (``allow_space_change``: recorded anew). Files this creates are noted in
+        ``_created_files`` (removed again if the study cannot start)."""
         import optuna
 
-        from rllab3.tuning.study import make_pruner, make_sampler, open_storage, storage_spec
+        from rllab3.config import ConfigError
+        from rllab3.tuning.study import (
+            make_pruner,
+            make_sampler,
+            open_storage,
+            storage_error,
+            storage_file,
+            storage_spec,
+        )
 
         s = self.settings
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         self.storage = storage_spec(s["storage"], self.sweep_dir)
+        file = storage_file(self.storage)
+        self._created_files = [file] if file is not None and not file.exists() else []
         grid = space.grid() if s["sampler"] == "grid" else None
-        return optuna.create_study(
-            storage=open_storage(self.storage),
-            study_name=s["study_name"],
-            direction=s["direction"],
-            sampler=make_sampler(s["sampler"], s["sampler_seed"], grid),
-            pruner=make_pruner(s["pruner"], s["n_startup_trials"], s["n_warmup"], len(s["seeds"])),
-            load_if_exists=True,
+        storage = open_storage(self.storage)
+        sampler = make_sampler(s["sampler"], s["sampler_seed"], grid)
+        pruner = make_pruner(s["pruner"], s["n_startup_trials"], s["n_warmup"], len(s["seeds"]))
+        name = s["study_name"]
+        try:  # load_study writes nothing (create_study's load_if_exists logs a creation first)
+            if name in {study.study_name for study in storage.get_all_studies()}:
+                study = optuna.load_study(
+                    study_name=name, storage=storage, sampler=sampler, pruner=pruner
+                )
+            else:
+                study = optuna.create_study(
+                    storage=storage,
+                    study_name=name,
+                    direction=s["direction"],
+                    sampler=sampler,
+                    pruner=pruner,
+                )
+        except Exception as err:  # SQLAlchemy's errors of a database that is not a study's
+            raise storage_error(self.storage, err) from None
+        if study.direction.name.lower() != s["direction"]:
+            raise ConfigError(
+                "hydra.sweeper.direction",
+                f"got {s['direction']!r}, but the study {name!r} in {self.storage} is to "
+                f"{study.direction.name.lower()}; keep its direction or start another study",
+            )
+        self._check_space(study, space)
+        return study
+
+    def _check_space(self, study: Any, space: Any) -> None:
+        """A continued (or shared) study keeps its searched parameters: a change is refused,
+        naming it, unless ``allow_space_change`` (then the new space is recorded)."""
+        from optuna.distributions import (
+            check_distribution_compatibility,
+            distribution_to_json,
+            json_to_distribution,
         )
+
+        from rllab3.config import ConfigError
+        from rllab3.tuning.space import describe, space_changes, space_record
+
+        recorded = study.user_attrs.get(SPACE_ATTR)
+        trials = study.get_trials(deepcopy=False)
+        if recorded is None and trials:  # a study rllab3 did not record: its latest trial's
+            recorded = {k: distribution_to_json(d) for k, d in trials[-1].distributions.items()}
+        changes = space_changes(recorded, space) if recorded is not None else []
+        for key, distribution in space.distributions().items():
+            try:  # what Optuna refuses within one study, whatever allow_space_change says
+                if key in (recorded or {}):
+                    check_distribution_compatibility(
+                        json_to_distribution(recorded[key]), distribution
+                    )
+            except ValueError as err:
+                was = describe(json_to_distribution(recorded[key]))
+                raise ConfigError(
+                    key,
+                    f"the study {study.study_name!r} in {self.storage} searched it as {was}, "
+                    f"now {describe(distribution)}: {str(err).rstrip('.').lower()} (Optuna); "
+                    "start another study "
+                    "(hydra.sweep.dir or hydra.sweeper.study_name)",
+                ) from None
+        if changes and not self.settings["allow_space_change"]:
+            raise ConfigError(
+                "hydra.sweeper.params",
+                f"the study {study.study_name!r} in {self.storage} ({len(trials)} trials) was "
+                f"searched over another space: {'; '.join(changes)}; search the same space, "
+                "start another study (hydra.sweep.dir or hydra.sweeper.study_name), or pass "
+                "hydra.sweeper.allow_space_change=true to continue it",
+            )
+        if recorded is None or changes:
+            study.set_user_attr(SPACE_ATTR, space_record(space))
 
     def _trials_per_batch(self) -> int:
         """``hydra.launcher.n_jobs // len(seeds)`` trials at a time (at least one; a launcher
@@ -166,17 +272,24 @@ class OptunaSweeper(Sweeper):
             n_jobs = effective_n_jobs(n_jobs)
         return max(1, n_jobs // len(self.settings["seeds"]))
 
-    def _stale_trials(self, study: Any) -> list[tuple]:
+    def _stale_trials(self, study: Any, space: Any) -> list[tuple]:
         """Trials a stopped run of this sweep directory left running: run again, their
-        completed jobs are skipped and their interrupted ones resumed (``rllab3.sweep``)."""
+        completed jobs are skipped and their interrupted ones resumed (``rllab3.sweep``). The
+        lock makes them stale: no other sweeper drives this directory. One whose parameters
+        are not the (changed: ``allow_space_change``) space's is failed instead."""
         from optuna.trial import TrialState
 
-        here = str(self.sweep_dir.absolute())
-        return [
-            (t.number, dict(t.params))
-            for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
-            if t.user_attrs.get(SWEEP_DIR_ATTR) == here
-        ]
+        here, keys = str(self.sweep_dir.absolute()), set(space.distributions())
+        stale = []
+        for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+            if t.user_attrs.get(SWEEP_DIR_ATTR) != here:
+                continue  # another worker's (a shared storage): its own sweeper drives it
+            if set(t.params) == keys:
+                stale.append((t.number, dict(t.params)))
+            else:
+                study.tell(t.number, state=TrialState.FAIL)
+                log.info(f"trial {t.number}: fail (left running with {t.params}: not this space)")
+        return stale
 
     def _jobs(self, space: Any, number: int, params: dict[str, Any]) -> list[list[str]]:
         """The trial's jobs: its overrides, one seed each, its run directory, and the link
@@ -207,7 +320,7 @@ class OptunaSweeper(Sweeper):
             )
         return jobs
 
-    def _tell(self, study: Any, number: int) -> None:
+    def _tell(self, study: Any, number: int, params: dict[str, Any]) -> None:
         """The trial's state and value from its run directories' summaries."""
         from optuna.trial import TrialState
 
@@ -232,22 +345,27 @@ class OptunaSweeper(Sweeper):
             # study.optimize() allows; Optuna has stored the trial by then (a finally block).
             if "Study.stop" not in str(err):
                 raise
-        log.info(
-            f"trial {number}: {state}" + (f", value {value:.4g}" if state == "complete" else "")
-        )
+        if state == "fail":  # which trial, with what, and where its seeds' error.log are
+            runs = ", ".join(trial_subdir(number, seed) for seed in self.settings["seeds"])
+            log.info(f"trial {number}: fail with {params} (error.log in {runs})")
+        else:
+            log.info(
+                f"trial {number}: {state}" + (f", value {value:.4g}" if state == "complete" else "")
+            )
 
     def _finish(self, study: Any) -> None:
-        """The results, ``best.yaml`` and the plots."""
+        """The results, ``best.yaml`` and the plots; the log's best trial is the results'."""
         from rllab3.tuning import results
 
         summary = results.write_results(study, self.sweep_dir, self.settings)
         for note in results.write_plots(study, self.sweep_dir):
             log.info(note)
-        best = results.best_trial(study)
-        if best is None:
+        if summary["best_trial"] is None:
             log.info(f"no completed trial yet: {self.sweep_dir / results.RESULTS}")
             return
-        run = self.sweep_dir / trial_subdir(best.number, self.settings["seeds"][0]) / ".hydra"
+        row = next(r for r in summary["trials"] if r["number"] == summary["best_trial"])
+        source = Path(row.get("sweep_dir", self.sweep_dir))  # another worker's trial: its dir
+        run = source / trial_subdir(row["number"], self.settings["seeds"][0]) / ".hydra"
         try:  # the best trial's composition, as Hydra recorded it in its first seed's run
             job_config = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"))
             choices = OmegaConf.to_container(
@@ -256,8 +374,40 @@ class OptunaSweeper(Sweeper):
         except OSError as err:
             log.info(f"no {results.BEST}: cannot read {run}: {err}")
         else:
-            results.write_best(study, self.sweep_dir, job_config, choices)
+            results.write_best(summary, self.sweep_dir, job_config, choices)
+        where = f" (run by {source})" if "sweep_dir" in row else ""
         log.info(
-            f"best trial {best.number}: {summary['best_value']:.4g} with {summary['best_params']}"
-            f" -> {self.sweep_dir / results.RESULTS}, {results.BEST}"
+            f"best trial {summary['best_trial']}{where}: {summary['best_value']:.4g} with "
+            f"{summary['best_params']} -> {self.sweep_dir / results.RESULTS}, {results.BEST}"
         )
+
+
+# a sweep directory has one driver; workers of one study share its storage from their own
+_ANOTHER_DIR = "hydra.sweep.dir (each worker of a shared study has its own: docs/tuning.md)"
+
+
+def _missing_dirs(path: Path) -> list[Path]:
+    """``path`` and its ancestors that do not exist yet, deepest first."""
+    missing = []
+    path = path.absolute()
+    while not path.exists() and path != path.parent:
+        missing.append(path)
+        path = path.parent
+    return missing
+
+
+def _remove_created(sweep_dir: Path, dirs: list[Path], files: list[Path]) -> None:
+    """Undo a study that could not start: the files it created (the lock file, a new
+    journal or SQLite file) and the directories, while empty."""
+    import contextlib
+
+    from rllab3 import rundir as rd
+
+    if dirs:
+        files = [*files, sweep_dir / rd.LOCK]
+    for file in files:
+        with contextlib.suppress(OSError):
+            file.unlink(missing_ok=True)
+    for folder in dirs:
+        with contextlib.suppress(OSError):
+            folder.rmdir()

@@ -18,6 +18,7 @@ BEST = "best.yaml"
 HISTORY_PLOT = "optimization_history.png"
 IMPORTANCE_PLOT = "param_importances.png"
 RUN_DIRS_ATTR = "rllab3_run_dirs"  # user attribute: the trial's run directories (sweep-relative)
+SWEEP_DIR_ATTR = "rllab3_sweep_dir"  # user attribute: the sweep directory that runs the trial
 HELD_OUT_SEEDS = "range(100,110)"  # best.yaml's seeds: ten never seen while tuning
 
 
@@ -25,34 +26,41 @@ def _value(value: float | None) -> float | None:
     return None if value is None or math.isnan(value) else float(value)
 
 
-def trial_rows(study: Any) -> list[dict[str, Any]]:
-    """One row per trial: number, state, value, params (dotted keys), run directories."""
-    return [
-        {
+def trial_rows(study: Any, sweep_dir: Path | None = None) -> list[dict[str, Any]]:
+    """One row per trial: number, state, value, params (dotted keys), run directories; a
+    trial another sweep directory ran (a worker sharing the storage) says which, as
+    ``sweep_dir``: its ``run_dirs`` are relative to that directory, not to ``sweep_dir``."""
+    here = None if sweep_dir is None else str(Path(sweep_dir).absolute())
+    rows = []
+    for t in study.get_trials(deepcopy=False):
+        row = {
             "number": t.number,
             "state": t.state.name.lower(),
             "value": _value(t.value),
             "params": dict(t.params),
             "run_dirs": list(t.user_attrs.get(RUN_DIRS_ATTR, [])),
         }
-        for t in study.get_trials(deepcopy=False)
-    ]
+        driver = t.user_attrs.get(SWEEP_DIR_ATTR)
+        if here is not None and driver is not None and driver != here:
+            row["sweep_dir"] = driver
+        rows.append(row)
+    return rows
 
 
-def best_trial(study: Any) -> Any:
-    """The best completed trial, None before the first one completes."""
-    from optuna.trial import TrialState
-
-    if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+def _best_row(rows: list[dict[str, Any]], direction: str) -> dict[str, Any] | None:
+    """The best completed row (the lowest number among equals, as Optuna's ``best_trial``)."""
+    done = [r for r in rows if r["state"] == "complete" and r["value"] is not None]
+    if not done:
         return None
-    return study.best_trial
+    sign = 1 if direction == "minimize" else -1
+    return min(done, key=lambda r: (sign * r["value"], r["number"]))
 
 
 def write_results(study: Any, sweep_dir: Path, settings: Mapping[str, Any]) -> dict[str, Any]:
     """``optimization_results.yaml`` (rewritten after every batch: a stopped study still has
     its results so far)."""
-    best = best_trial(study)
-    rows = trial_rows(study)
+    rows = trial_rows(study, sweep_dir)  # one snapshot: a worker sharing the storage goes on
+    best = _best_row(rows, study.direction.name.lower())
     results = {
         "study_name": study.study_name,
         "direction": study.direction.name.lower(),
@@ -60,9 +68,9 @@ def write_results(study: Any, sweep_dir: Path, settings: Mapping[str, Any]) -> d
         "seeds": list(settings["seeds"]),
         "n_trials": len(rows),
         "states": dict(sorted(Counter(r["state"] for r in rows).items())),
-        "best_trial": None if best is None else best.number,
-        "best_value": None if best is None else _value(best.value),
-        "best_params": {} if best is None else dict(best.params),
+        "best_trial": None if best is None else best["number"],
+        "best_value": None if best is None else best["value"],
+        "best_params": {} if best is None else dict(best["params"]),
         "trials": rows,
     }
     text = yaml.safe_dump(results, sort_keys=False, default_flow_style=None)
@@ -79,18 +87,21 @@ def read_results(sweep_dir: Path) -> dict[str, Any] | None:
 
 
 def write_best(
-    study: Any, sweep_dir: Path, job_config: Mapping[str, Any], choices: Mapping[str, Any]
+    summary: Mapping[str, Any],
+    sweep_dir: Path,
+    job_config: Mapping[str, Any],
+    choices: Mapping[str, Any],
 ) -> Path | None:
-    """``best.yaml``: an experiment that sets the best trial's whole composed config
-    (``job_config``: its ``.hydra/config.yaml``; ``choices``: its config-group options) and
-    runs it on ten held-out seeds with Hydra's basic sweeper."""
-    best = best_trial(study)
-    if best is None:
+    """``best.yaml``: an experiment that sets the best trial's (``summary``: what
+    :func:`write_results` wrote) whole composed config (``job_config``: its
+    ``.hydra/config.yaml``; ``choices``: its config-group options) and runs it on ten
+    held-out seeds with Hydra's basic sweeper."""
+    if summary["best_trial"] is None:
         return None
     from rllab3.sweep import NOT_COMPARED  # how a run is started, not what it computes
 
     config = {k: v for k, v in job_config.items() if k != "seed" and k not in NOT_COMPARED}
-    config["experiment_name"] = f"{study.study_name}_best"
+    config["experiment_name"] = f"{summary['study_name']}_best"
     groups = {
         g: o for g, o in choices.items() if not g.startswith("hydra") and g != "experiment" and o
     }
@@ -103,9 +114,10 @@ def write_best(
     }
     header = (
         "# @package _global_\n"
-        f"# The best trial ({best.number}, value {_value(best.value)}) of study "
-        f"{study.study_name!r} in {sweep_dir}\n"
-        f"# with its parameters {dict(best.params)}, on the held-out seeds {HELD_OUT_SEEDS}.\n"
+        f"# The best trial ({summary['best_trial']}, value {summary['best_value']}) of study "
+        f"{summary['study_name']!r} in {sweep_dir}\n"
+        f"# with its parameters {summary['best_params']}, on the held-out seeds "
+        f"{HELD_OUT_SEEDS}.\n"
         "# Run it (docs/tuning.md): cp best.yaml experiments/<name>.yaml, then\n"
         "#   python -m rllab3 -m +experiment=<name> [algo.episodes=... for the full budget]\n"
     )

@@ -43,6 +43,9 @@ def check_settings(sweeper: Mapping[str, Any]) -> None:
     seed = sweeper.get("sampler_seed")
     if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
         raise ConfigError(_key("sampler_seed"), f"got {seed!r}; expected an integer or null")
+    if not isinstance(sweeper.get("allow_space_change", False), bool):
+        value = sweeper.get("allow_space_change")
+        raise ConfigError(_key("allow_space_change"), f"got {value!r}; expected true or false")
     for name in ("storage", "study_name"):
         value = sweeper.get(name)
         if value is not None and (not isinstance(value, str) or not value.strip()):

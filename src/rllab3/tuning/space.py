@@ -12,6 +12,9 @@ override                           Optuna distribution
 ``key=value``                      not searched: every trial's jobs get it
 =================================  ==================================================
 
+``log`` is the only tag (:data:`TAGS`); any other is refused, as hydra-optuna-sweeper would
+otherwise search the interval as plain uniform.
+
 Optuna names each parameter by its override's key (``algo.lr``, ``baseline``: a config group
 is searched by its option's name), so ``best_params`` holds dotted keys.
 """
@@ -25,6 +28,7 @@ from typing import Any
 from rllab3.config import ConfigError
 
 _PRIMITIVE = (str, int, float, bool, type(None))
+TAGS = ("log",)  # the tags a searched override may carry: tag(log, interval(a, b))
 
 
 @dataclass
@@ -112,6 +116,13 @@ def _param(override: Any, key: str, prefix: str) -> Param:
     from optuna.distributions import FloatDistribution, IntDistribution
 
     sweep = override.value()
+    unknown = sorted(set(sweep.tags) - set(TAGS))
+    if unknown:
+        raise ConfigError(
+            key,
+            f"unknown tag {unknown[0]!r} in {override.get_value_string()}; the tags are: "
+            f"{', '.join(TAGS)} (tag(log, interval(a, b)): log-uniform)",
+        )
     log = "log" in sweep.tags
     if isinstance(sweep, IntervalSweep):
         start, end = sweep.start, sweep.end
@@ -170,3 +181,48 @@ def probe_jobs(space: SearchSpace, seed: int) -> list[list[str]]:
         for value in probe_values(p)[1:]:
             jobs.append([*space.overrides({**first, p.key: value}), f"seed={seed}"])
     return jobs
+
+
+# ----------------------------------------------------------------------------- a continued study
+def space_record(space: SearchSpace) -> dict[str, str]:
+    """The searched parameters as the study records them: key -> Optuna's distribution JSON."""
+    from optuna.distributions import distribution_to_json
+
+    return {p.key: distribution_to_json(p.distribution) for p in space.params}
+
+
+def describe(distribution: Any) -> str:
+    """An Optuna distribution in the sweep grammar (how a message shows it)."""
+    from optuna.distributions import CategoricalDistribution, IntDistribution
+
+    if isinstance(distribution, CategoricalDistribution):
+        return f"choice({', '.join(map(str, distribution.choices))})"
+    low, high = distribution.low, distribution.high
+    if isinstance(distribution, IntDistribution) and distribution.step > 1:
+        return f"range({low}, {high + distribution.step}, {distribution.step})"
+    text = f"interval({low}, {high})"
+    if isinstance(distribution, IntDistribution):
+        text = f"int({text})"
+    return f"tag(log, {text})" if distribution.log else text
+
+
+def space_changes(recorded: Mapping[str, str], space: SearchSpace) -> list[str]:
+    """What ``space`` changes of the ``recorded`` one (:func:`space_record`), one phrase each."""
+    from optuna.distributions import json_to_distribution
+
+    now = space_record(space)
+    changes = []
+    for key in sorted(set(recorded) | set(now)):
+        if key not in now:
+            changes.append(f"{key} is no longer searched (was {_shown(recorded[key])})")
+        elif key not in recorded:
+            changes.append(f"{key} is new ({_shown(now[key])})")
+        elif json_to_distribution(recorded[key]) != json_to_distribution(now[key]):
+            changes.append(f"{key} was {_shown(recorded[key])}, now {_shown(now[key])}")
+    return changes
+
+
+def _shown(distribution_json: str) -> str:
+    from optuna.distributions import json_to_distribution
+
+    return describe(json_to_distribution(distribution_json))

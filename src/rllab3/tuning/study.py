@@ -27,16 +27,79 @@ def storage_spec(storage: str | None, sweep_dir: Path) -> str:
     return storage if is_rdb_url(storage) else str(Path(storage).absolute())
 
 
+STORAGE_KEY = "hydra.sweeper.storage"
+
+
+def storage_file(spec: str) -> Path | None:
+    """The file that holds the study: the journal, or an ``sqlite:///`` URL's database
+    (None: a database server's)."""
+    if not is_rdb_url(spec):
+        return Path(spec)
+    if spec.startswith("sqlite:///") and len(spec) > len("sqlite:///"):
+        return Path(spec[len("sqlite:///") :])
+    return None
+
+
+def shown_storage(spec: str) -> str:
+    """``spec`` as messages show it: an RDB URL without its password."""
+    if not is_rdb_url(spec):
+        return spec
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError
+
+    try:
+        return make_url(spec).render_as_string(hide_password=True)
+    except (ArgumentError, ValueError):
+        return spec.split("://", 1)[0] + "://..."
+
+
 def open_storage(spec: str) -> Any:
     """Optuna's storage for ``spec`` (:func:`storage_spec`): an RDB URL, or a journal file,
-    which several processes can append to at once (file locks) and which needs no server."""
+    which several processes can append to at once (file locks) and which needs no server.
+    A storage that cannot be opened is a ConfigError on ``hydra.sweeper.storage``."""
     import optuna
     from optuna.storages.journal import JournalFileBackend
 
-    if is_rdb_url(spec):
-        return optuna.storages.RDBStorage(spec)
-    Path(spec).parent.mkdir(parents=True, exist_ok=True)
-    return optuna.storages.JournalStorage(JournalFileBackend(spec))
+    try:
+        if is_rdb_url(spec):
+            return optuna.storages.RDBStorage(spec)
+        Path(spec).parent.mkdir(parents=True, exist_ok=True)
+        return optuna.storages.JournalStorage(JournalFileBackend(spec))
+    except Exception as err:  # drivers, SQLAlchemy and the journal's replay raise anything
+        raise storage_error(spec, err) from None
+
+
+def storage_error(spec: str, err: BaseException) -> Exception:
+    """The one line for a storage Optuna could not open or read (``err``)."""
+    from rllab3.config import ConfigError
+    from rllab3.sweep import first_line
+
+    shown = shown_storage(spec)
+    if isinstance(err, IsADirectoryError):
+        why = (
+            f"{shown} is a directory; give a journal file's path (e.g. {Path(shown) / JOURNAL}) "
+            "or an RDB URL (sqlite:///study.db)"
+        )
+    elif isinstance(err, OSError) and not is_rdb_url(spec):
+        above = Path(spec).parent
+        while not above.exists() and above != above.parent:
+            above = above.parent
+        reason = f"{above} is not a directory" if not above.is_dir() else err.strerror or err
+        why = f"cannot write the journal {shown}: {reason}"
+    elif isinstance(err, ImportError):
+        scheme = spec.split("://", 1)[0]
+        why = (
+            f"{shown}: no database driver for {scheme!r} is installed; install one (e.g. "
+            "PyMySQL, with mysql+pymysql://...) or use a journal file or sqlite:///"
+        )
+    elif not is_rdb_url(spec):  # the replay of a file that is not an Optuna journal
+        why = (
+            f"{shown} is not a readable Optuna journal ({type(err).__name__}: "
+            f"{first_line(str(err)) or 'no message'}); move it away, or choose another storage"
+        )
+    else:
+        why = f"cannot open {shown}: {type(err).__name__}: {first_line(str(err))}"
+    return ConfigError(STORAGE_KEY, why)
 
 
 def make_pruner(name: str, n_startup_trials: int, n_warmup: int, n_seeds: int) -> Any:
@@ -52,13 +115,22 @@ def make_pruner(name: str, n_startup_trials: int, n_warmup: int, n_seeds: int) -
 
 
 def make_sampler(name: str, seed: int | None, grid: Mapping[str, Sequence[Any]] | None) -> Any:
+    """The study's sampler; with a ``seed``, seeded per trial from ``(seed, trial number)``
+    (:mod:`rllab3.tuning.sampler`: a continued or shared study never replays a draw)."""
     import optuna
 
-    if name == "grid":
-        return optuna.samplers.GridSampler(dict(grid or {}), seed=seed)
-    if name == "random":
-        return optuna.samplers.RandomSampler(seed=seed)
-    return optuna.samplers.TPESampler(seed=seed)
+    def build(seed: int | None) -> Any:
+        if name == "grid":
+            return optuna.samplers.GridSampler(dict(grid or {}), seed=seed)
+        if name == "random":
+            return optuna.samplers.RandomSampler(seed=seed)
+        return optuna.samplers.TPESampler(seed=seed)
+
+    if seed is None:
+        return build(None)
+    from rllab3.tuning.sampler import TrialSeededSampler
+
+    return TrialSeededSampler(build, seed)
 
 
 def objective(returns: Sequence[float], name: str) -> float:
