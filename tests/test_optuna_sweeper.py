@@ -507,6 +507,18 @@ def test_the_lock_is_held_for_the_sweepers_whole_life(tmp_path, no_plots):
     assert rd.lock_holder(sweep) is None  # released at the end
 
 
+def test_a_worker_that_loses_the_race_to_create_the_study_joins_it(tmp_path, monkeypatch, no_plots):
+    real = optuna.create_study
+
+    def racing(**kwargs):
+        real(**kwargs)  # another worker on the shared storage creates the study first
+        return real(**kwargs)
+
+    monkeypatch.setattr(optuna, "create_study", racing)
+    sweeper = _sweep(tmp_path / "b", ["algo.lr=interval(1e-3, 1e-2)"], n_trials=1)
+    assert sweeper.launcher.jobs == 1
+
+
 @pytest.mark.parametrize("sampler", ["tpe", "random"])
 def test_a_continued_study_and_two_workers_never_replay_a_draw(tmp_path, sampler):
     """Issue 28 item 4: with sampler_seed fixed, a continued study's trial repeated trial 0."""

@@ -192,19 +192,26 @@ class OptunaSweeper(Sweeper):
         sampler = make_sampler(s["sampler"], s["sampler_seed"], grid)
         pruner = make_pruner(s["pruner"], s["n_startup_trials"], s["n_warmup"], len(s["seeds"]))
         name = s["study_name"]
+
+        def load() -> Any:
+            return optuna.load_study(
+                study_name=name, storage=storage, sampler=sampler, pruner=pruner
+            )
+
         try:  # load_study writes nothing (create_study's load_if_exists logs a creation first)
             if name in {study.study_name for study in storage.get_all_studies()}:
-                study = optuna.load_study(
-                    study_name=name, storage=storage, sampler=sampler, pruner=pruner
-                )
+                study = load()
             else:
-                study = optuna.create_study(
-                    storage=storage,
-                    study_name=name,
-                    direction=s["direction"],
-                    sampler=sampler,
-                    pruner=pruner,
-                )
+                try:
+                    study = optuna.create_study(
+                        storage=storage,
+                        study_name=name,
+                        direction=s["direction"],
+                        sampler=sampler,
+                        pruner=pruner,
+                    )
+                except optuna.exceptions.DuplicatedStudyError:  # a worker created it meanwhile
+                    study = load()
         except Exception as err:  # SQLAlchemy's errors of a database that is not a study's
             raise storage_error(self.storage, err) from None
         if study.direction.name.lower() != s["direction"]:
