@@ -563,6 +563,8 @@ def test_continuing_with_another_search_space_is_refused_unless_allowed(tmp_path
     err = _refused(capsys, lambda: _sweep(sweep, linear, n_trials=4, allow_space_change=True))
     assert err.startswith("rllab3: error: algo.lr: the study 'rllab3' in ")
     assert "cannot set different log configuration to the same parameter name (Optuna)" in err
+    err = _refused(capsys, lambda: _sweep(sweep, changed, n_trials=4, direction="minimize"))
+    assert err.startswith("rllab3: error: hydra.sweeper.direction: got 'minimize', but the study")
     found = yaml.safe_load((sweep / results.RESULTS).read_text())
     assert [set(r["params"]) for r in found["trials"]] == [
         {"algo.lr"}, {"algo.lr", "baseline.value"}, {"algo.lr", "baseline.value"},

@@ -29,7 +29,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from rllab3.tuning.results import SWEEP_DIR_ATTR
 
-__all__ = ["SWEEP_DIR_ATTR", "OptunaSweeper", "OptunaSweeperConf"]
 log = logging.getLogger(__name__)
 
 SPACE_ATTR = "rllab3_space"  # study user attribute: the searched parameters' distributions

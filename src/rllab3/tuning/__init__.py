@@ -9,6 +9,8 @@ need and what can be tested without Hydra:
 - :mod:`~rllab3.tuning.settings`: the sweeper's keys, checked before anything starts;
 - :mod:`~rllab3.tuning.trial`: how a job finds its trial and reports to it (pruning);
 - :mod:`~rllab3.tuning.study`: storage, sampler, pruner, and a trial's value from its seeds;
+- :mod:`~rllab3.tuning.sampler`: the sampler seeded per trial (no draw replayed by a continued
+  or shared study);
 - :mod:`~rllab3.tuning.results`: ``optimization_results.yaml``, ``best.yaml`` and the plots.
 
 Optuna is imported inside functions only: nothing here costs an import unless tuning.
