@@ -25,7 +25,8 @@ checkpoint:
 resume: false           # continue the run in hydra.run.dir=<dir> from its last checkpoint
 overwrite: false        # allow starting into a directory that already holds a completed run
 trust_pickles: false    # true: load SB3 zips and replay buffers of the run directory with SB3's
-                        # own loader, which runs any code pickled in them (only for files you trust)
+                        # own loader, which runs any code pickled in them, and import the module
+                        # its config.yaml's env.id names (module:EnvId) (only for files you trust)
 
 hydra:
   job:

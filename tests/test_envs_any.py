@@ -232,7 +232,7 @@ def test_reinforce_trains_and_tests_on_the_env(cli, tmp_path, args, negative):
     assert ((rewards["return"] < 0) == negative).all()  # the env's rewards, not +1 per step
     assert ((evals["return"] < 0) == negative).all()
     config = rd.RunDir(run).read_config()
-    assert config["env"]["id"] == load_run_config(run).env.id
+    assert config["env"]["id"] == load_run_config(run, trust=True).env.id  # PLANE: a module id
 
 
 def test_a_two_dim_box_action_run_is_re_evaluated_from_its_model(tmp_path, monkeypatch):
@@ -242,7 +242,8 @@ def test_a_two_dim_box_action_run_is_re_evaluated_from_its_model(tmp_path, monke
     assert summary["eval_return_mean"] < 0
     original = rundir.file(rd.EVAL).read_bytes()
     rundir.file(rd.EVAL).unlink()
-    assert evaluate_main([str(rundir.path), "--write"]) == 0
+    assert evaluate_main([str(rundir.path), "--write"]) == 2  # the module of env.id: untrusted
+    assert evaluate_main([str(rundir.path), "--write", "--trust"]) == 0  # the test's own module
     assert rundir.file(rd.EVAL).read_bytes() == original
     policy = load_policy(rundir.model_path("best", ".pt"))
     assert policy.action_shape == (2,) and policy.obs_dim == 4
@@ -276,7 +277,7 @@ def test_gif_uses_the_envs_own_render(tmp_path, monkeypatch, capsys):
     monkeypatch.syspath_prepend(str(TESTS))
     rundir, _ = train_run(["env=gymnasium", f"env.id={PLANE}", *TINY], tmp_path / "run")
     gif = tmp_path / "plane.gif"
-    assert evaluate_main([str(rundir.path), "--episodes", "1", "--gif", str(gif)]) == 0
+    assert evaluate_main([str(rundir.path), "--episodes", "1", "--gif", str(gif), "--trust"]) == 0
     assert gif.stat().st_size > 0
 
 

@@ -15,6 +15,7 @@ import json
 import pickle
 import shutil
 import zipfile
+import zlib
 from pathlib import Path
 
 import cloudpickle
@@ -401,3 +402,104 @@ def test_a_python_tag_in_config_yaml_never_runs(reinforce_run, tmp_path):
     with contextlib.suppress(Exception):  # how it is reported is issue 12's section 5
         evaluate_main([str(run)])
     assert not marker.exists()
+
+
+# ----------------------------------------------------------------------------- names of code
+# Issue 28, item 1: config.yaml's ``env.id: <module>:<EnvId>`` is imported when the env is made.
+# A run directory that ships the module (``payload.py``: a namespace package needs no
+# ``__init__.py``) would run it from the working directory; each command refuses it unless
+# trusted, and the report never imports it.
+def _ships_code(run: Path, marker: Path) -> str:
+    """Make ``run`` name its own ``payload.py`` (which creates ``marker``) in ``env.id``."""
+    (run / "payload.py").write_text(f"import pathlib\npathlib.Path({str(marker)!r}).touch()\n")
+    env_id = f"{run.name}.payload:ContinuousCartPole-v0"
+    config = (run / "config.yaml").read_text()
+    assert "  id: ContinuousCartPole-v0\n" in config
+    (run / "config.yaml").write_text(config.replace("id: ContinuousCartPole-v0", f"id: {env_id}"))
+    return env_id
+
+
+@pytest.fixture
+def code_run(reinforce_run, tmp_path, monkeypatch, request):
+    """A copy of the REINFORCE run that ships code, importable from the working directory
+    (a name of its own per test: a trusted import stays in ``sys.modules``)."""
+    name = f"evil{zlib.crc32(request.node.name.encode()):08x}"
+    run, marker = shutil.copytree(reinforce_run, tmp_path / name), tmp_path / "ran"
+    env_id = _ships_code(run, marker)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))  # what `python -m` puts first on sys.path
+    return run, marker, env_id
+
+
+def test_evaluate_refuses_a_module_env_id_unless_trusted(code_run, capsys):
+    run, marker, env_id = code_run
+    assert evaluate_main([str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rllab3.evaluate: error: {run}/config.yaml: env.id: {env_id!r} would")
+    assert "--trust" in err and len(err.strip().splitlines()) == 1
+    assert not marker.exists()
+
+    assert evaluate_main([str(run), "--trust"]) == 0
+    assert marker.exists()
+    assert f"rllab3: warning: trusting {run}/config.yaml: env.id" in capsys.readouterr().err
+
+
+def test_the_report_never_imports_a_module_env_id(code_run, tmp_path, capsys):
+    from rllab3.report.__main__ import main as report_main
+
+    run, marker, _ = code_run  # importable as it stands: the report must not import it
+    out = tmp_path / "report"
+    assert report_main([str(run), "--out", str(out), "--quiet"]) == 0  # the figures too
+    assert "1 runs in 1 settings, 0 skipped" in capsys.readouterr().out
+    assert list(out.glob("*.png"))  # the figures draw the env's reference line
+    assert not marker.exists()
+
+
+def test_return_reference_reads_the_registry_only(tmp_path, monkeypatch):
+    from rllab3.envs import return_reference
+
+    marker = tmp_path / "ran"
+    (tmp_path / "shipped").mkdir()
+    (tmp_path / "shipped" / "payload.py").write_text(
+        f"import pathlib\npathlib.Path({str(marker)!r}).touch()\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert return_reference("shipped.payload:Pendulum-v1", None) is None  # Pendulum: no threshold
+    assert return_reference("shipped.payload:Acrobot-v1", None) == (
+        -100.0,
+        "reward threshold (-100)",
+    )
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("trust", [False, True])
+def test_resume_refuses_a_module_env_id_unless_trusted(code_run, tmp_path, trust):
+    run, marker, env_id = code_run
+    (run / "summary.json").write_text(json.dumps({"status": "interrupted"}))
+    args = ["resume=true", f"hydra.run.dir={run}", "progress=off"]
+    res = run_cli([*args, *(["trust_pickles=true"] if trust else [])], tmp_path)
+    assert marker.exists() is trust
+    if trust:
+        assert res.returncode == 0, res.stderr
+        assert json.loads((run / "summary.json").read_text())["status"] == "completed"
+        assert res.stderr.count(f"rllab3: warning: trusting {run}/config.yaml: env.id") == 1
+        return
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert res.stderr.startswith(
+        f"rllab3: error: resume=true: cannot read {run}/config.yaml: env.id: {env_id!r} would"
+    )
+    assert "trust_pickles=true" in res.stderr
+    assert json.loads((run / "summary.json").read_text()) == {"status": "interrupted"}
+
+
+def test_code_names_of_an_env_config():
+    from rllab3.envs import code_names
+
+    assert code_names({"id": "ContinuousCartPole-v0"}) == []
+    assert code_names({"id": "rllab3:ContinuousCartPole-v0"}) == []  # rllab3's own
+    assert code_names({"id": "Pendulum-v1", "kwargs": {"env_id": "x:Y"}}) == []
+    assert code_names({"id": "pkg.mod:Env-v0"}) == [("env.id", "pkg.mod:Env-v0")]
+    shimmy = {"id": "GymV26Environment-v0", "kwargs": {"env_id": "evil:Env-v0"}}
+    assert code_names(shimmy) == [("env.kwargs.env_id", "evil:Env-v0")]
+    assert code_names({"id": 3}) == code_names(None) == []
+

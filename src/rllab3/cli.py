@@ -219,7 +219,7 @@ def _check_run_dir(out: Path, run_cfg: RunConfig, overrides: list[str]) -> sweep
         raise ConfigError("", plan.reason)
     if run_cfg.resume and rundir.is_run() and plan.action is not sweep.Action.skip:
         try:
-            started = to_container(load_run_config(out))
+            started = to_container(load_run_config(out, trust=run_cfg.trust_pickles))
         except (ConfigError, OSError, ValueError) as err:
             raise ConfigError("", f"resume=true: cannot read {out / rd.CONFIG}: {err}") from None
         changed = _changed_by(overrides, to_container(run_cfg), started)
@@ -540,7 +540,7 @@ def _prepare(run_cfg: RunConfig, rundir: rd.RunDir, in_sweep: bool) -> RunConfig
         # Progress and trust are the command line's: a run directory cannot trust itself.
         progress, trust = run_cfg.progress, run_cfg.trust_pickles
         try:
-            run_cfg = load_run_config(out)
+            run_cfg = load_run_config(out, trust=trust)
         except (ConfigError, OSError, ValueError) as err:
             error_exit(f"resume=true: cannot read {out / rd.CONFIG}: {err}")
         run_cfg.progress, run_cfg.trust_pickles = progress, trust

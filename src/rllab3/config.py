@@ -28,6 +28,22 @@ from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, ValidationE
 
 from rllab3.extras import needs_extra
 
+# A value quoted in an error is cut here: a 100k-character override is named, not echoed.
+SHOWN_CHARS = 80
+
+
+def shorten(text: str, limit: int = SHOWN_CHARS) -> str:
+    """``text``, or its first ``limit`` characters and ``... (N characters)``."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` as an error message quotes it (:func:`shorten`)."""
+    try:
+        return shorten(repr(value))
+    except ValueError:  # an int past Python's 4300-digit limit of int -> str
+        return f"an integer of {value.bit_length()} bits"
+
 
 class ConfigError(ValueError):
     """A bad config value: ``key`` and a human sentence saying what is allowed."""
@@ -35,6 +51,10 @@ class ConfigError(ValueError):
     def __init__(self, key: str, message: str) -> None:
         super().__init__(f"{key}: {message}" if key else message)
         self.key = key
+
+
+# How a command trusts what it reads from a run directory: pickles and names of code alike.
+TRUST_FLAGS = "python -m rllab3.evaluate --trust, or trust_pickles=true"
 
 
 # numpy's legacy global seeding (np.random.seed, SB3's set_random_seed) takes 32-bit seeds only.

@@ -95,8 +95,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--trust",
         action="store_true",
-        help="load an SB3 zip with SB3's own loader, which runs any code pickled in it "
-        "(default: rebuild its pickled entries from config.yaml; refuse what cannot be)",
+        help="trust the run directory: load an SB3 zip with SB3's own loader, which runs any "
+        "code pickled in it, and import what config.yaml's env.id names (module:EnvId) "
+        "(default: rebuild a zip's pickled entries from config.yaml; refuse what cannot be)",
     )
     return parser.parse_args(argv)
 
@@ -105,11 +106,11 @@ class _Refused(Exception):
     """One line for the user; ``main`` prints it and exits with status 2."""
 
 
-def _load(run_dir: Path) -> RunConfig:
+def _load(run_dir: Path, trust: bool) -> RunConfig:
     from rllab3.registry import load_run_config
 
     try:
-        return load_run_config(run_dir)
+        return load_run_config(run_dir, trust=trust)
     except FileNotFoundError:
         raise _Refused(f"{run_dir} is not a run directory (no {rd.CONFIG})") from None
     except (ConfigError, ValueError, OSError) as err:
@@ -177,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
 def evaluate(args: argparse.Namespace) -> None:
     """Re-run the test of ``args.run_dir``'s model; raise ``_Refused`` for a bad input."""
     rundir = rd.RunDir(args.run_dir)
-    run = _load(args.run_dir)
+    run = _load(args.run_dir, args.trust)
     outputs = {"--gif": args.gif, "--video": args.video}
     for flag, path in outputs.items():  # before the test, which may take a while
         if path is not None:

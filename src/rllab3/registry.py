@@ -14,6 +14,7 @@ signature. Any other algorithm: the YAML, its schema dataclass, a learner class 
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +25,13 @@ from omegaconf import DictConfig, OmegaConf
 from rllab3 import rundir as rd
 from rllab3.algorithms.sb3_config import SB3Spec, positive_above_one, sb3_schema
 from rllab3.config import (
+    TRUST_FLAGS,
     ConfigError,
     ReinforceConfig,
     RunConfig,
     check_actions,
     check_env,
+    shown,
     validate_run,
     with_added_keys,
 )
@@ -170,7 +173,42 @@ def validate(cfg: DictConfig) -> RunConfig:
     return run
 
 
-def load_run_config(path: Path) -> RunConfig:
+def load_run_config(path: Path, trust: bool = False) -> RunConfig:
     """The validated config a run directory was started with (for resume and re-evaluation);
-    one written before a key existed gets the key's old meaning (``with_added_keys``)."""
-    return validate(OmegaConf.create(with_added_keys(rd.RunDir(path).read_config())))
+    one written before a key existed gets the key's old meaning (``with_added_keys``).
+
+    Validating makes the env, which imports what ``env.id: module:EnvId`` names: code that
+    may come with the directory itself. Unless the command trusts it (``trust``: ``--trust``,
+    ``trust_pickles=true``), such a name is refused before anything is imported.
+    """
+    config = with_added_keys(rd.RunDir(path).read_config())
+    check_code_names(config, Path(path) / rd.CONFIG, trust)
+    return validate(OmegaConf.create(config))
+
+
+_WARNED: set[tuple[Path, str]] = set()
+
+
+def check_code_names(config: dict[str, Any], where: Path, trust: bool) -> None:
+    """Refuse (``ConfigError``, one line) the names of Python code in a run directory's config
+    (:func:`rllab3.envs.code_names`), or warn that a trusting command will import them."""
+    from rllab3.envs import code_names
+
+    for key, name in code_names(config.get("env")):
+        module = name.rpartition(":")[0] or name
+        if trust:
+            if (where, key) in _WARNED:  # resume reads the config twice: one warning
+                continue
+            _WARNED.add((where, key))
+            print(
+                f"rllab3: warning: trusting {where}: {key} {shown(name)} imports {shown(module)}, "
+                "which runs its code",
+                file=sys.stderr,
+                flush=True,
+            )
+            continue
+        raise ConfigError(
+            key,
+            f"{shown(name)} would import {shown(module)}, Python code that may come with the "
+            f"run directory; load it only if you trust the run directory: {TRUST_FLAGS}",
+        )

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -21,6 +22,9 @@ LAB_IDS = (ENV_ID, f"rllab3:{ENV_ID}")
 # CartPoles: +1 per step, so the time limit is the best possible return (not the spec's
 # reward_threshold, which is CartPole-v1's 475 "solved" mark).
 CARTPOLE_IDS = (*LAB_IDS, "CartPole-v1", "CartPole-v0")
+# gymnasium's compatibility envs (shimmy): they make another library's env by its name,
+# ``env.kwargs.env_id``, which may be ``module:EnvId`` too.
+MAKES_BY_NAME = ("GymV21Environment-v0", "GymV26Environment-v0")
 
 
 def register_envs() -> None:
@@ -58,6 +62,29 @@ class TimeLimitTerminal(gym.Wrapper):
 def is_lab_cartpole(env_cfg: Any) -> bool:
     """The lab's ContinuousCartPole-v0 (built directly, tested batched)."""
     return str(env_cfg.id) in LAB_IDS
+
+
+def code_names(env_cfg: Any) -> list[tuple[str, str]]:
+    """``(key, name)`` for each name in an ``env`` config (a plain mapping, e.g. a run
+    directory's, not yet validated) that making the env would import as Python code: the
+    ``module`` of ``env.id: module:EnvId`` (rllab3's own aside), and the env a compatibility
+    env makes by name. A registered id without a module names code already installed."""
+    if not isinstance(env_cfg, Mapping) or not isinstance(env_cfg.get("id"), str):
+        return []
+    env_id, found = env_cfg["id"], []
+    module, _, name = env_id.rpartition(":")
+    if module and env_id not in LAB_IDS:
+        found.append(("env.id", env_id))
+    kwargs = env_cfg.get("kwargs")
+    if name in MAKES_BY_NAME and isinstance(kwargs, Mapping) and "env_id" in kwargs:
+        found.append(("env.kwargs.env_id", str(kwargs["env_id"])))
+    return found
+
+
+def registered_spec(env_id: str) -> gym.envs.registration.EnvSpec | None:
+    """The spec of ``env_id`` if it is registered in this process, importing nothing (for
+    readers of run directories: a ``module:`` is never imported to find it)."""
+    return gym.registry.get(str(env_id).rpartition(":")[2])
 
 
 def find_spec(env_id: str) -> gym.envs.registration.EnvSpec:
@@ -111,11 +138,9 @@ def env_spaces(env_cfg: Any) -> tuple[gym.Space, gym.Space]:
 
 def return_reference(env_id: str, max_episode_steps: Any) -> tuple[float, str] | None:
     """A known return to draw as a line: a CartPole's optimum (its time limit, +1 per step),
-    else the spec's ``reward_threshold``; None if neither is known (or the id is not found)."""
-    try:
-        spec = find_spec(str(env_id))
-    except Exception:  # an id whose module is not importable here: no line, not an error
-        spec = None
+    else the spec's ``reward_threshold``; None if neither is known (or the id is not
+    registered). Reads the registry only: the report never imports a run's ``module:``."""
+    spec = registered_spec(env_id)
     if str(env_id) in CARTPOLE_IDS:
         steps = max_episode_steps or (spec.max_episode_steps if spec else None) or 500
         return float(steps), f"optimum ({int(steps)} steps)"
@@ -134,11 +159,13 @@ __all__ = [
     "ENV_ID",
     "ContinuousCartPoleEnv",
     "TimeLimitTerminal",
+    "code_names",
     "env_spaces",
     "find_spec",
     "is_discrete",
     "is_lab_cartpole",
     "make_env",
     "register_envs",
+    "registered_spec",
     "return_reference",
 ]
