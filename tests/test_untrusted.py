@@ -25,6 +25,7 @@ import torch
 from stable_baselines3.common import save_util
 
 from conftest import run_cli
+from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, load_checkpoint, load_model, make_train_env
 from rllab3.algorithms.sb3_config import algo_class
@@ -503,3 +504,94 @@ def test_code_names_of_an_env_config():
     assert code_names(shimmy) == [("env.kwargs.env_id", "evil:Env-v0")]
     assert code_names({"id": 3}) == code_names(None) == []
 
+
+# ----------------------------------------------------------------------------- bounded reading
+# Issue 28, item 7: ~1 kB of YAML aliases (9 levels of 10) expands to 10**9 nodes once walked.
+def _alias_bomb(levels: int = 9, width: int = 10) -> str:
+    lines = [f"  l0: &l0 [{', '.join(['x'] * width)}]"]
+    for i in range(1, levels):
+        lines.append(f"  l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * width)}]")
+    return "\n".join(lines) + "\n"
+
+
+def _bomb_config(run: Path) -> str:
+    """Put the bomb into ``env.kwargs``; how an error names its first alias."""
+    config = (run / "config.yaml").read_text()
+    assert "  kwargs: {}\n" in config
+    bomb = config.replace("  kwargs: {}\n", "  kwargs:\n" + _alias_bomb())
+    (run / "config.yaml").write_text(bomb)
+    lines = bomb.splitlines()
+    line = next(i for i, text in enumerate(lines) if "*l0" in text)
+    where = f"line {line + 1}, column {lines[line].index('*l0') + 1}"
+    return f"an alias (*l0), which rllab3 never writes ({where})"
+
+
+def test_run_dir_yaml_refuses_aliases_and_rllab3_writes_none(tmp_path):
+    path = tmp_path / "bomb.yaml"
+    path.write_text("env:\n" + _alias_bomb())
+    with pytest.raises(ValueError, match=r"^not plain YAML: an alias \(\*l0\), which rllab3 never"):
+        rd.read_yaml(path)
+    path.write_text("a: &x 1\nb: [*x]\n")  # even one alias, and a merge key
+    with pytest.raises(ValueError, match="an alias"):
+        rd.read_yaml(path)
+    path.write_text("a: &x {k: 1}\nb:\n  <<: *x\n")
+    with pytest.raises(ValueError, match="an alias"):
+        rd.read_yaml(path)
+    path.write_text("a: !!python/object/apply:os.system ['true']\n")
+    with pytest.raises(ValueError, match=r"^not plain YAML"):
+        rd.read_yaml(path)
+
+    shared = [64, 64]  # one object met twice: yaml.safe_dump would write &id001 / *id001
+    run = RunDir(tmp_path / "run")
+    run.path.mkdir()
+    run.write_start({"algo": {"a": shared, "b": shared}}, ["python"])
+    text = run.file("config.yaml").read_text()
+    assert "&" not in text and "*" not in text
+    assert run.read_config() == {"algo": {"a": [64, 64], "b": [64, 64]}}
+
+
+def test_run_dir_files_are_read_with_a_size_cap(tmp_path):
+    run = RunDir(tmp_path)
+    run.file("config.yaml").write_text("a: 1\n" + "#" * rd.MAX_FILE_BYTES + "\n")
+    run.file("summary.json").write_text("{}" + " " * rd.MAX_FILE_BYTES)
+    run.file("meta.json").write_text("[" * 100_000 + "]" * 100_000)  # past json's depth
+    with pytest.raises(ValueError, match=r"^larger than 1024 KiB"):
+        run.read_config()
+    with pytest.raises(ValueError, match=r"^larger than 1024 KiB"):
+        run.read_summary()
+    with pytest.raises(ValueError, match="nested too deeply"):
+        run.read_meta()
+
+
+def test_evaluate_refuses_an_alias_bomb_at_once(reinforce_run, tmp_path, capsys):
+    run = shutil.copytree(reinforce_run, tmp_path / "run")
+    alias = _bomb_config(run)
+    assert evaluate_main([str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"rllab3.evaluate: error: {run}/config.yaml: not plain YAML: {alias}\n"
+
+
+def test_the_report_skips_an_alias_bomb_and_reports_the_run_beside_it(
+    reinforce_run, tmp_path, capsys
+):
+    from rllab3.report.__main__ import main as report_main
+
+    shutil.copytree(reinforce_run, tmp_path / "runs" / "good")
+    bad = shutil.copytree(reinforce_run, tmp_path / "runs" / "bad")
+    alias = _bomb_config(bad)
+    out = tmp_path / "report"
+    assert report_main([str(tmp_path / "runs"), "--out", str(out), "--no-figures"]) == 0
+    captured = capsys.readouterr()
+    assert "1 runs in 1 settings, 1 skipped" in captured.out
+    skipped = [line for line in captured.err.splitlines() if "skipped" in line]
+    assert skipped == [f"  skipped {bad}: config.yaml unreadable (not plain YAML: {alias})"]
+
+
+def test_resume_refuses_an_alias_bomb_in_one_line(reinforce_run, tmp_path):
+    run = _interrupted_copy(reinforce_run, tmp_path / "run")
+    alias = _bomb_config(run)
+    res = run_cli(["resume=true", f"hydra.run.dir={run}", "progress=off"], tmp_path, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == (
+        f"rllab3: error: resume=true: cannot read {run}/config.yaml: not plain YAML: {alias}\n"
+    )

@@ -93,6 +93,73 @@ EVALUATION_FIELDS = ("evaluation", "timesteps", "return_mean", "return_std", "le
 # Columns every row of a file must hold a number in (losses.csv varies by algorithm).
 REQUIRED_FIELDS = {REWARDS: REWARD_FIELDS, EVAL: EVAL_FIELDS, LOSSES: ()}
 
+# ----------------------------------------------------------------------------- reading
+# config.yaml, summary.json, meta.json and tracking.json are a few kB; one this large is not
+# a run's own, and is refused before it is parsed.
+MAX_FILE_BYTES = 1 << 20
+
+
+def read_small_text(path: Path, limit: int = MAX_FILE_BYTES) -> str:
+    """The text of a run's small file; ``ValueError`` if it is larger than ``limit`` bytes."""
+    with open(path, "rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"larger than {limit >> 10} KiB; a run's own file is a few kB")
+    return data.decode("utf-8")
+
+
+def read_json(path: Path) -> Any:
+    """A run's JSON file, bounded (:func:`read_small_text`); ``ValueError`` if unreadable."""
+    text = read_small_text(path)
+    try:
+        return json.loads(text)
+    except RecursionError:  # "[[[[..." nested past the parser's depth
+        raise ValueError("nested too deeply to be a run's file") from None
+
+
+class RunDirLoader(yaml.SafeLoader):
+    """``yaml.safe_load`` (no tags that build Python objects) that also refuses aliases.
+
+    rllab3 never writes an anchor or alias (:class:`_PlainDumper`); a ~1 kB file of aliases
+    of aliases expands to billions of nodes once read, which no reader of the config survives.
+    """
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None,
+                None,
+                f"an alias (*{event.anchor}), which rllab3 never writes",
+                event.start_mark,
+            )
+        return super().compose_node(parent, index)
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """``yaml.safe_dump`` that writes a value met twice out twice, never as an alias."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def read_yaml(path: Path) -> Any:
+    """A YAML file of a run directory: bounded (:func:`read_small_text`), safe, no aliases;
+    ``ValueError`` (one line) if it is anything else."""
+    loader = RunDirLoader(read_small_text(path))
+    try:
+        return loader.get_single_data()
+    except yaml.YAMLError as err:  # a syntax error, an alias, a tag such as !!python/object
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(err, "problem", None) or type(err).__name__
+        raise ValueError(f"not plain YAML: {problem}{where}") from None
+    except RecursionError:
+        raise ValueError("not plain YAML: nested too deeply to be a run's file") from None
+    finally:
+        loader.dispose()
+
+
 # ----------------------------------------------------------------------------- atomic writes
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -490,7 +557,9 @@ class RunDir:
         self, config: dict[str, Any], command: list[str], meta: dict[str, Any] | None = None
     ) -> None:
         """config.yaml, command.txt and meta.json (``meta``: more fields, e.g. the group)."""
-        atomic_write_text(self.file(CONFIG), yaml.safe_dump(config, sort_keys=False))
+        atomic_write_text(
+            self.file(CONFIG), yaml.dump(config, Dumper=_PlainDumper, sort_keys=False)
+        )
         atomic_write_text(self.file(COMMAND), " ".join(_shell_quote(a) for a in command) + "\n")
         atomic_write_json(
             self.file(META),
@@ -522,7 +591,7 @@ class RunDir:
     def read_tracking(self) -> dict[str, Any]:
         """The tracker runs of this run (``{}``: none yet, or an unreadable file)."""
         try:
-            data = json.loads(self.file(TRACKING).read_text(encoding="utf-8"))
+            data = read_json(self.file(TRACKING))
         except (OSError, ValueError):
             return {}
         return data if isinstance(data, dict) else {}
@@ -575,7 +644,7 @@ class RunDir:
     def read_summary(self) -> dict[str, Any] | None:
         """The summary (None: none yet); ``ValueError`` if it is not a JSON object."""
         try:
-            data = json.loads(self.file(SUMMARY).read_text(encoding="utf-8"))
+            data = read_json(self.file(SUMMARY))
         except FileNotFoundError:
             return None
         if not isinstance(data, dict):
@@ -584,19 +653,13 @@ class RunDir:
 
     def read_config(self) -> dict[str, Any]:
         """The run's config; ``ValueError`` (one line) if it is not a plain YAML mapping."""
-        try:
-            data = yaml.safe_load(self.file(CONFIG).read_text(encoding="utf-8"))
-        except yaml.YAMLError as err:  # a syntax error, or a tag such as !!python/object
-            mark = getattr(err, "problem_mark", None)
-            where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-            problem = getattr(err, "problem", None) or type(err).__name__
-            raise ValueError(f"not plain YAML: {problem}{where}") from None
+        data = read_yaml(self.file(CONFIG))
         if not isinstance(data, dict):
             raise ValueError(f"not a mapping ({type(data).__name__})")
         return data
 
     def read_meta(self) -> dict[str, Any]:
-        return json.loads(self.file(META).read_text(encoding="utf-8"))
+        return read_json(self.file(META))
 
     def read_csv(self, name: str) -> list[dict[str, str]]:
         return read_csv_rows(self.file(name))

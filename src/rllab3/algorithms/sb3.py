@@ -399,11 +399,9 @@ def load_checkpoint(
     """The model, counters and folder of the last checkpoint (``CheckpointError`` naming what
     is wrong). Reads only: the checkpoint's best model is checked here and put back into the
     run by :func:`restore_best_model` once the resume checks have passed."""
-    import json
-
     pointer = rundir.checkpoint_dir / CHECKPOINT_STATE
     try:
-        data = json.loads(pointer.read_text(encoding="utf-8"))
+        data = rd.read_json(pointer)
         if data.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"format {data.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
         state = TrainState(**data["state"])

@@ -43,6 +43,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
+from rllab3.config import TRUST_FLAGS
 
 STATE_MEMBER = "rllab3_state.json"
 ARRAYS_MEMBER = "rllab3_arrays.npz"
@@ -79,9 +80,7 @@ FROM_CONFIG_IF_SET = ("action_noise",)
 LAST_OBS = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 EPISODE_BUFFERS = ("ep_info_buffer", "ep_success_buffer")
 JAX_STATE = ("policy", "ent_coef_state", "key")  # sbx: the trained parameters, PRNG keys
-TRUST_HINT = (
-    "load it only if you trust the file: python -m rllab3.evaluate --trust, or trust_pickles=true"
-)
+TRUST_HINT = f"load it only if you trust the file: {TRUST_FLAGS}"
 
 
 def warn_trusted(path: Path) -> None:
@@ -293,7 +292,7 @@ def load_replay_buffer(model: BaseAlgorithm, folder: Path, trust: bool = False) 
 def _fill_replay_buffer(buffer: Any, folder: Path) -> None:
     path = folder / REPLAY_ARRAYS
     try:
-        state = json.loads((folder / REPLAY_STATE).read_text(encoding="utf-8"))
+        state = rd.read_json(folder / REPLAY_STATE)
         expected = (REPLAY_FORMAT, type(buffer).__name__, buffer.buffer_size, buffer.n_envs)
         found = (state["format"], state["class"], state["buffer_size"], state["n_envs"])
         if found != expected:
