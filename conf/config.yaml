@@ -22,6 +22,8 @@ checkpoint:
   every_episodes: 500   # REINFORCE: checkpoint at every N-th episode boundary
   every_steps: 10000    # SB3 algorithms: model (and replay buffer) every N env steps
 
+experiment_name: null   # names a sweep's directory: outputs/multirun/<experiment_name>/<time>
+                        # (null: adhoc); the experiment files set it (experiments/)
 resume: false           # continue the run in hydra.run.dir=<dir> from its last checkpoint
 overwrite: false        # allow starting into a directory that already holds a completed run
 trust_pickles: false    # true: load SB3 zips and replay buffers of the run directory with SB3's
@@ -35,7 +37,7 @@ hydra:
   run:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${algo.name}_${baseline.name}_seed${seed}
   sweep:
-    dir: outputs/multirun/${oc.select:experiment_name,adhoc}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: outputs/multirun/${rllab3_experiment:${experiment_name}}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${rllab3_job_dirname:${hydra.overrides.task}}  # e.g. baseline=none,seed=3
   help:
     app_name: rllab3

@@ -478,3 +478,105 @@ def test_resume_hint_is_shell_quoted(tmp_path):
     assert proc.wait(timeout=60) == 143
     hint = proc.stderr.read().split("resume with: ")[1].strip()
     assert shlex.split(hint) == ["python", "-m", "rllab3", "resume=true", f"hydra.run.dir={run}"]
+
+
+# ----------------------------------------------------------------------------- issue 28
+LOOP = os.strerror(errno.ELOOP)  # "Too many levels of symbolic links"
+
+
+@pytest.fixture
+def symlink_loop(tmp_path):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    ("args", "key", "problem"),
+    [
+        (["hydra.run.dir={}/a"], "hydra.run.dir", "cannot use {}/a: " + LOOP),
+        (["hydra.run.dir={}/a/x"], "hydra.run.dir", "cannot use {}/a/x: " + LOOP),
+        (["resume=true", "hydra.run.dir={}/a"], "hydra.run.dir", "cannot use {}/a: " + LOOP),
+        (
+            ["hydra.run.dir={}/dangling/x"],
+            "hydra.run.dir",
+            "cannot use {0}/dangling: a symbolic link to {0}/nowhere, which does not exist",
+        ),
+        (
+            ["-m", "seed=0,1", "hydra.sweep.dir={}/a"],
+            "hydra.sweep.dir",
+            "cannot create {}/a: " + LOOP,
+        ),
+    ],
+)
+def test_a_run_dir_through_a_bad_symlink_is_refused_before_hydra(symlink_loop, args, key, problem):
+    with pytest.raises(ConfigError) as err:
+        prevalidate([a.format(symlink_loop) for a in args])
+    assert err.value.key == key and str(err.value) == f"{key}: {problem.format(symlink_loop)}"
+
+
+def test_a_symlink_loop_as_run_dir_is_one_line_exit_2(symlink_loop):
+    res = run_cli(["algo.episodes=1", f"hydra.run.dir={symlink_loop}/a"], symlink_loop)
+    assert res.returncode == 2
+    line = _one_error_line(res.stderr)
+    assert line == (
+        f"rllab3: error: hydra.run.dir: cannot use {symlink_loop}/a: Too many levels of symbolic "
+        "links"
+    )
+
+
+LONG = "x" * 100_000
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        (f"env.id={LONG}", "env.id"),
+        (f"seed={LONG}", "seed"),
+        (f"progress={LONG}", "progress"),
+        (f"env.kwargs.foo={LONG}", "env.kwargs"),
+        (f"hydra.run.dir=/proc/{LONG}", "hydra.run.dir"),
+        (f"seed={'9' * 100_000}", "seed"),
+        (f"env.id={LONG}:Env-v0", "env.id"),
+    ],
+)
+def test_a_long_value_is_shortened_in_the_error(override, key, monkeypatch):
+    monkeypatch.setenv(SWEPT_KEYS_ENV, "")
+    with pytest.raises(ConfigError) as err:
+        prevalidate([override])
+    assert err.value.key == key
+    assert len(str(err.value)) < 400 and "\n" not in str(err.value), str(err.value)[:400]
+    if not override.startswith("seed=9"):
+        assert "... (1000" in str(err.value)  # 100002 characters with the quotes, ...
+
+
+def test_shorten_and_shown():
+    from rllab3.messages import shorten, shown
+
+    assert shorten("abc") == "abc" and shown("abc") == "'abc'"
+    assert shorten("y" * 81) == "y" * 80 + "... (81 characters)"
+    assert shown("y" * 100) == "'" + "y" * 79 + "... (102 characters)"
+    assert shown(10**5000) == f"an integer of {(10**5000).bit_length()} bits"  # no str() of it
+
+
+def test_experiment_name_is_in_the_config(monkeypatch):
+    from hydra import initialize_config_dir
+    from hydra.core.utils import setup_globals
+
+    from rllab3.cli import compose_job
+
+    setup_globals()
+    with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
+        for overrides, experiment in (
+            (["experiment_name=foo"], "foo"),
+            (["+experiment_name=foo"], "foo"),  # as the old message advised: still works
+            ([], "adhoc"),
+            (["+experiment=quick"], "quick"),
+            (["+experiment=quick", "experiment_name=bar"], "bar"),
+        ):
+            cfg = compose_job(overrides)
+            assert str(cfg.hydra.sweep.dir).startswith(f"outputs/multirun/{experiment}/")
+            assert cfg.experiment_name == (None if experiment == "adhoc" else experiment)
+    monkeypatch.setenv(SWEPT_KEYS_ENV, "")
+    assert prevalidate(["experiment_name=foo", "algo.episodes=1"]) is not None

@@ -392,7 +392,9 @@ def test_a_reinforce_model_with_a_pickle_is_refused(reinforce_run, tmp_path, cap
     model = torch.load(run / "best_model.pt", weights_only=True)
     torch.save({**model, "info": RunsCode(marker)}, run / "best_model.pt")
     assert evaluate_main([str(run), "--trust"]) == 2  # weights_only, trusted or not
-    assert "best_model.pt: not a readable rllab3 file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "best_model.pt: holds a pickled Python object (" in err
+    assert "weights_only" not in err and len(err.strip().splitlines()) == 1  # not torch's advice
     assert not marker.exists()
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import re
 import shutil
 import zipfile
 from collections import deque
@@ -57,6 +58,21 @@ def guard_finite_params(module: torch.nn.Module, where: str) -> None:
             raise NumericalError(f"parameter {name} holds NaN/inf at {where}; the run was stopped")
 
 
+def not_weights_only(err: BaseException) -> str | None:
+    """What a refused weights-only ``torch.load`` met (``pathlib.PosixPath``), in our words
+    (torch's own message advises ``weights_only=False``, which would run the file's code);
+    None if ``err`` is another error."""
+    text = str(err)
+    if not isinstance(err, pickle.UnpicklingError) or "Weights only load failed" not in text:
+        return None
+    found = re.search(r"Unsupported global: GLOBAL ([\w.]+)", text)
+    what = found.group(1) if found else "one torch does not load weights-only"
+    return (
+        f"holds a pickled Python object ({what}) besides tensors and plain data; rllab3 reads "
+        "tensors weights-only, whatever the trust flag says, so it cannot run the object's code"
+    )
+
+
 def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dict[str, Any]:
     """``torch.load(weights_only=True)`` with one clear error for every way a file can be bad."""
     import torch
@@ -75,6 +91,9 @@ def safe_torch_load(path: str | Path, expected_format: str | None = None) -> dic
         ValueError,
         AttributeError,
     ) as err:
+        pickled = not_weights_only(err)
+        if pickled:
+            raise CheckpointError(f"{path}: {pickled}") from None
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise CheckpointError(
             f"{path}: not a readable rllab3 file (truncated, corrupt or from "

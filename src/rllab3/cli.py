@@ -41,6 +41,7 @@ from rllab3 import sweep
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import ConfigError, RunConfig, to_container
 from rllab3.extras import needs_extra
+from rllab3.messages import shorten_words, shown
 from rllab3.registry import ALGORITHMS, load_run_config, validate
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
@@ -88,8 +89,16 @@ def job_dirname(task_overrides: Any) -> str:
     return ",".join(parts) or "job"
 
 
+def experiment_dirname(name: Any) -> str:
+    """A sweep directory's experiment part (``hydra.sweep.dir``): ``experiment_name``, or
+    ``adhoc`` while it is null."""
+    return "adhoc" if name is None else str(name)
+
+
 if not OmegaConf.has_resolver("rllab3_job_dirname"):
     OmegaConf.register_new_resolver("rllab3_job_dirname", job_dirname)
+if not OmegaConf.has_resolver("rllab3_experiment"):
+    OmegaConf.register_new_resolver("rllab3_experiment", experiment_dirname)
 
 
 def conf_dir() -> Path:
@@ -101,7 +110,7 @@ def conf_dir() -> Path:
 
 
 def error_exit(message: str, status: int = EXIT_BAD_CONFIG) -> None:
-    print(f"rllab3: error: {message}", file=sys.stderr, flush=True)
+    print(f"rllab3: error: {shorten_words(message)}", file=sys.stderr, flush=True)
     sys.exit(status)
 
 
@@ -210,6 +219,9 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
 def _check_run_dir(out: Path, run_cfg: RunConfig, overrides: list[str]) -> sweep.JobPlan:
     """Before Hydra writes into ``out``: refuse what :func:`sweep.plan_run` refuses, a locked
     directory, and (``resume=true``) overrides that would change the run."""
+    problem = rd.path_problem(out)
+    if problem:
+        raise ConfigError("hydra.run.dir", f"cannot use {problem}")
     rundir = rd.RunDir(out)
     holder = rd.lock_holder(out)
     if holder is not None:
@@ -274,7 +286,9 @@ def compose_job(overrides: list[str]) -> DictConfig:
 
     try:
         return compose("config", overrides=overrides, return_hydra_config=True)
-    except (HydraException, OmegaConfBaseException, ValueError) as err:
+    except (HydraException, OmegaConfBaseException, ValueError, OSError) as err:
+        # ValueError: e.g. an integer of more digits than Python converts; OSError: a group
+        # option whose name is too long for a file name
         raise _composition_error(err, overrides) from None
 
 
@@ -284,6 +298,12 @@ def _composition_error(err: Exception, overrides: list[str]) -> ConfigError:
     from hydra.errors import MissingConfigException
     from omegaconf.errors import ConfigAttributeError, ConfigKeyError
 
+    if isinstance(err, ValueError) and "integer string conversion" in str(err):
+        longest = max(overrides, key=len, default="")
+        key, _, value = longest.partition("=")
+        return ConfigError(
+            key.lstrip("+~"), f"got an integer of {len(value)} digits, too long to be read"
+        )
     if isinstance(err, MissingConfigException) and err.missing_cfg_file:
         group, _, option = err.missing_cfg_file.rpartition("/")
         options = err.options or GlobalHydra.instance().config_loader().get_group_options(group)
@@ -303,14 +323,14 @@ def _group_value_error(overrides: list[str]) -> ConfigError | None:
     loader = GlobalHydra.instance().config_loader()
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
-    except HydraException:
+    except (HydraException, ValueError):
         return None  # a syntax error: Hydra's own sentence says where
     for override in parsed:
         group = override.key_or_group.lstrip("+~")
         options = loader.get_group_options(group)
         value = override.value()
         if options and not isinstance(value, str | list):
-            return ConfigError(group, f"got {value!r}; choose one of: {', '.join(options)}")
+            return ConfigError(group, f"got {shown(value)}; choose one of: {', '.join(options)}")
     return None
 
 
@@ -340,7 +360,7 @@ def _one_line(err: Exception) -> str:
     sentences = [line if line[-1] in ".?!:" else f"{line}." for line in lines]
     override = getattr(err, "override", None)  # OverrideParseException: name what failed
     prefix = [f"cannot parse {override!r}:"] if isinstance(override, str) else []
-    return " ".join(prefix + sentences) or type(err).__name__
+    return shorten_words(" ".join(prefix + sentences)) or type(err).__name__
 
 
 def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]]) -> None:
@@ -432,6 +452,9 @@ def _check_slurm(launcher: DictConfig, jobs: list[RunConfig]) -> None:
 
 def check_writable(path: Path, key: str) -> None:
     """The output directory can be created and written (checked on its nearest ancestor)."""
+    problem = rd.path_problem(path)
+    if problem:
+        raise ConfigError(key, f"cannot create {problem}")
     probe = path.absolute()
     while not probe.exists():
         probe = probe.parent

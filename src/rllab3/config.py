@@ -27,22 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, ValidationError
 
 from rllab3.extras import needs_extra
-
-# A value quoted in an error is cut here: a 100k-character override is named, not echoed.
-SHOWN_CHARS = 80
-
-
-def shorten(text: str, limit: int = SHOWN_CHARS) -> str:
-    """``text``, or its first ``limit`` characters and ``... (N characters)``."""
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
-
-
-def shown(value: Any) -> str:
-    """``repr(value)`` as an error message quotes it (:func:`shorten`)."""
-    try:
-        return shorten(repr(value))
-    except ValueError:  # an int past Python's 4300-digit limit of int -> str
-        return f"an integer of {value.bit_length()} bits"
+from rllab3.messages import shorten, shorten_words, shown
 
 
 class ConfigError(ValueError):
@@ -352,9 +337,9 @@ def _merge(schema: type, node: Any, prefix: str) -> Any:
 def _value_repr(err: ValidationError) -> str:
     msg = str(err)
     if msg.startswith("Value '"):
-        return repr(msg.split("'")[1])
+        return shown(msg.split("'")[1])
     if msg.startswith("Invalid value '"):
-        return repr(msg.split("'")[1])
+        return shown(msg.split("'")[1])
     return "an invalid value"
 
 
@@ -374,7 +359,7 @@ def _check_raw(schema: type, node: Any, prefix: str) -> None:
                 names = [g.name for g in dataclasses.fields(section)]
                 raise ConfigError(
                     key,
-                    f"got {value!r}, expected a mapping of {', '.join(names)} "
+                    f"got {shown(value)}, expected a mapping of {', '.join(names)} "
                     + (
                         "(or null)"
                         if section is not tp
@@ -383,7 +368,7 @@ def _check_raw(schema: type, node: Any, prefix: str) -> None:
                 )
             _check_raw(section, value, key)
         elif tp is bool and not isinstance(value, bool):
-            raise ConfigError(key, f"got {value!r}, expected true or false")
+            raise ConfigError(key, f"got {shown(value)}, expected true or false")
 
 
 def _non_finite(value: Any, key: str) -> tuple[str, float] | None:
@@ -414,17 +399,21 @@ def _check_ranges(obj: Any, prefix: str) -> None:
         if found:
             where, bad = found
             what = allowed if allowed and where == key else "a finite number"
-            raise ConfigError(where, f"got {bad!r}, expected {what}; inf and nan are not allowed")
+            raise ConfigError(
+                where, f"got {shown(bad)}, expected {what}; inf and nan are not allowed"
+            )
         if "check" in f.metadata and value is not None:
             predicate, allowed = f.metadata["check"]
             if not predicate(value):
-                raise ConfigError(key, f"got {value!r}, expected {allowed}")
+                raise ConfigError(key, f"got {shown(value)}, expected {allowed}")
 
 
 def _option(section: Any, group: str, registry: dict[str, type]) -> type:
     name = section.get("name") if isinstance(section, DictConfig) else None
     if name not in registry:
-        raise ConfigError(f"{group}.name", f"got {name!r}, expected one of {', '.join(registry)}")
+        raise ConfigError(
+            f"{group}.name", f"got {shown(name)}, expected one of {', '.join(registry)}"
+        )
     return registry[name]
 
 
@@ -451,7 +440,7 @@ def _env_node(node: DictConfig) -> DictConfig:
 
 def _first_line(err: BaseException) -> str:
     text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-    return text.split(" was raised from the environment creator")[0]  # gymnasium's suffix
+    return shorten_words(text.split(" was raised from the environment creator")[0])
 
 
 def check_env(env: EnvConfig) -> Any:
@@ -470,12 +459,13 @@ def check_env(env: EnvConfig) -> Any:
             spec = envs.find_spec(env.id)
         except ModuleNotFoundError as err:
             raise ConfigError(
-                "env.id", f"got {env.id!r}: cannot import module {err.name!r} (module:EnvId)"
+                "env.id",
+                f"got {shown(env.id)}: cannot import module {shown(err.name)} (module:EnvId)",
             ) from None
         except gym.error.Error as err:
             raise ConfigError(
                 "env.id",
-                f"got {env.id!r}, not a registered gymnasium id ({_first_line(err)}); "
+                f"got {shown(env.id)}, not a registered gymnasium id ({_first_line(err)}); "
                 "see gymnasium.pprint_registry()",
             ) from None
     limit = env.max_episode_steps or (spec.max_episode_steps if spec else 500)
@@ -490,9 +480,9 @@ def check_env(env: EnvConfig) -> Any:
         raise ConfigError("env.id", f"{env.id} needs a package: {_first_line(err)}") from None
     except Exception as err:  # whatever the env's constructor raises for what it was given
         key = "env.kwargs" if env.kwargs else "env.id"
-        given = f"env.kwargs={env.kwargs}" if env.kwargs else f"env.id={env.id}"
+        given = shorten(f"env.kwargs={env.kwargs}" if env.kwargs else f"env.id={env.id}")
         raise ConfigError(
-            key, f"{env.id} refused {given} ({type(err).__name__}: {_first_line(err)})"
+            key, f"{shorten(env.id)} refused {given} ({type(err).__name__}: {_first_line(err)})"
         ) from None
     if not isinstance(obs_space, gym.spaces.Box):
         raise ConfigError(
@@ -530,7 +520,8 @@ def validate_run(cfg: DictConfig, algo_schema: type) -> RunConfig:
     for section in ("algo", "baseline", "env"):
         if not isinstance(cfg.get(section), DictConfig):
             raise ConfigError(
-                section, f"got {cfg.get(section)!r}, expected a mapping (choose {section}=<option>)"
+                section,
+                f"got {shown(cfg.get(section))}, expected a mapping (choose {section}=<option>)",
             )
     algo = _merge(algo_schema, cfg.algo, "algo")
     baseline = _merge(_option(cfg.baseline, "baseline", BASELINES), cfg.baseline, "baseline")

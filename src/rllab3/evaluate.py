@@ -31,6 +31,7 @@ from rllab3.envs import make_env
 from rllab3.envs.render import check_renders, rollout_frames, save_gif, save_video
 from rllab3.evaluation import evaluate_policy
 from rllab3.extras import needs_extra
+from rllab3.messages import shorten_words, shown
 
 Actor = Callable[[np.ndarray], np.ndarray]
 PROG = "rllab3.evaluate"
@@ -55,7 +56,7 @@ def _count(text: str, low: int, high: int | None) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"got {text!r}, expected an integer") from None
+        raise argparse.ArgumentTypeError(f"got {shown(text)}, expected an integer") from None
     if value < low or (high is not None and value > high):
         allowed = f"from {low} to {high}" if high is not None else f">= {low}"
         raise argparse.ArgumentTypeError(f"got {value}, expected an integer {allowed}")
@@ -170,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         evaluate(args)
     except _Refused as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
+        print(f"{PROG}: error: {shorten_words(str(err))}", file=sys.stderr)
         return 2
     return 0
 

@@ -31,10 +31,10 @@ from rllab3.config import (
     RunConfig,
     check_actions,
     check_env,
-    shown,
     validate_run,
     with_added_keys,
 )
+from rllab3.messages import shown
 
 
 def _target(name: str) -> str:

@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from rllab3.messages import shorten
 from rllab3.provenance import provenance
 
 if TYPE_CHECKING:
@@ -213,6 +214,22 @@ def atomic_path(path: Path) -> Iterator[Path]:
         # fails as well, and its error must not replace the one that says why.
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+
+
+def path_problem(path: Path) -> str | None:
+    """Why ``path`` cannot become a directory, found without creating anything: a symbolic
+    link on it that loops or leads nowhere, a name too long (None: none of these)."""
+    path = Path(path)
+    try:
+        os.stat(path)  # follows links, as mkdir would
+    except FileNotFoundError:
+        if os.path.islink(path):
+            target = shorten(os.readlink(path))
+            return f"{shorten(str(path))}: a symbolic link to {target}, which does not exist"
+        return None if path.parent == path else path_problem(path.parent)
+    except OSError as err:  # ELOOP, ENAMETOOLONG, EACCES on a component
+        return f"{shorten(str(path))}: {err.strerror}"
+    return None
 
 
 def probe_writable(path: Path) -> None:

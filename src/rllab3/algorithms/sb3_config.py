@@ -50,6 +50,7 @@ from rllab3.config import (
     positive,
 )
 from rllab3.extras import needs_extra
+from rllab3.messages import shown
 
 # Keys of the algo section that are rllab3's, not SB3 constructor arguments.
 RLLAB3_KEYS = (
@@ -443,7 +444,7 @@ def _class_by_name(kwarg: str, value: Any) -> type:
         examples = "ReLU, Tanh, ELU, LeakyReLU" if kwarg == "activation_fn" else "Adam, AdamW"
         raise ConfigError(
             f"algo.policy_kwargs.{kwarg}",
-            f"got {value!r}, expected the name of a {CLASS_BY_NAME_KWARGS[kwarg]} class "
+            f"got {shown(value)}, expected the name of a {CLASS_BY_NAME_KWARGS[kwarg]} class "
             f"(e.g. {examples})",
         )
     return classes[value.lower()]
@@ -465,7 +466,7 @@ def _sbx_function_by_name(kwarg: str, value: Any) -> Any:
         examples = "ReLU, Tanh, ELU, LeakyReLU" if kwarg == "activation_fn" else "Adam, AdamW"
         raise ConfigError(
             f"algo.policy_kwargs.{kwarg}",
-            f"got {value!r}, expected the name of a {SBX_FUNCTION_BY_NAME_KWARGS[kwarg]} "
+            f"got {shown(value)}, expected the name of a {SBX_FUNCTION_BY_NAME_KWARGS[kwarg]} "
             f"function with algo.backend=sbx (e.g. {examples})",
         )
     return functions[key]
@@ -491,7 +492,7 @@ def _check_net_arch(value: Any, keys: tuple[str, str]) -> None:
     if not ok:
         raise ConfigError(
             "algo.policy_kwargs.net_arch",
-            f"got {value!r}, expected a list of layer sizes like [64, 64] or a mapping "
+            f"got {shown(value)}, expected a list of layer sizes like [64, 64] or a mapping "
             f"{{{keys[0]}: [64, 64], {keys[1]}: [64, 64]}}",
         )
 
@@ -505,7 +506,7 @@ def _check_scalar_type(key: str, value: Any, annotation: Any) -> None:
         ok = isinstance(value, int | float) and not isinstance(value, bool)
     if not ok:
         kind = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
-        raise ConfigError(key, f"got {value!r}, expected {kind[annotation]}")
+        raise ConfigError(key, f"got {shown(value)}, expected {kind[annotation]}")
 
 
 def policy_kwargs(algo: Any) -> dict[str, Any]:
@@ -515,7 +516,7 @@ def policy_kwargs(algo: Any) -> dict[str, Any]:
     if algo.policy not in cls.policy_aliases:
         raise ConfigError(
             "algo.policy",
-            f"got {algo.policy!r}, expected one of {', '.join(cls.policy_aliases)}",
+            f"got {shown(algo.policy)}, expected one of {', '.join(cls.policy_aliases)}",
         )
     policy_cls = cls.policy_aliases[algo.policy]
     params = _constructor_params(policy_cls)
@@ -573,7 +574,7 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
             if value != runs and sbx:
                 raise ConfigError(
                     f"algo.{name}",
-                    f"got {value!r}, but {what} has no {name}: algo.backend=sbx runs only "
+                    f"got {shown(value)}, but {what} has no {name}: algo.backend=sbx runs only "
                     f"{runs!r} (use algo.backend=sb3 to set it)",
                 )
             if value != runs:
@@ -586,8 +587,8 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
         if name in fixed and value != fixed[name]:
             raise ConfigError(
                 f"algo.{name}",
-                f"got {value!r}, but {what} has no {SBX_LACKS.get(name, name)}: algo.backend=sbx "
-                f"runs only {fixed[name]!r} (use algo.backend=sb3 to set it)",
+                f"got {shown(value)}, but {what} has no {SBX_LACKS.get(name, name)}: "
+                f"algo.backend=sbx runs only {fixed[name]!r} (use algo.backend=sb3 to set it)",
             )
         out[name] = value
     if sbx and isinstance(out.get("ent_coef"), int | float):  # sbx asserts a float

@@ -42,7 +42,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rllab3 import rundir as rd
-from rllab3.checkpoint import CheckpointError
+from rllab3.checkpoint import CheckpointError, not_weights_only
 from rllab3.config import TRUST_FLAGS
 
 STATE_MEMBER = "rllab3_state.json"
@@ -128,6 +128,9 @@ def load_model(
     except CheckpointError:
         raise
     except Exception as err:  # SB3 raises many types for a bad zip; name the file
+        pickled = not_weights_only(err)
+        if pickled:  # a .pth member (SB3 reads them weights-only too)
+            raise CheckpointError(f"{path}: a tensor member {pickled}") from None
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         raise CheckpointError(
             f"{path}: not a readable SB3 model ({type(err).__name__}: {first[:200]})"

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from rllab3 import rundir as rd
+from rllab3.messages import shorten_words
 
 DEFAULT_ROOT = Path("outputs")
 DEFAULT_OUT = Path("outputs/report")
@@ -52,7 +53,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def _error(message: str, status: int = 2) -> int:
-    print(f"rllab3.report: error: {message}", file=sys.stderr)
+    print(f"rllab3.report: error: {shorten_words(message)}", file=sys.stderr)
     return status
 
 
@@ -95,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(report.skipped)} skipped -> {report.report_md}"
     )
     for s in report.skipped:
-        print(f"  skipped {s.path}: {s.reason}", file=sys.stderr)
+        print(f"  skipped {s.path}: {shorten_words(s.reason)}", file=sys.stderr)
     for note in report.notes:
         print(f"rllab3.report: note: {note}", file=sys.stderr)
     return 0
