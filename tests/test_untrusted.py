@@ -15,6 +15,7 @@ import json
 import pickle
 import shutil
 import zipfile
+import zlib
 from pathlib import Path
 
 import cloudpickle
@@ -24,6 +25,7 @@ import torch
 from stable_baselines3.common import save_util
 
 from conftest import run_cli
+from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, load_checkpoint, load_model, make_train_env
 from rllab3.algorithms.sb3_config import algo_class
@@ -390,7 +392,9 @@ def test_a_reinforce_model_with_a_pickle_is_refused(reinforce_run, tmp_path, cap
     model = torch.load(run / "best_model.pt", weights_only=True)
     torch.save({**model, "info": RunsCode(marker)}, run / "best_model.pt")
     assert evaluate_main([str(run), "--trust"]) == 2  # weights_only, trusted or not
-    assert "best_model.pt: not a readable rllab3 file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "best_model.pt: holds a pickled Python object (" in err
+    assert "weights_only" not in err and len(err.strip().splitlines()) == 1  # not torch's advice
     assert not marker.exists()
 
 
@@ -401,3 +405,195 @@ def test_a_python_tag_in_config_yaml_never_runs(reinforce_run, tmp_path):
     with contextlib.suppress(Exception):  # how it is reported is issue 12's section 5
         evaluate_main([str(run)])
     assert not marker.exists()
+
+
+# ----------------------------------------------------------------------------- names of code
+# Issue 28, item 1: config.yaml's ``env.id: <module>:<EnvId>`` is imported when the env is made.
+# A run directory that ships the module (``payload.py``: a namespace package needs no
+# ``__init__.py``) would run it from the working directory; each command refuses it unless
+# trusted, and the report never imports it.
+def _ships_code(run: Path, marker: Path) -> str:
+    """Make ``run`` name its own ``payload.py`` (which creates ``marker``) in ``env.id``."""
+    (run / "payload.py").write_text(f"import pathlib\npathlib.Path({str(marker)!r}).touch()\n")
+    env_id = f"{run.name}.payload:ContinuousCartPole-v0"
+    config = (run / "config.yaml").read_text()
+    assert "  id: ContinuousCartPole-v0\n" in config
+    (run / "config.yaml").write_text(config.replace("id: ContinuousCartPole-v0", f"id: {env_id}"))
+    return env_id
+
+
+@pytest.fixture
+def code_run(reinforce_run, tmp_path, monkeypatch, request):
+    """A copy of the REINFORCE run that ships code, importable from the working directory
+    (a name of its own per test: a trusted import stays in ``sys.modules``)."""
+    name = f"evil{zlib.crc32(request.node.name.encode()):08x}"
+    run, marker = shutil.copytree(reinforce_run, tmp_path / name), tmp_path / "ran"
+    env_id = _ships_code(run, marker)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))  # what `python -m` puts first on sys.path
+    return run, marker, env_id
+
+
+def test_evaluate_refuses_a_module_env_id_unless_trusted(code_run, capsys):
+    run, marker, env_id = code_run
+    assert evaluate_main([str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rllab3.evaluate: error: {run}/config.yaml: env.id: {env_id!r} would")
+    assert "--trust" in err and len(err.strip().splitlines()) == 1
+    assert not marker.exists()
+
+    assert evaluate_main([str(run), "--trust"]) == 0
+    assert marker.exists()
+    assert f"rllab3: warning: trusting {run}/config.yaml: env.id" in capsys.readouterr().err
+
+
+def test_the_report_never_imports_a_module_env_id(code_run, tmp_path, capsys):
+    from rllab3.report.__main__ import main as report_main
+
+    run, marker, _ = code_run  # importable as it stands: the report must not import it
+    out = tmp_path / "report"
+    assert report_main([str(run), "--out", str(out), "--quiet"]) == 0  # the figures too
+    assert "1 runs in 1 settings, 0 skipped" in capsys.readouterr().out
+    assert list(out.glob("*.png"))  # the figures draw the env's reference line
+    assert not marker.exists()
+
+
+def test_return_reference_reads_the_registry_only(tmp_path, monkeypatch):
+    from rllab3.envs import return_reference
+
+    marker = tmp_path / "ran"
+    (tmp_path / "shipped").mkdir()
+    (tmp_path / "shipped" / "payload.py").write_text(
+        f"import pathlib\npathlib.Path({str(marker)!r}).touch()\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert return_reference("shipped.payload:Pendulum-v1", None) is None  # Pendulum: no threshold
+    assert return_reference("shipped.payload:Acrobot-v1", None) == (
+        -100.0,
+        "reward threshold (-100)",
+    )
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("trust", [False, True])
+def test_resume_refuses_a_module_env_id_unless_trusted(code_run, tmp_path, trust):
+    run, marker, env_id = code_run
+    (run / "summary.json").write_text(json.dumps({"status": "interrupted"}))
+    args = ["resume=true", f"hydra.run.dir={run}", "progress=off"]
+    res = run_cli([*args, *(["trust_pickles=true"] if trust else [])], tmp_path)
+    assert marker.exists() is trust
+    if trust:
+        assert res.returncode == 0, res.stderr
+        assert json.loads((run / "summary.json").read_text())["status"] == "completed"
+        assert res.stderr.count(f"rllab3: warning: trusting {run}/config.yaml: env.id") == 1
+        return
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert res.stderr.startswith(
+        f"rllab3: error: resume=true: cannot read {run}/config.yaml: env.id: {env_id!r} would"
+    )
+    assert "trust_pickles=true" in res.stderr
+    assert json.loads((run / "summary.json").read_text()) == {"status": "interrupted"}
+
+
+def test_code_names_of_an_env_config():
+    from rllab3.envs import code_names
+
+    assert code_names({"id": "ContinuousCartPole-v0"}) == []
+    assert code_names({"id": "rllab3:ContinuousCartPole-v0"}) == []  # rllab3's own
+    assert code_names({"id": "Pendulum-v1", "kwargs": {"env_id": "x:Y"}}) == []
+    assert code_names({"id": "pkg.mod:Env-v0"}) == [("env.id", "pkg.mod:Env-v0")]
+    shimmy = {"id": "GymV26Environment-v0", "kwargs": {"env_id": "evil:Env-v0"}}
+    assert code_names(shimmy) == [("env.kwargs.env_id", "evil:Env-v0")]
+    assert code_names({"id": 3}) == code_names(None) == []
+
+
+# ----------------------------------------------------------------------------- bounded reading
+# Issue 28, item 7: ~1 kB of YAML aliases (9 levels of 10) expands to 10**9 nodes once walked.
+def _alias_bomb(levels: int = 9, width: int = 10) -> str:
+    lines = [f"  l0: &l0 [{', '.join(['x'] * width)}]"]
+    for i in range(1, levels):
+        lines.append(f"  l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * width)}]")
+    return "\n".join(lines) + "\n"
+
+
+def _bomb_config(run: Path) -> str:
+    """Put the bomb into ``env.kwargs``; how an error names its first alias."""
+    config = (run / "config.yaml").read_text()
+    assert "  kwargs: {}\n" in config
+    bomb = config.replace("  kwargs: {}\n", "  kwargs:\n" + _alias_bomb())
+    (run / "config.yaml").write_text(bomb)
+    lines = bomb.splitlines()
+    line = next(i for i, text in enumerate(lines) if "*l0" in text)
+    where = f"line {line + 1}, column {lines[line].index('*l0') + 1}"
+    return f"an alias (*l0), which rllab3 never writes ({where})"
+
+
+def test_run_dir_yaml_refuses_aliases_and_rllab3_writes_none(tmp_path):
+    path = tmp_path / "bomb.yaml"
+    path.write_text("env:\n" + _alias_bomb())
+    with pytest.raises(ValueError, match=r"^not plain YAML: an alias \(\*l0\), which rllab3 never"):
+        rd.read_yaml(path)
+    path.write_text("a: &x 1\nb: [*x]\n")  # even one alias, and a merge key
+    with pytest.raises(ValueError, match="an alias"):
+        rd.read_yaml(path)
+    path.write_text("a: &x {k: 1}\nb:\n  <<: *x\n")
+    with pytest.raises(ValueError, match="an alias"):
+        rd.read_yaml(path)
+    path.write_text("a: !!python/object/apply:os.system ['true']\n")
+    with pytest.raises(ValueError, match=r"^not plain YAML"):
+        rd.read_yaml(path)
+
+    shared = [64, 64]  # one object met twice: yaml.safe_dump would write &id001 / *id001
+    run = RunDir(tmp_path / "run")
+    run.path.mkdir()
+    run.write_start({"algo": {"a": shared, "b": shared}}, ["python"])
+    text = run.file("config.yaml").read_text()
+    assert "&" not in text and "*" not in text
+    assert run.read_config() == {"algo": {"a": [64, 64], "b": [64, 64]}}
+
+
+def test_run_dir_files_are_read_with_a_size_cap(tmp_path):
+    run = RunDir(tmp_path)
+    run.file("config.yaml").write_text("a: 1\n" + "#" * rd.MAX_FILE_BYTES + "\n")
+    run.file("summary.json").write_text("{}" + " " * rd.MAX_FILE_BYTES)
+    run.file("meta.json").write_text("[" * 100_000 + "]" * 100_000)  # past json's depth
+    with pytest.raises(ValueError, match=r"^larger than 1024 KiB"):
+        run.read_config()
+    with pytest.raises(ValueError, match=r"^larger than 1024 KiB"):
+        run.read_summary()
+    with pytest.raises(ValueError, match="nested too deeply"):
+        run.read_meta()
+
+
+def test_evaluate_refuses_an_alias_bomb_at_once(reinforce_run, tmp_path, capsys):
+    run = shutil.copytree(reinforce_run, tmp_path / "run")
+    alias = _bomb_config(run)
+    assert evaluate_main([str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"rllab3.evaluate: error: {run}/config.yaml: not plain YAML: {alias}\n"
+
+
+def test_the_report_skips_an_alias_bomb_and_reports_the_run_beside_it(
+    reinforce_run, tmp_path, capsys
+):
+    from rllab3.report.__main__ import main as report_main
+
+    shutil.copytree(reinforce_run, tmp_path / "runs" / "good")
+    bad = shutil.copytree(reinforce_run, tmp_path / "runs" / "bad")
+    alias = _bomb_config(bad)
+    out = tmp_path / "report"
+    assert report_main([str(tmp_path / "runs"), "--out", str(out), "--no-figures"]) == 0
+    captured = capsys.readouterr()
+    assert "1 runs in 1 settings, 1 skipped" in captured.out
+    skipped = [line for line in captured.err.splitlines() if "skipped" in line]
+    assert skipped == [f"  skipped {bad}: config.yaml unreadable (not plain YAML: {alias})"]
+
+
+def test_resume_refuses_an_alias_bomb_in_one_line(reinforce_run, tmp_path):
+    run = _interrupted_copy(reinforce_run, tmp_path / "run")
+    alias = _bomb_config(run)
+    res = run_cli(["resume=true", f"hydra.run.dir={run}", "progress=off"], tmp_path, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == (
+        f"rllab3: error: resume=true: cannot read {run}/config.yaml: not plain YAML: {alias}\n"
+    )

@@ -31,6 +31,7 @@ from rllab3.envs import make_env
 from rllab3.envs.render import check_renders, rollout_frames, save_gif, save_video
 from rllab3.evaluation import evaluate_policy
 from rllab3.extras import needs_extra
+from rllab3.messages import shorten_words, shown
 
 Actor = Callable[[np.ndarray], np.ndarray]
 PROG = "rllab3.evaluate"
@@ -55,7 +56,7 @@ def _count(text: str, low: int, high: int | None) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"got {text!r}, expected an integer") from None
+        raise argparse.ArgumentTypeError(f"got {shown(text)}, expected an integer") from None
     if value < low or (high is not None and value > high):
         allowed = f"from {low} to {high}" if high is not None else f">= {low}"
         raise argparse.ArgumentTypeError(f"got {value}, expected an integer {allowed}")
@@ -95,8 +96,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--trust",
         action="store_true",
-        help="load an SB3 zip with SB3's own loader, which runs any code pickled in it "
-        "(default: rebuild its pickled entries from config.yaml; refuse what cannot be)",
+        help="trust the run directory: load an SB3 zip with SB3's own loader, which runs any "
+        "code pickled in it, and import what config.yaml's env.id names (module:EnvId) "
+        "(default: rebuild a zip's pickled entries from config.yaml; refuse what cannot be)",
     )
     return parser.parse_args(argv)
 
@@ -105,11 +107,11 @@ class _Refused(Exception):
     """One line for the user; ``main`` prints it and exits with status 2."""
 
 
-def _load(run_dir: Path) -> RunConfig:
+def _load(run_dir: Path, trust: bool) -> RunConfig:
     from rllab3.registry import load_run_config
 
     try:
-        return load_run_config(run_dir)
+        return load_run_config(run_dir, trust=trust)
     except FileNotFoundError:
         raise _Refused(f"{run_dir} is not a run directory (no {rd.CONFIG})") from None
     except (ConfigError, ValueError, OSError) as err:
@@ -169,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         evaluate(args)
     except _Refused as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
+        print(f"{PROG}: error: {shorten_words(str(err))}", file=sys.stderr)
         return 2
     return 0
 
@@ -177,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
 def evaluate(args: argparse.Namespace) -> None:
     """Re-run the test of ``args.run_dir``'s model; raise ``_Refused`` for a bad input."""
     rundir = rd.RunDir(args.run_dir)
-    run = _load(args.run_dir)
+    run = _load(args.run_dir, args.trust)
     outputs = {"--gif": args.gif, "--video": args.video}
     for flag, path in outputs.items():  # before the test, which may take a while
         if path is not None:

@@ -42,7 +42,8 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rllab3 import rundir as rd
-from rllab3.checkpoint import CheckpointError
+from rllab3.checkpoint import CheckpointError, not_weights_only
+from rllab3.config import TRUST_FLAGS
 
 STATE_MEMBER = "rllab3_state.json"
 ARRAYS_MEMBER = "rllab3_arrays.npz"
@@ -79,9 +80,7 @@ FROM_CONFIG_IF_SET = ("action_noise",)
 LAST_OBS = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 EPISODE_BUFFERS = ("ep_info_buffer", "ep_success_buffer")
 JAX_STATE = ("policy", "ent_coef_state", "key")  # sbx: the trained parameters, PRNG keys
-TRUST_HINT = (
-    "load it only if you trust the file: python -m rllab3.evaluate --trust, or trust_pickles=true"
-)
+TRUST_HINT = f"load it only if you trust the file: {TRUST_FLAGS}"
 
 
 def warn_trusted(path: Path) -> None:
@@ -129,6 +128,9 @@ def load_model(
     except CheckpointError:
         raise
     except Exception as err:  # SB3 raises many types for a bad zip; name the file
+        pickled = not_weights_only(err)
+        if pickled:  # a .pth member (SB3 reads them weights-only too)
+            raise CheckpointError(f"{path}: a tensor member {pickled}") from None
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         raise CheckpointError(
             f"{path}: not a readable SB3 model ({type(err).__name__}: {first[:200]})"
@@ -293,7 +295,7 @@ def load_replay_buffer(model: BaseAlgorithm, folder: Path, trust: bool = False) 
 def _fill_replay_buffer(buffer: Any, folder: Path) -> None:
     path = folder / REPLAY_ARRAYS
     try:
-        state = json.loads((folder / REPLAY_STATE).read_text(encoding="utf-8"))
+        state = rd.read_json(folder / REPLAY_STATE)
         expected = (REPLAY_FORMAT, type(buffer).__name__, buffer.buffer_size, buffer.n_envs)
         found = (state["format"], state["class"], state["buffer_size"], state["n_envs"])
         if found != expected:
