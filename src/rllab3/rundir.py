@@ -137,6 +137,11 @@ class RunDirLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def dump_yaml(data: Any, **kwargs: Any) -> str:
+    """YAML as rllab3 writes it into run and sweep directories: safe, never an alias."""
+    return yaml.dump(data, Dumper=_PlainDumper, **kwargs)
+
+
 class _PlainDumper(yaml.SafeDumper):
     """``yaml.safe_dump`` that writes a value met twice out twice, never as an alias."""
 
@@ -581,9 +586,7 @@ class RunDir:
         self, config: dict[str, Any], command: list[str], meta: dict[str, Any] | None = None
     ) -> None:
         """config.yaml, command.txt and meta.json (``meta``: more fields, e.g. the group)."""
-        atomic_write_text(
-            self.file(CONFIG), yaml.dump(config, Dumper=_PlainDumper, sort_keys=False)
-        )
+        atomic_write_text(self.file(CONFIG), dump_yaml(config, sort_keys=False))
         atomic_write_text(self.file(COMMAND), " ".join(_shell_quote(a) for a in command) + "\n")
         atomic_write_json(
             self.file(META),

@@ -5,13 +5,14 @@ and Optuna's optimisation-history and parameter-importance plots."""
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
+from rllab3 import rundir as rd
 
 RESULTS = "optimization_results.yaml"
 BEST = "best.yaml"
@@ -73,7 +74,7 @@ def write_results(study: Any, sweep_dir: Path, settings: Mapping[str, Any]) -> d
         "best_params": {} if best is None else dict(best["params"]),
         "trials": rows,
     }
-    text = yaml.safe_dump(results, sort_keys=False, default_flow_style=None)
+    text = rd.dump_yaml(results, sort_keys=False, default_flow_style=None)
     (sweep_dir / RESULTS).write_text(text, encoding="utf-8")
     return results
 
@@ -82,7 +83,13 @@ def read_results(sweep_dir: Path) -> dict[str, Any] | None:
     path = Path(sweep_dir) / RESULTS
     if not path.is_file():
         return None
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    try:  # a sweep directory is untrusted input, as a run directory is: bounded, no aliases
+        data = rd.read_yaml(path)
+    except (OSError, ValueError) as err:
+        print(
+            f"rllab3: warning: {path}: unreadable ({err}); its study is not shown", file=sys.stderr
+        )
+        return None
     return data if isinstance(data, dict) else None
 
 
@@ -122,7 +129,7 @@ def write_best(
         "#   python -m rllab3 -m +experiment=<name> [algo.episodes=... for the full budget]\n"
     )
     path = sweep_dir / BEST
-    path.write_text(header + yaml.safe_dump(config, sort_keys=False), encoding="utf-8")
+    path.write_text(header + rd.dump_yaml(config, sort_keys=False), encoding="utf-8")
     return path
 
 
