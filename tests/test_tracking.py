@@ -6,6 +6,7 @@ into ``<cwd>/outputs/`` (the CLI runs in tmp_path), W&B's caches into tmp_path t
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -97,12 +98,31 @@ def test_trackers_combine_and_the_old_tensorboard_key_still_works(compose_cfg):
         (["logger.send_every=0"], "logger.send_every", "positive"),
         (["logger.video=true"], "logger.video", "logger=mlflow, wandb or many"),
         (["logger.mlflow=3"], "logger.mlflow", "mapping"),
+        (["logger=mlflow", "logger.mlflow.timeout_s=0"], "logger.mlflow.timeout_s", "positive"),
+        (["logger=mlflow", "logger.mlflow.retries=11"], "logger.mlflow.retries", "[0, 10]"),
+        (["logger=wandb", "logger.wandb.timeout_s=-1"], "logger.wandb.timeout_s", "positive"),
+        (["logger.finish_timeout_s=0"], "logger.finish_timeout_s", "positive"),
+        (["logger.finish_timeout_s=inf"], "logger.finish_timeout_s", "inf and nan"),
     ],
 )
 def test_bad_logger_values_name_the_key(compose_cfg, overrides, key, says):
     with pytest.raises(ConfigError) as err:
         validate(compose_cfg(overrides))
     assert err.value.key == key and says in str(err.value)
+
+
+def test_an_old_logger_section_gets_the_timeouts_at_their_defaults(compose_cfg):
+    """A config.yaml from before the timeouts: the same config as today's defaults (a sweep
+    continued after the upgrade is not refused as a different config)."""
+    from rllab3.config import to_container, with_added_keys
+
+    new = to_container(validate(compose_cfg(["logger=many"])))["logger"]
+    old = {k: v for k, v in new.items() if k != "finish_timeout_s"}
+    old["mlflow"] = {"tracking_uri": new["mlflow"]["tracking_uri"], "experiment": None}
+    old["wandb"] = {k: v for k, v in new["wandb"].items() if k != "timeout_s"}
+    assert with_added_keys({"logger": old})["logger"] == new
+    assert new["mlflow"]["timeout_s"] == 10 and new["mlflow"]["retries"] == 2
+    assert new["wandb"]["timeout_s"] == 30 and new["finish_timeout_s"] == 120
 
 
 def test_a_missing_tracker_package_names_the_extra(compose_cfg, monkeypatch):
@@ -129,6 +149,29 @@ def test_a_bad_logger_key_is_one_line_and_no_run_dir(cli, tmp_path):
         "disabled"
     ]
     assert not (tmp_path / "run").exists() and not (tmp_path / "outputs").exists()
+
+
+def test_an_unwritable_wandb_dir_is_refused_before_the_run(cli, tmp_path):
+    """Beneath a regular file: unwritable for root too (CI runs as root)."""
+    (tmp_path / "file").write_text("")
+    res = cli("logger=wandb", f"logger.wandb.dir={tmp_path}/file/w", "hydra.run.dir=run")
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        f"rllab3: error: logger.wandb.dir: cannot create {tmp_path}/file/w: {tmp_path}/file is "
+        "not a directory"
+    ]
+    assert not (tmp_path / "run").exists() and not (tmp_path / "outputs").exists()
+
+
+def test_the_sender_refuses_an_unwritable_wandb_dir_rather_than_falling_back(tmp_path):
+    """A resumed run's own config is not checked before the run: W&B, given a directory it
+    cannot write, would write to the system's temp dir; the tracker does not start instead."""
+    from rllab3.tracking import WandbTracker
+
+    (tmp_path / "file").write_text("")
+    spec = {"cwd": str(tmp_path), "logger": {"wandb": {"dir": "file/w"}}}
+    with pytest.raises(OSError, match=r"logger.wandb.dir: cannot write to .*/file/w \(Not a dir"):
+        WandbTracker(spec, {})
 
 
 def test_the_sender_merges_queued_sends_of_a_run_in_order_and_stops_at_anything_else():
@@ -331,6 +374,9 @@ def test_reinforce_with_mlflow_and_wandb_and_its_video(cli, tmp_path, store, wan
     state = json.loads((tmp_path / "run" / "tracking.json").read_text())
     folders = offline_dirs(store, state["wandb"]["run_id"])
     assert "test_episode.mp4" in wandb_run(folders)["files"]
+    # tracking.json says where W&B's files are (its own settings: the truth if it fell back)
+    assert Path(state["wandb"]["sync_dir"]) == folders[0]
+    assert Path(state["wandb"]["dir"]) == store and state["wandb"]["requested"] == str(store)
     assert list(folders[0].glob("files/media/videos/test/*.mp4"))
     # and the evaluate command's own --video
     import subprocess
@@ -504,3 +550,173 @@ def test_jobs_starting_together_on_a_new_store_all_get_their_runs(tmp_path):
     runs = client.search_runs([experiment.experiment_id])
     assert sorted(r.info.run_id for r in runs) == sorted(run_ids)
     assert {r.info.run_name for r in runs} == {"seed=0", "seed=1", "seed=2"}
+
+
+# ----------------------------------------------------------------------------- failures, hangs
+def test_a_tracker_failure_is_one_line_saying_what_was_not_sent(cli, tmp_path):
+    """A corrupt SQLite store: SQLAlchemy's three-line message (statement, link) in one line,
+    with what the tracker did not get; the run itself completes."""
+    (tmp_path / "bad.db").write_bytes(b"not a database" * 300)
+    args = [*TINY, "algo.episodes=20", "logger=mlflow", "hydra.run.dir=run"]
+    res = cli(*args, f"logger.mlflow.tracking_uri=sqlite:///{tmp_path}/bad.db", timeout=300)
+    assert res.returncode == 0, res.stderr
+    warnings = [line for line in res.stderr.splitlines() if "warning" in line]
+    assert warnings == [
+        "rllab3: warning: tracking: mlflow did not start: DatabaseError: (sqlite3.DatabaseError) "
+        "file is not a database; not sent: 20 episodes, 20 losses rows, the summary and 9 files "
+        "(all in the run directory)"
+    ], res.stderr
+    state = json.loads((tmp_path / "run" / "tracking.json").read_text())
+    assert (
+        state["mlflow"]["error"].startswith("did not start: DatabaseError")
+        and not state["mlflow"]["sent"]
+    )
+
+
+@pytest.fixture
+def silent_server():
+    """A "tracking server" on 127.0.0.1 that accepts connections (the kernel's backlog) and
+    never answers; closed at the test's end."""
+    import socket
+
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(64)
+        yield f"http://127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.fixture
+def own_processes(tmp_path):
+    """The processes working in tmp_path (the trainer, its sender): those left are killed at
+    the end (a hang on the old code)."""
+    import signal
+
+    def find() -> list[int]:
+        found = []
+        for proc in Path("/proc").iterdir():
+            with contextlib.suppress(OSError):
+                if proc.name.isdigit() and Path(os.readlink(proc / "cwd")) == tmp_path.resolve():
+                    found.append(int(proc.name))
+        return found
+
+    yield find
+    for pid in find():
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+
+
+HANG = [*TINY, "algo.episodes=20", "logger=mlflow", "hydra.run.dir=run"]
+
+
+def test_an_unanswering_server_costs_its_timeout_then_one_line(
+    cli, tmp_path, silent_server, own_processes
+):
+    res = cli(
+        *HANG,
+        f"logger.mlflow.tracking_uri={silent_server}",
+        "logger.mlflow.timeout_s=1",
+        "logger.mlflow.retries=0",
+        timeout=120,  # the old code: MLflow's 120 s, 8 tries, then the sender's 900 s
+    )
+    assert res.returncode == 0, res.stderr
+    assert [line for line in res.stderr.splitlines() if "warning" in line] == [
+        f"rllab3: warning: tracking: mlflow did not start: no answer from {silent_server} within "
+        "1 s, 1 try (logger.mlflow.timeout_s, logger.mlflow.retries); not sent: 20 episodes, "
+        "20 losses rows, the summary and 9 files (all in the run directory)"
+    ]
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "completed"
+    assert own_processes() == []  # the sender ended with the run
+
+
+def test_the_final_send_is_bounded_then_the_sender_is_ended(
+    cli, tmp_path, silent_server, own_processes
+):
+    res = cli(
+        *HANG,
+        f"logger.mlflow.tracking_uri={silent_server}",
+        "logger.mlflow.timeout_s=600",
+        "logger.finish_timeout_s=2",
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr
+    assert [line for line in res.stderr.splitlines() if "warning" in line] == [
+        "rllab3: warning: tracking: mlflow: the sender did not finish within 2 s "
+        "(logger.finish_timeout_s); not sent: 20 episodes, 20 losses rows, the summary and 9 "
+        "files (all in the run directory)"
+    ]
+    assert own_processes() == []
+    state = json.loads((tmp_path / "run" / "tracking.json").read_text())  # written for it
+    assert state == {
+        "mlflow": {
+            "sent": {},
+            "error": "the sender did not finish within 2 s (logger.finish_timeout_s)",
+        },
+        "sender": None,
+    }
+
+
+def _start_hanging_run(tmp_path: Path, uri: str, *args: str):
+    """The CLI against ``uri`` in the background; returns once its files are complete and it
+    waits for the sender (it catches SIGTERM again: the Runner's handler is gone by then)."""
+    import subprocess
+
+    from inprocess import wait_for
+
+    with open(tmp_path / "stderr.txt", "w") as stderr:  # a file: the sender has it open too
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "rllab3", *HANG, f"logger.mlflow.tracking_uri={uri}", *args],
+            cwd=tmp_path,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+        )
+
+    def waiting() -> bool:
+        if not (tmp_path / "run" / "summary.json").exists():
+            return False
+        status = Path(f"/proc/{proc.pid}/status").read_text()
+        caught = int(re.search(r"SigCgt:\s*([0-9a-f]+)", status).group(1), 16)
+        return bool(caught & (1 << (15 - 1)))  # SIGTERM
+
+    wait_for(waiting, proc, "the run's wait for its sender", limit=120)
+    return proc
+
+
+def test_sigterm_during_the_final_send_ends_the_run_with_a_line(
+    tmp_path, silent_server, own_processes
+):
+    import signal
+
+    proc = _start_hanging_run(
+        tmp_path, silent_server, "logger.mlflow.timeout_s=600", "logger.finish_timeout_s=600"
+    )
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    stderr = (tmp_path / "stderr.txt").read_text()
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert stderr.strip().splitlines()[-1] == (
+        "rllab3: warning: tracking: mlflow: SIGTERM received during the final send; not sent: "
+        "20 episodes, 20 losses rows, the summary and 9 files (all in the run directory)"
+    )
+    assert own_processes() == []
+
+
+@pytest.mark.parametrize("how", ["sigterm", "on its own"])
+def test_the_sender_does_not_outlive_its_trainer(tmp_path, silent_server, own_processes, how):
+    """The trainer SIGKILLed while its sender hangs in a call: the sender ends by itself
+    within logger.finish_timeout_s, and at once at a SIGTERM."""
+    import signal
+
+    grace = "600" if how == "sigterm" else "3"
+    proc = _start_hanging_run(
+        tmp_path, silent_server, "logger.mlflow.timeout_s=600", f"logger.finish_timeout_s={grace}"
+    )
+    (sender,) = [pid for pid in own_processes() if pid != proc.pid]
+    proc.kill()
+    proc.wait()
+    if how == "sigterm":
+        os.kill(sender, signal.SIGTERM)
+    deadline = time.monotonic() + 60  # a safety bound: 3 s (or at once), here
+    while sender in own_processes() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert sender not in own_processes()

@@ -6,3 +6,5 @@ mlflow: null        # a mapping turns MLflow on (logger=mlflow)
 wandb: null         # a mapping turns Weights & Biases on (logger=wandb)
 video: false        # attach the test episode as an mp4 to mlflow / wandb (needs one of them)
 send_every: 100     # training episodes between two sends to the trackers (rows are buffered)
+finish_timeout_s: 120  # at the run's end, the sender's time to send what is left (then a line
+                       # per tracker says what was not sent, and the run ends as it would)

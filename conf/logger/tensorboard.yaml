@@ -4,3 +4,4 @@ mlflow: null
 wandb: null
 video: false
 send_every: 100
+finish_timeout_s: 120

@@ -175,6 +175,8 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    from rllab3.tracking import local_dirs
+
     setup_globals()  # the ${now:...} resolver of the output directories
     try:
         planned = _plan_jobs(argv)
@@ -185,10 +187,12 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
         sweeping = controller is not None  # the jobs' hydra node names their directories
         multirun = any(a in ("-m", "--multirun") for a in argv)
         out_key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+        tracker_dirs: set[tuple[str, Path]] = set()
         with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
             for overrides in jobs:
                 cfg = compose_job(overrides)
                 composed.append((cfg, validate(cfg)))
+                tracker_dirs.update(local_dirs(composed[-1][1].logger))
                 out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
                 if out is not None and multirun:
                     check_writable(Path(str(out)), out_key)
@@ -198,6 +202,9 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
                 plan = _check_run_dir(Path(str(out)), composed[0][1], jobs[0])
                 if plan.action is not sweep.Action.skip:
                     check_writable(Path(str(out)), out_key)
+            if plan is None or plan.action is not sweep.Action.skip:
+                for key, path in sorted(tracker_dirs):  # trackers never write elsewhere
+                    check_writable(path, key)
     except (HydraException, OmegaConfBaseException) as err:  # e.g. a sweep override's syntax
         raise ConfigError("", _one_line(err)) from None
     if sweeping:

@@ -185,8 +185,8 @@ def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     REINFORCE's ``algo.update`` the compiled engine); a copy,
     the input is unchanged."""
     logger = config.get("logger")
-    if isinstance(logger, dict) and "send_every" not in logger:  # before the logger group
-        config = {**config, "logger": {**dataclasses.asdict(LoggerConfig()), **logger}}
+    if isinstance(logger, dict):  # before the logger group, or before its timeouts
+        config = {**config, "logger": _with_added_logger_keys(logger)}
     algo = config.get("algo")
     if isinstance(algo, dict) and algo.get("name") == "reinforce" and "update" not in algo:
         config = {**config, "algo": {**algo, "update": ReinforceUpdate.compiled.value}}
@@ -198,6 +198,19 @@ def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
         env["id"] = PRESET_IDS[env["name"]]
     env.setdefault("kwargs", {})
     return {**config, "env": env}
+
+
+def _with_added_logger_keys(logger: dict[str, Any]) -> dict[str, Any]:
+    """A ``logger`` section with the keys added since it was written at their defaults."""
+    filled = {**dataclasses.asdict(LoggerConfig()), **logger}
+    for name, schema, added in (
+        ("mlflow", MlflowConfig, ("timeout_s", "retries")),
+        ("wandb", WandbConfig, ("timeout_s",)),
+    ):
+        if isinstance(filled[name], dict):
+            defaults = dataclasses.asdict(schema())
+            filled[name] = {**{k: defaults[k] for k in added}, **filled[name]}
+    return filled
 
 
 # ----------------------------------------------------------------------------- top level
@@ -224,6 +237,14 @@ class MlflowConfig:
         metadata=check(lambda v: bool(v.strip()), "a non-empty MLflow tracking URI"),
     )
     experiment: str | None = None  # null: the sweep's <experiment>/<time>, else "rllab3"
+    # A tracking server's every HTTP request (MLflow's MLFLOW_HTTP_REQUEST_TIMEOUT and
+    # MLFLOW_HTTP_REQUEST_MAX_RETRIES, whose own defaults, 120 s and 7 retries, hold a call
+    # for up to 20 minutes): a server that never answers costs a call about
+    # timeout_s * (retries + 1) plus MLflow's backoff (2 s, 4 s, ...).
+    timeout_s: int = field(default=10, metadata=positive("integer"))
+    retries: int = field(
+        default=2, metadata=check(lambda v: 0 <= v <= 10, "an integer in [0, 10] (MLflow's limit)")
+    )
 
 
 @dataclass
@@ -236,6 +257,9 @@ class WandbConfig:
     entity: str | None = None
     mode: WandbMode = WandbMode.offline
     dir: str = field(default="outputs", metadata=check(lambda v: bool(v.strip()), "a path"))
+    # online: wandb.init's time limit (W&B's init_timeout) and each HTTP request's
+    # (WANDB_HTTP_TIMEOUT); offline runs make no request
+    timeout_s: int = field(default=30, metadata=positive("integer"))
 
 
 @dataclass
@@ -247,6 +271,9 @@ class LoggerConfig:
     wandb: WandbConfig | None = None
     video: bool = False  # the test episode as an mp4 artifact (mlflow / wandb)
     send_every: int = field(default=100, metadata=positive("integer"))  # episodes per send
+    # At the run's end, the sender's time to send what is left; then the run goes on (one
+    # warning line per tracker says what was not sent) and the sender is ended.
+    finish_timeout_s: float = field(default=120.0, metadata=positive())
 
 
 @dataclass

@@ -68,7 +68,9 @@ ARTIFACTS = (
     *rd.MODELS,
 )
 MLFLOW_STATUS = {"completed": "FINISHED", "pruned": "FINISHED", "interrupted": "KILLED"}
-FINISH_TIMEOUT_S = 900.0  # the sender's backlog of a long, fast run, then the artifacts
+# The series whose rows are counted in the end-of-run report (progress rows are per send).
+COUNTED = {"episode": "episodes", "losses": "losses rows", "evaluation": "evaluations"}
+FINISH_TIMEOUT_S = 120.0  # logger.finish_timeout_s's default (a sender that has seen no run)
 # The pipe to the sender holds about 150 sends: a trainer never waits on a busy sender.
 PIPE_BYTES = 1 << 20
 # MLflow 3's UI opens an experiment without this tag on its GenAI pages (traces, prompts): this
@@ -81,6 +83,18 @@ def trackers(logger: Any) -> list[str]:
     """The trackers a ``logger`` config turns on, in a fixed order."""
     on = {"tensorboard": logger.tensorboard, "mlflow": logger.mlflow, "wandb": logger.wandb}
     return [name for name, value in on.items() if value]
+
+
+def local_dirs(logger: Any) -> list[tuple[str, Path]]:
+    """Where the chosen trackers write outside the run directory (relative paths from the
+    working directory), each with the key that says so: checked before the run starts."""
+    dirs = []
+    database = _sqlite_path(logger.mlflow.tracking_uri) if logger.mlflow is not None else None
+    if database is not None:
+        dirs.append(("logger.mlflow.tracking_uri", database.parent))
+    if logger.wandb is not None and logger.wandb.mode != "disabled":
+        dirs.append(("logger.wandb.dir", Path(logger.wandb.dir)))
+    return dirs
 
 
 def sweep_group(sweep_dir: str | Path | None) -> str | None:
@@ -101,10 +115,14 @@ class Tracking:
         self.every = run.logger.send_every
         self.key = str(rundir.path.resolve())
         self.rows: dict[str, list[tuple]] = {s: [] for s in SERIES}
+        self.sent: dict[str, int] = {}  # per counted series, the index past the last row sent
         self.sender = _sender()  # this run's, to its end (a dead one drops what it is sent)
+        self.sender.grace_s = run.logger.finish_timeout_s
 
     def open(self, config: dict[str, Any], resumed: bool) -> None:
         """Start (or, ``resumed``, continue) this run's tracker runs."""
+        from omegaconf import OmegaConf
+
         meta = {}
         with contextlib.suppress(OSError, ValueError):
             meta = self.rundir.read_meta()
@@ -114,7 +132,8 @@ class Tracking:
             "run_dir": self.key,
             "cwd": os.getcwd(),
             "config": config,
-            "logger": config.get("logger", {}),
+            # the validated section (an old config.yaml may lack keys added since)
+            "logger": OmegaConf.to_container(OmegaConf.structured(run.logger), enum_to_str=True),
             "group": self.group,
             "name": self.rundir.path.name,
             "tags": {
@@ -151,20 +170,125 @@ class Tracking:
         batch = {s: rows for s, rows in self.rows.items() if rows}
         if batch:
             self.sender.send(("rows", self.key, batch))
+            for series, rows in batch.items():
+                if series in COUNTED:
+                    self.sent[series] = max(self.sent.get(series, 0), rows[-1][0] + 1)
             self.rows = {s: [] for s in SERIES}
 
     def finish(self, summary: dict[str, Any]) -> list[str]:
-        """After summary.json: final metrics, artifacts, the tracker runs ended; waits for the
-        sender and returns its warnings (a tracker's failure never fails the run)."""
+        """After summary.json: final metrics, artifacts, the tracker runs ended. Waits for the
+        sender ``logger.finish_timeout_s`` at most and returns one line per tracker that did
+        not get everything (a tracker's failure never fails the run). A SIGINT/SIGTERM during
+        the wait ends it: the lines are printed, then the signal takes its course."""
         self.send()
         files = [str(self.rundir.file(n)) for n in ARTIFACTS if self.rundir.file(n).is_file()]
         self.sender.send(("finish", self.key, {"summary": summary, "files": files}))
-        return self.sender.wait(self.key)
+        timeout = self.run.logger.finish_timeout_s
+        with _signals_interrupt() as caught:
+            state, why = self.sender.wait(self.key, timeout)
+        if state is None:  # the sender is ended, or died: what it last wrote
+            state = self._recorded()
+            lines = self.unsent(state, why, len(files))
+            for name in self.names:  # and tracking.json says why the rest is missing
+                entry = state.setdefault(name, {"sent": {}})
+                if not entry.get("ended") and not entry.get("error"):
+                    entry["error"] = why
+            with contextlib.suppress(OSError):
+                self.rundir.write_tracking({**state, "sender": None})
+        else:
+            lines = self.unsent(state, why, len(files))
+        if caught:
+            warn(lines)
+            _resume_signal(*caught[0])
+        return lines
+
+    def _recorded(self) -> dict[str, Any]:
+        """tracking.json as the sender left it: the rows each tracker has; whether it ended
+        (or failed) only if this run's sender wrote it (a resumed run's may be the attempt
+        before's)."""
+        state = self.rundir.read_tracking()
+        ours = state.get("sender") == self.sender.pid
+        return {
+            name: entry if ours else {k: v for k, v in entry.items() if k not in ("ended", "error")}
+            for name, entry in state.items()
+            if isinstance(entry, dict)
+        }
+
+    def unsent(self, state: dict[str, Any], why: str, n_files: int) -> list[str]:
+        """One line per tracker that lacks rows or the run's end: what it lacks and why
+        (its error from ``state``, the sender's, else ``why``)."""
+        lines = []
+        for name in self.names:
+            entry = state.get(name) if isinstance(state.get(name), dict) else {}
+            sent = entry.get("sent") if isinstance(entry.get("sent"), dict) else {}
+            missing = []
+            for series, label in COUNTED.items():
+                n = self.sent.get(series, 0) - max(int(sent.get(series, 0)), 0)
+                if n > 0:
+                    missing.append(f"{n} {label}")
+            if not entry.get("ended"):
+                missing.append(f"the summary and {n_files} files")
+            error = entry.get("error")
+            if missing:
+                reason = f"{name} {error}" if error else f"{name}: {why or 'not confirmed'}"
+                lines.append(f"{reason}; not sent: {', '.join(missing)} (all in the run directory)")
+            elif error:
+                lines.append(f"{name} {error}")
+        wandb = state.get("wandb") if isinstance(state.get("wandb"), dict) else {}
+        asked = self.run.logger.wandb
+        if asked is not None and wandb.get("dir") and wandb.get("requested") != wandb["dir"]:
+            lines.append(f"wandb wrote to {wandb['dir']}, not to logger.wandb.dir={asked.dir}")
+        return lines
 
 
 def warn(lines: list[str]) -> None:
     for line in lines:
         print(f"rllab3: warning: tracking: {line}", file=sys.stderr, flush=True)
+
+
+class _Interrupted(Exception):
+    """A SIGINT/SIGTERM during the wait for the sender."""
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGINT and SIGTERM interrupt the block (``_Interrupted``); the list it yields gets the
+    signal and the handler it replaced. Only in the main thread (where handlers run)."""
+    import signal
+    import threading
+
+    caught: list[tuple[int, Any]] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.getsignal(s) for s in signals}
+
+    def handler(signum: int, _frame: Any) -> None:
+        if not caught:
+            caught.append((signum, previous[signum]))
+            raise _Interrupted(signum)
+
+    for s in signals:
+        signal.signal(s, handler)
+    try:
+        yield caught
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def _resume_signal(signum: int, previous: Any) -> None:
+    """A signal caught during the final send, to the handler it would have gone to (the
+    Runner's stop flag), else the process ends as an interrupted run does (128 + signum)."""
+    import signal
+
+    if previous is signal.SIG_IGN:
+        return
+    if callable(previous) and previous is not signal.default_int_handler:
+        previous(signum, None)
+        return
+    raise SystemExit(128 + signum)
 
 
 # ----------------------------------------------------------------------------- the sender process
@@ -200,7 +324,8 @@ class _Sender:
         os.close(from_child)
         self._writer = Connection(self_writer, readable=False)
         self._replies = Connection(self_reader, writable=False)
-        self.dead = False
+        self.dead, self.pid = False, self.process.pid
+        self.grace_s = FINISH_TIMEOUT_S  # the latest run's logger.finish_timeout_s
         atexit.register(self.close)
 
     def send(self, message: tuple) -> None:
@@ -211,20 +336,39 @@ class _Sender:
         except (OSError, EOFError):
             self.dead = True
 
-    def wait(self, key: str) -> list[str]:
-        """The sender's warnings once it has finished run ``key``."""
-        deadline = time.monotonic() + FINISH_TIMEOUT_S
-        while not self.dead:
-            try:
-                if not self._replies.poll(max(0.0, deadline - time.monotonic())):
-                    return [f"the sender did not finish within {FINISH_TIMEOUT_S:.0f} s"]
-                done, warnings = self._replies.recv()
-            except (OSError, EOFError):
-                break
-            if done == key:
-                return warnings
+    def wait(self, key: str, timeout_s: float) -> tuple[dict[str, Any] | None, str]:
+        """The tracker state of run ``key`` once the sender has finished it, and ``""``; or
+        None and why not: it did not within ``timeout_s`` (it is then ended, what it was
+        doing with it), it died, or a signal interrupted the wait (it is ended too)."""
+        import signal
+
+        deadline = time.monotonic() + timeout_s
+        try:
+            while not self.dead:
+                left = deadline - time.monotonic()
+                if left <= 0 or not self._replies.poll(left):
+                    self.kill()
+                    return None, f"the sender did not finish within {timeout_s:g} s " + (
+                        "(logger.finish_timeout_s)"
+                    )
+                done, state = self._replies.recv()
+                if done == key:
+                    return state, "" if state is not None else "the sender never started it"
+        except _Interrupted as err:
+            self.kill()
+            return None, f"{signal.Signals(err.args[0]).name} received during the final send"
+        except (OSError, EOFError):
+            pass
         self.dead = True
-        return ["the sender process ended early; the trackers may miss rows (the CSVs have them)"]
+        return None, "the sender process ended early"
+
+    def kill(self) -> None:
+        """End the sender now (stuck in a tracker's call): what it has not sent is lost."""
+        self.dead = True
+        if self.process is not None:
+            self.process.kill()
+            self.process.wait()
+            self.process = None
 
     def close(self) -> None:
         """End the sender (at exit: it finishes what it has, then stops)."""
@@ -233,7 +377,7 @@ class _Sender:
         with contextlib.suppress(OSError):
             self._writer.close()
         try:
-            self.process.wait(timeout=60)
+            self.process.wait(timeout=self.grace_s)
         except Exception:
             self.process.kill()
         self.process = None
@@ -261,13 +405,21 @@ def _sender() -> _Sender:
 def _serve(conn: Any, replies: Any) -> None:
     """The sender's loop: a thread drains the pipe (the trainer never waits on a full pipe),
     this one sends to the trackers. On EOF (the trainer ended, or died) runs still open end
-    as killed."""
+    as killed. It never outlives its trainer by more than ``logger.finish_timeout_s``
+    (:func:`_watch`), and ends at a SIGTERM once its trainer is gone."""
     import logging
     import signal
 
-    # A scheduler signals every process of a job: the trainer stops, then tells us to finish.
+    # A scheduler signals every process of a job: the trainer stops, then tells us to finish
+    # (a SIGTERM gives the sender logger.finish_timeout_s); Ctrl-C is the trainer's alone.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    ending = threading.Event()  # the trainer has gone, or a SIGTERM came
+    terminated = threading.Event()
+    grace = [FINISH_TIMEOUT_S]  # the latest run's logger.finish_timeout_s
+    signal.signal(signal.SIGTERM, lambda *_: (terminated.set(), ending.set()))
+    threading.Thread(
+        target=_watch, args=(os.getppid(), ending, terminated, grace), daemon=True
+    ).start()
     # Below the trainers in the scheduler's eyes (wandb-core inherits it): on a busy machine
     # the sending waits for idle CPU rather than slowing training; the backlog is sent by the
     # end of the run, which waits for it.
@@ -286,6 +438,7 @@ def _serve(conn: Any, replies: Any) -> None:
                 inbox.put(conn.recv())
             except (EOFError, OSError):
                 inbox.put(None)
+                ending.set()
                 return
 
     threading.Thread(target=drain, daemon=True).start()
@@ -298,6 +451,7 @@ def _serve(conn: Any, replies: Any) -> None:
         if kind == "start":
             if key in runs:  # an attempt that never finished (its trainer raised)
                 runs.pop(key).finish({"status": "interrupted"}, [])
+            grace[0] = float(payload["logger"].get("finish_timeout_s", FINISH_TIMEOUT_S))
             runs[key] = _TrackedRun(payload)
         elif kind == "rows" and key in runs:
             runs[key].log(payload)
@@ -305,11 +459,28 @@ def _serve(conn: Any, replies: Any) -> None:
             run = runs.pop(key, None)
             if run is not None:
                 run.finish(payload["summary"], payload["files"])
-            warnings = run.warnings if run is not None else ["the run never started here"]
             with contextlib.suppress(OSError):
-                replies.send((key, warnings))
+                replies.send((key, run.state if run is not None else None))
     for run in runs.values():
         run.finish({"status": "interrupted"}, [])
+
+
+def _watch(
+    parent: int, ending: threading.Event, terminated: threading.Event, grace: list[float]
+) -> None:
+    """The sender's end, whatever its main thread is stuck in (a tracker's call): once the
+    trainer has gone (EOF on the pipe, or this process re-parented: it died) or a SIGTERM
+    came, ``grace[0]`` seconds to finish what it has; at once for a SIGTERM with no
+    trainer."""
+    while not ending.wait(0.5):
+        if os.getppid() != parent:
+            ending.set()
+    deadline = time.monotonic() + grace[0]
+    while time.monotonic() < deadline:
+        if terminated.is_set() and os.getppid() != parent:
+            break
+        time.sleep(0.2)
+    os._exit(1)
 
 
 def _coalesce(inbox: queue.Queue, key: str, batch: dict[str, list[tuple]]) -> tuple[dict, list]:
@@ -371,21 +542,23 @@ class _TrackedRun:
 
     def __init__(self, spec: dict[str, Any]) -> None:
         self.spec, self.rundir = spec, rd.RunDir(Path(spec["run_dir"]))
-        self.warnings: list[str] = []
         # read here, not by the trainer: every earlier message of this run has been handled
         previous = _wait_for_earlier_sender(self.rundir)
         self.state: dict[str, Any] = {}
         self.backends: dict[str, Any] = {}
         for name in spec["trackers"]:
             old = previous.get(name) if isinstance(previous.get(name), dict) else {}
+            sent = dict(old.get("sent", {})) if spec["resumed"] else {}
             try:
                 backend = BACKENDS[name](spec, old)
             except Exception as err:  # a tracker that cannot start: the run goes on without it
-                self.warnings.append(f"{name} did not start: {type(err).__name__}: {err}")
+                # a resumed run keeps the tracker run's id, for the next attempt to continue
+                kept = {k: v for k, v in old.items() if k not in ("error", "ended")}
+                kept = kept if spec["resumed"] else {}
+                self.state[name] = {**kept, "sent": sent, "error": self._error(name, err, "start")}
                 continue
             self.backends[name] = backend
-            sent = old.get("sent", {}) if spec["resumed"] else {}
-            self.state[name] = {**backend.state, "sent": dict(sent)}
+            self.state[name] = {**backend.state, "sent": sent}
         self._save()
 
     def _save(self, final: bool = False) -> None:
@@ -406,7 +579,7 @@ class _TrackedRun:
                 for series, rows in new.items():
                     sent[series] = rows[-1][0] + 1
             except Exception as err:
-                self._drop(name, "stopped sending", err)
+                self._drop(name, "send", err)
         self._save()
 
     def finish(self, summary: dict[str, Any], files: list[str]) -> None:
@@ -414,15 +587,41 @@ class _TrackedRun:
         for name, backend in list(self.backends.items()):
             try:
                 backend.finish(summary, files if status != "interrupted" else [], status)
+                self.state[name]["ended"] = True
             except Exception as err:
-                self._drop(name, "did not finish", err)
+                self._drop(name, "finish", err)
         self._save(final=True)
 
     def _drop(self, name: str, what: str, err: Exception) -> None:
-        self.warnings.append(f"{name} {what}: {type(err).__name__}: {err}")
+        self.state[name]["error"] = self._error(name, err, what)
         backend = self.backends.pop(name)
         with contextlib.suppress(Exception):
             backend.close()
+
+    def _error(self, name: str, err: Exception, what: str) -> str:
+        """One line: what ``name`` could not do (``start``, ``send``, ``finish``) and why."""
+        verb = {"start": "did not start", "send": "stopped sending", "finish": "did not finish"}
+        return f"{verb[what]}: {explain(name, self.spec['logger'], err)}"
+
+
+def explain(name: str, logger: dict[str, Any], err: BaseException) -> str:
+    """A tracker's error in one line: a timeout or refused connection said as such, with the
+    keys that set it, anything else as its first line (SQLAlchemy's run to three: the
+    statement and a link)."""
+    text = str(err)
+    cfg = logger.get(name) if isinstance(logger.get(name), dict) else {}
+    if name == "mlflow" and ("Read timed out" in text or "Failed to establish" in text):
+        uri, tries = cfg.get("tracking_uri"), int(cfg.get("retries", 0)) + 1
+        tried = f"{tries} tr{'y' if tries == 1 else 'ies'}"
+        if "Read timed out" in text:
+            return (
+                f"no answer from {uri} within {cfg.get('timeout_s')} s, {tried} "
+                "(logger.mlflow.timeout_s, logger.mlflow.retries)"
+            )
+        return f"cannot connect to {uri}, {tried} (logger.mlflow.retries)"
+    line = text.strip().splitlines()[0] if text.strip() else ""
+    line = line if len(line) <= 200 else line[:197] + "..."
+    return f"{type(err).__name__}: {line}" if line else type(err).__name__
 
 
 def _wait_for_earlier_sender(rundir: rd.RunDir, limit_s: float = 120.0) -> dict[str, Any]:
@@ -515,6 +714,11 @@ class MlflowTracker:
         from mlflow.tracking import MlflowClient
 
         cfg = spec["logger"]["mlflow"]
+        # MLflow's own knobs, read at each request (the config's values, not MLflow's 120 s
+        # and 7 retries: a server that never answers would hold a call 20 minutes)
+        for var, key in (("TIMEOUT", "timeout_s"), ("MAX_RETRIES", "retries")):
+            if key in cfg:
+                os.environ[f"MLFLOW_HTTP_REQUEST_{var}"] = str(cfg[key])
         uri = old.get("tracking_uri") or _absolute_uri(cfg["tracking_uri"], spec["cwd"])
         self._last: dict[str, tuple[int, int]] = {}  # key -> (step, timestamp) of its last metric
         with _store_lock(uri):
@@ -617,10 +821,21 @@ class WandbTracker:
         os.environ.setdefault("WANDB_ERROR_REPORTING", "false")  # no Sentry reports
         import wandb
 
+        if "timeout_s" in cfg:  # each HTTP request's limit (online), read by wandb's setup
+            os.environ["WANDB_HTTP_TIMEOUT"] = str(cfg["timeout_s"])
         root = Path(spec["cwd"]) / cfg["dir"] if not Path(cfg["dir"]).is_absolute() else None
         root = root or Path(cfg["dir"])
-        root.mkdir(parents=True, exist_ok=True)
+        try:  # W&B itself would fall back to the system's temp dir without a word
+            root.mkdir(parents=True, exist_ok=True)
+            rd.probe_writable(root)
+        except OSError as err:
+            raise OSError(f"logger.wandb.dir: cannot write to {root} ({err.strerror})") from None
         run_id = old.get("run_id") if spec["resumed"] else None
+        timeouts: dict[str, float] = {}
+        if "timeout_s" in cfg:
+            timeouts["init_timeout"] = float(cfg["timeout_s"])
+        if "finish_timeout_s" in spec["logger"]:  # W&B's own upload at finish, bounded too
+            timeouts["finish_timeout"] = float(spec["logger"]["finish_timeout_s"])
         self.run = wandb.init(
             project=cfg["project"],
             entity=cfg.get("entity"),
@@ -638,11 +853,21 @@ class WandbTracker:
             id=run_id or uuid.uuid4().hex[:8],
             resume="allow" if run_id else None,
             reinit="create_new",
-            settings=wandb.Settings(console="off", save_code=False, x_disable_stats=True),
+            settings=wandb.Settings(
+                console="off", save_code=False, x_disable_stats=True, **timeouts
+            ),
         )
         self.run.define_metric("global_step")
         self.run.define_metric("*", step_metric="global_step")
-        self.state = {"run_id": self.run.id, "dir": str(root), "mode": cfg["mode"]}
+        # where W&B really writes (its root_dir: the one asked for, unless it fell back)
+        settings = self.run.settings
+        self.state = {
+            "run_id": self.run.id,
+            "dir": str(settings.root_dir),
+            "requested": str(root),
+            "sync_dir": str(settings.sync_dir),
+            "mode": cfg["mode"],
+        }
 
     def log_batch(self, batch: dict[str, list[tuple]]) -> None:
         """A send's rows of every series, one ``log`` call per env step (an episode and its
