@@ -43,6 +43,7 @@ import fcntl
 import numbers
 import os
 import queue
+import socket
 import sys
 import threading
 import time
@@ -116,8 +117,8 @@ class Tracking:
         self.key = str(rundir.path.resolve())
         self.rows: dict[str, list[tuple]] = {s: [] for s in SERIES}
         self.sent: dict[str, int] = {}  # per counted series, the index past the last row sent
-        self.sender = _sender()  # this run's, to its end (a dead one drops what it is sent)
-        self.sender.grace_s = run.logger.finish_timeout_s
+        # this run's, to its end (a dead one drops what it is sent)
+        self.sender = _sender(run.logger.finish_timeout_s)
 
     def open(self, config: dict[str, Any], resumed: bool) -> None:
         """Start (or, ``resumed``, continue) this run's tracker runs."""
@@ -300,7 +301,7 @@ class _Sender:
     libraries, and talks over two pipes with multiprocessing's ``Connection``.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, grace_s: float) -> None:
         import subprocess
         from multiprocessing.connection import Connection
 
@@ -314,7 +315,7 @@ class _Sender:
         paths = [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
         self.process: Any = subprocess.Popen(
-            [sys.executable, "-c", _CHILD, str(to_child), str(from_child)],
+            [sys.executable, "-c", _CHILD, str(to_child), str(from_child), str(grace_s)],
             pass_fds=(to_child, from_child),
             stdin=subprocess.DEVNULL,
             env=env,
@@ -325,7 +326,7 @@ class _Sender:
         self._writer = Connection(self_writer, readable=False)
         self._replies = Connection(self_reader, writable=False)
         self.dead, self.pid = False, self.process.pid
-        self.grace_s = FINISH_TIMEOUT_S  # the latest run's logger.finish_timeout_s
+        self.grace_s = grace_s  # logger.finish_timeout_s
         atexit.register(self.close)
 
     def send(self, message: tuple) -> None:
@@ -386,23 +387,28 @@ class _Sender:
 _CHILD = "import sys; from rllab3.tracking import _serve_fds; _serve_fds(*sys.argv[1:])"
 
 
-def _serve_fds(reader: str, writer: str) -> None:
+def _serve_fds(reader: str, writer: str, grace_s: str = str(FINISH_TIMEOUT_S)) -> None:
     from multiprocessing.connection import Connection
 
-    _serve(Connection(int(reader), writable=False), Connection(int(writer), readable=False))
+    _serve(
+        Connection(int(reader), writable=False),
+        Connection(int(writer), readable=False),
+        float(grace_s),
+    )
 
 
 _SENDER: _Sender | None = None
 
 
-def _sender() -> _Sender:
+def _sender(grace_s: float = FINISH_TIMEOUT_S) -> _Sender:
     global _SENDER
     if _SENDER is None or _SENDER.dead or _SENDER.process is None:
-        _SENDER = _Sender()
+        _SENDER = _Sender(grace_s)
+    _SENDER.grace_s = grace_s
     return _SENDER
 
 
-def _serve(conn: Any, replies: Any) -> None:
+def _serve(conn: Any, replies: Any, grace_s: float = FINISH_TIMEOUT_S) -> None:
     """The sender's loop: a thread drains the pipe (the trainer never waits on a full pipe),
     this one sends to the trackers. On EOF (the trainer ended, or died) runs still open end
     as killed. It never outlives its trainer by more than ``logger.finish_timeout_s``
@@ -413,13 +419,15 @@ def _serve(conn: Any, replies: Any) -> None:
     # A scheduler signals every process of a job: the trainer stops, then tells us to finish
     # (a SIGTERM gives the sender logger.finish_timeout_s); Ctrl-C is the trainer's alone.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    ending = threading.Event()  # the trainer has gone, or a SIGTERM came
-    terminated = threading.Event()
-    grace = [FINISH_TIMEOUT_S]  # the latest run's logger.finish_timeout_s
-    signal.signal(signal.SIGTERM, lambda *_: (terminated.set(), ending.set()))
-    threading.Thread(
-        target=_watch, args=(os.getppid(), ending, terminated, grace), daemon=True
-    ).start()
+    # The watchdog hears a SIGTERM through the wakeup fd: Python runs handlers in the main
+    # thread only, which may be stuck in a tracker's call when another thread gets it.
+    wakeup, wakeup_writer = socket.socketpair()
+    wakeup_writer.setblocking(False)
+    signal.signal(signal.SIGTERM, lambda *_: None)
+    signal.set_wakeup_fd(wakeup_writer.fileno(), warn_on_full_buffer=False)
+    ending = threading.Event()  # EOF: the trainer has gone
+    grace = [grace_s]  # the latest run's logger.finish_timeout_s
+    threading.Thread(target=_watch, args=(os.getppid(), wakeup, ending, grace), daemon=True).start()
     # Below the trainers in the scheduler's eyes (wandb-core inherits it): on a busy machine
     # the sending waits for idle CPU rather than slowing training; the backlog is sent by the
     # end of the run, which waits for it.
@@ -465,22 +473,23 @@ def _serve(conn: Any, replies: Any) -> None:
         run.finish({"status": "interrupted"}, [])
 
 
-def _watch(
-    parent: int, ending: threading.Event, terminated: threading.Event, grace: list[float]
-) -> None:
+def _watch(parent: int, wakeup: Any, ending: threading.Event, grace: list[float]) -> None:
     """The sender's end, whatever its main thread is stuck in (a tracker's call): once the
     trainer has gone (EOF on the pipe, or this process re-parented: it died) or a SIGTERM
     came, ``grace[0]`` seconds to finish what it has; at once for a SIGTERM with no
     trainer."""
-    while not ending.wait(0.5):
-        if os.getppid() != parent:
-            ending.set()
-    deadline = time.monotonic() + grace[0]
-    while time.monotonic() < deadline:
-        if terminated.is_set() and os.getppid() != parent:
-            break
-        time.sleep(0.2)
-    os._exit(1)
+    import select
+    import signal
+
+    terminated, since = False, None
+    while True:
+        if select.select([wakeup], [], [], 0.2)[0]:
+            terminated = terminated or signal.SIGTERM in wakeup.recv(64)
+        orphan = os.getppid() != parent
+        if since is None and (terminated or orphan or ending.is_set()):
+            since = time.monotonic()
+        if since is not None and ((terminated and orphan) or time.monotonic() > since + grace[0]):
+            os._exit(1)
 
 
 def _coalesce(inbox: queue.Queue, key: str, batch: dict[str, list[tuple]]) -> tuple[dict, list]:
