@@ -28,6 +28,11 @@ run id and how many rows of each series it has; a resumed run sends to the same 
 and only the rows past those (resume is exact, so the rows before are the ones it has). A run
 that starts afresh over an old one deletes the old MLflow run first: no duplicate runs.
 
+Bounded. Every tracker call has a time limit (``logger.mlflow.timeout_s``/``retries``, MLflow's
+own MLFLOW_HTTP_REQUEST_* variables; ``logger.wandb.timeout_s``), the run's end waits for the
+sender ``logger.finish_timeout_s`` at most, then ends it, and one line per tracker says what it
+did not get (:meth:`Tracking.unsent`); the sender never outlives its trainer (:func:`_watch`).
+
 Offline first: MLflow's default store is ``sqlite:///outputs/mlflow.db`` relative to the
 working directory (artifacts in ``outputs/mlflow-artifacts/``), W&B runs offline into
 ``outputs/wandb/`` unless ``logger.wandb.mode=online``; neither contacts the network then
