@@ -242,7 +242,8 @@ class Tracking:
                 lines.append(f"{name} {error}")
         wandb = state.get("wandb") if isinstance(state.get("wandb"), dict) else {}
         asked = self.run.logger.wandb
-        if asked is not None and wandb.get("dir") and wandb.get("requested") != wandb["dir"]:
+        where = [os.path.realpath(str(wandb.get(k))) for k in ("dir", "requested")]
+        if asked is not None and wandb.get("dir") and where[0] != where[1]:
             lines.append(f"wandb wrote to {wandb['dir']}, not to logger.wandb.dir={asked.dir}")
         return lines
 
@@ -878,7 +879,7 @@ class WandbTracker:
         self.state = {
             "run_id": self.run.id,
             "dir": str(settings.root_dir),
-            "requested": str(root),
+            "requested": os.path.abspath(root),
             "sync_dir": str(settings.sync_dir),
             "mode": cfg["mode"],
         }
