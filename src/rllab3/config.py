@@ -181,9 +181,9 @@ PRESET_IDS = {"continuous_cartpole": "ContinuousCartPole-v0", "cartpole": "CartP
 
 def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     """A run's config.yaml with the keys added since it was written filled in as it ran
-    (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off,
-    REINFORCE's ``algo.update`` the compiled engine); a copy,
-    the input is unchanged."""
+    (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off and its
+    timeouts at their defaults, REINFORCE's ``algo.update`` the compiled engine); a copy, the
+    input is unchanged."""
     logger = config.get("logger")
     if isinstance(logger, dict):  # before the logger group, or before its timeouts
         config = {**config, "logger": _with_added_logger_keys(logger)}
