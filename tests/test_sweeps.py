@@ -361,3 +361,67 @@ def test_submitit_time_limit_stops_a_job_with_a_checkpoint(cli, tmp_path):
     assert sweep.has_checkpoint(run)
     assert "1 interrupted" in _last_line(res) and "re-run the sweep" in _last_line(res)
     assert json.loads(run.file("summary.json").read_text())["status"] == "interrupted"
+
+
+# ----------------------------------------------------------------------------- pre-validation
+def _count_validations(monkeypatch) -> list[int]:
+    from rllab3 import cli
+
+    calls: list[int] = []
+    validate = cli.validate
+
+    def counted(cfg):
+        calls.append(1)
+        return validate(cfg)
+
+    monkeypatch.setattr(cli, "validate", counted)
+    monkeypatch.setattr(cli, "GROUP_KEYS", {})
+    monkeypatch.setenv(SWEPT_KEYS_ENV, "")
+    return calls
+
+
+def test_a_sweep_of_many_seeds_is_validated_once_per_setting(monkeypatch, tmp_path):
+    from rllab3 import cli
+
+    calls = _count_validations(monkeypatch)
+    argv = [
+        "-m", "hydra/launcher=vectorized", "baseline=none,constant", "seed=range(0,3000)",
+        f"hydra.sweep.dir={tmp_path}/sweep",
+    ]  # fmt: skip
+    cli.prevalidate(argv)
+    assert len(calls) == 2  # one per baseline, not 6000
+    assert len(cli.GROUP_KEYS) == 6000 and len(set(cli.GROUP_KEYS.values())) == 2
+    assert (
+        cli.GROUP_KEYS[("baseline=none", "seed=2999")]
+        == cli.GROUP_KEYS[("baseline=none", "seed=0")]
+    )
+
+
+def test_each_seed_of_a_setting_still_gets_its_range_check(monkeypatch, tmp_path):
+    from rllab3 import cli
+    from rllab3.config import ConfigError
+
+    calls = _count_validations(monkeypatch)
+    argv = ["-m", "seed=0,1,4294967296", f"hydra.sweep.dir={tmp_path}/sweep"]
+    with pytest.raises(ConfigError, match=r"^seed: got 4294967296, expected an integer in \[0"):
+        cli.prevalidate(argv)
+    assert len(calls) == 2  # the setting's, then the out-of-range seed's own (its message)
+
+
+def test_a_config_that_interpolates_the_seed_validates_every_job(monkeypatch, tmp_path):
+    from rllab3 import cli
+
+    calls = _count_validations(monkeypatch)
+    cli.prevalidate(["-m", "seed=0,1,2", "eval.seed=${seed}", f"hydra.sweep.dir={tmp_path}/s"])
+    assert len(calls) == 3
+
+
+def test_a_sibling_seeds_existing_directory_is_still_checked(monkeypatch, tmp_path):
+    from rllab3 import cli
+    from rllab3.config import ConfigError
+
+    _count_validations(monkeypatch)
+    (tmp_path / "sweep" / "seed=7").mkdir(parents=True)
+    (tmp_path / "sweep" / "seed=7" / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match=r"seed=7.*holds no rllab3 run"):
+        cli.prevalidate(["-m", "seed=range(0,10)", f"hydra.sweep.dir={tmp_path}/sweep"])

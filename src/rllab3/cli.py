@@ -23,11 +23,14 @@ starts; its jobs report to their trial and may end ``pruned``.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
+import re
 import shlex
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -169,7 +172,11 @@ def _tuning_jobs(controller: DictConfig, lines: list[str]) -> list[list[str]]:
 
 def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
     """Compose and validate every job, and check what each would do with its directory;
-    raise ConfigError on the first bad one. A single run's plan is returned (None: no check)."""
+    raise ConfigError on the first bad one. A single run's plan is returned (None: no check).
+
+    A sweep's jobs that differ only in their seed (:data:`SEED_KEY`) share one setting: its
+    first job is composed and validated, the others get the seed's own check (its schema field)
+    and their directory's; so a sweep over many seeds costs one validation per setting."""
     from hydra import initialize_config_dir
     from hydra.core.utils import setup_globals
     from hydra.errors import HydraException
@@ -181,30 +188,149 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
         if planned is None:
             return None
         jobs, controller = planned
-        composed = []
         sweeping = controller is not None  # the jobs' hydra node names their directories
         multirun = any(a in ("-m", "--multirun") for a in argv)
         out_key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
         with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
-            for overrides in jobs:
-                cfg = compose_job(overrides)
-                composed.append((cfg, validate(cfg)))
-                out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
-                if out is not None and multirun:
-                    check_writable(Path(str(out)), out_key)
+            checked = _validate_jobs(jobs, out_key if multirun else None)
+            out = OmegaConf.select(checked[0].cfg, out_key, throw_on_resolution_failure=False)
             if multirun or out is None:
                 plan = None
             else:  # the directory's own checks first: a refused run must not touch it
-                plan = _check_run_dir(Path(str(out)), composed[0][1], jobs[0])
+                plan = _check_run_dir(Path(str(out)), checked[0].run_cfg, jobs[0])
                 if plan.action is not sweep.Action.skip:
                     check_writable(Path(str(out)), out_key)
     except (HydraException, OmegaConfBaseException) as err:  # e.g. a sweep override's syntax
         raise ConfigError("", _one_line(err)) from None
     if sweeping:
-        _check_sweep(controller, composed)
-        for overrides, (_, run_cfg) in zip(jobs, composed, strict=True):
-            GROUP_KEYS[tuple(overrides)] = group_key(run_cfg)
+        _check_sweep(controller, checked)
+        for job in checked:
+            GROUP_KEYS[job.task] = job.group_key
     return plan
+
+
+# What the jobs of a vectorized group differ in (group_key), and so what pre-validation checks
+# per job by its own schema field (an integer in range) rather than by a whole validation.
+SEED_KEY = "seed"
+_PLAIN_INT = re.compile(r"0|[1-9][0-9]*")  # Hydra's parser reads these as the int itself
+_SEED_INTERPOLATION = re.compile(r"\$\{[^}]*\bseed\b")  # (eval.seed too: erring on the safe side)
+_DEFAULT_SUBDIR = "${rllab3_job_dirname:${hydra.overrides.task}}"  # conf/config.yaml
+PROGRESS_AFTER_S = 3.0  # pre-validation that takes longer says what it is doing
+
+
+@dataclass
+class _Checked:
+    """A validated job: its composed config and validated setting (a seed-only sibling shares
+    its setting's first job's), the seed that replaces the setting's, its directory's name."""
+
+    cfg: DictConfig
+    setting: RunConfig
+    group_key: str | None
+    task: tuple[str, ...]  # its overrides as Hydra hands them to the launcher
+    seed: int | None = None
+    sweep_dir: str | None = None  # a seed-only sibling's directory, sweep_dir/dirname
+    dirname: str = ""
+
+    @property
+    def run_cfg(self) -> RunConfig:
+        if self.seed is None:
+            return self.setting
+        return dataclasses.replace(self.setting, seed=self.seed)
+
+
+def _seed_apart(overrides: list[str]) -> tuple[tuple[Any, ...], int | None]:
+    """A job's overrides without its plain ``seed=<int>`` (the setting's key), and that seed."""
+    found = [i for i, o in enumerate(overrides) if o.partition("=")[0] == SEED_KEY]
+    if len(found) != 1 or not _PLAIN_INT.fullmatch(overrides[found[0]].partition("=")[2]):
+        return tuple(overrides), None
+    i = found[0]
+    return (*overrides[:i], i, *overrides[i + 1 :]), int(overrides[i].partition("=")[2])
+
+
+def _task_overrides(overrides: list[str]) -> tuple[str, ...]:
+    """A job's overrides without Hydra's own (``hydra.overrides.task``: what the launcher gets;
+    Hydra's ``Override.is_hydra_override`` on the key)."""
+
+    def hydras(override: str) -> bool:
+        return override.split("=", 1)[0].lstrip("+~").split("@")[0].startswith(("hydra.", "hydra/"))
+
+    return tuple(o for o in overrides if not hydras(o))
+
+
+def _seed_only(cfg: DictConfig, out_key: str | None) -> bool:
+    """Nothing but the seed key itself can differ between ``cfg``'s jobs of other seeds: no
+    value interpolates the seed and a sweep job's directory is the default name."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        plain = OmegaConf.to_container(cfg, resolve=False)
+    except OmegaConfBaseException:
+        return False
+    hydra_node = plain.pop("hydra", {})
+    if any(_SEED_INTERPOLATION.search(str(v)) for v in _leaves(plain)):
+        return False
+    if out_key is None:
+        return True
+    sweep_node = hydra_node.get("sweep", {})
+    named_by_default = sweep_node.get("subdir") == _DEFAULT_SUBDIR
+    return named_by_default and not _SEED_INTERPOLATION.search(str(sweep_node.get("dir")))
+
+
+def _leaves(node: Any) -> Iterator[Any]:
+    if isinstance(node, dict):
+        for value in node.values():
+            yield from _leaves(value)
+    elif isinstance(node, list):
+        for value in node:
+            yield from _leaves(value)
+    else:
+        yield node
+
+
+def _validate_jobs(jobs: list[list[str]], out_key: str | None) -> list[_Checked]:
+    """Every job validated (:func:`prevalidate`): one full validation per setting."""
+    import time
+
+    seed_field = next(f for f in dataclasses.fields(RunConfig) if f.name == SEED_KEY)
+    seed_ok, _ = seed_field.metadata["check"]
+    settings: dict[tuple[Any, ...], tuple[_Checked, str | None] | None] = {}
+    apart = [_seed_apart(overrides) for overrides in jobs]
+    n_settings = len({key for key, _ in apart})
+    next_line, shown = time.monotonic() + PROGRESS_AFTER_S, False
+    checked: list[_Checked] = []
+    writable: set[str] = set()
+    for n, (overrides, (key, seed)) in enumerate(zip(jobs, apart, strict=True)):
+        if time.monotonic() > next_line:  # the first line, then one every 10 times as long
+            line = (
+                f"checked {n} of {len(jobs)} jobs"
+                if shown
+                else f"checking {len(jobs)} jobs ({n_settings} distinct settings)"
+            )
+            print(f"rllab3: {line} ...", file=sys.stderr, flush=True)
+            next_line, shown = time.monotonic() + 10 * PROGRESS_AFTER_S, True
+        first = settings.get(key)
+        if first is not None and seed is not None and seed_ok(seed):
+            job, out = first
+            task = _task_overrides(overrides)
+            named = "" if out is None else job_dirname(task)
+            checked.append(_Checked(job.cfg, job.setting, job.group_key, task, seed, out, named))
+            continue
+        cfg = compose_job(overrides)
+        run_cfg = validate(cfg)
+        task = tuple(str(o) for o in cfg.hydra.overrides.task)
+        job = _Checked(cfg, run_cfg, group_key(run_cfg), task)
+        checked.append(job)
+        out = None
+        if out_key is not None:
+            out = OmegaConf.select(cfg, out_key, throw_on_resolution_failure=False)
+            out = None if out is None else str(out)
+            if out is not None and out not in writable:
+                check_writable(Path(out), out_key)
+                writable.add(out)
+        if key not in settings:  # seed-only siblings may follow this job's validation
+            alike = seed is not None and task == _task_overrides(overrides)
+            settings[key] = (job, out) if alike and _seed_only(cfg, out_key) else None
+    return checked
 
 
 def _check_run_dir(out: Path, run_cfg: RunConfig, overrides: list[str]) -> sweep.JobPlan:
@@ -343,13 +469,13 @@ def _one_line(err: Exception) -> str:
     return " ".join(prefix + sentences) or type(err).__name__
 
 
-def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]]) -> None:
+def _check_sweep(controller: DictConfig, jobs: list[_Checked]) -> None:
     """Before a sweep starts: refuse it over another config's results; prepare the workers."""
     from omegaconf.errors import OmegaConfBaseException
 
     # Workers (loky, submitit, sbatch) inherit the environment: BLAS/OpenMP read these when
     # torch is first imported there, before a job's own _pin_threads runs.
-    threads = {run_cfg.threads for _, run_cfg in jobs}
+    threads = {job.setting.threads for job in jobs}
     if len(threads) == 1:
         os.environ.update(dict.fromkeys(_THREAD_ENV, str(threads.pop())))
 
@@ -358,8 +484,9 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
     if launcher == "vectorized":
         _check_vectorized(controller.hydra.launcher)
     if launcher in ("slurm", "submitit_slurm"):
-        _check_slurm(controller.hydra.launcher, [run_cfg for _, run_cfg in jobs])
-    late = {cfg.hydra.runtime.choices.get("hydra/launcher") for cfg, _ in jobs} - {launcher}
+        _check_slurm(controller.hydra.launcher, [job.setting for job in jobs])
+    composed = {id(job.cfg): job.cfg for job in jobs}.values()  # seed-only siblings share one
+    late = {cfg.hydra.runtime.choices.get("hydra/launcher") for cfg in composed} - {launcher}
     if late:
         print(
             f"rllab3: warning: a swept config selects hydra/launcher={sorted(map(str, late))[0]}, "
@@ -372,19 +499,39 @@ def _check_sweep(controller: DictConfig, jobs: list[tuple[DictConfig, RunConfig]
     if is_tuning(controller):  # a study's trial directories are its own (plan_job in each job)
         return
     refused: list[tuple[Path, sweep.JobPlan]] = []
-    for cfg, run_cfg in jobs:
-        try:
-            path = Path(str(cfg.hydra.sweep.dir)) / str(cfg.hydra.sweep.subdir)
-        except OmegaConfBaseException:
-            return  # a job dir only the job can name (e.g. ${hydra.job.num}): it checks itself
+    listed: dict[str, set[str]] = {}  # a sweep directory's entries, listed once
+    for job in jobs:
+        if job.sweep_dir is not None:  # a seed-only sibling: only an existing directory counts
+            names = listed.get(job.sweep_dir)
+            if names is None:
+                names = listed[job.sweep_dir] = _entries(job.sweep_dir)
+            if job.dirname not in names:
+                continue
+            path = Path(job.sweep_dir) / job.dirname
+        else:
+            try:
+                path = Path(str(job.cfg.hydra.sweep.dir)) / str(job.cfg.hydra.sweep.subdir)
+            except OmegaConfBaseException:
+                return  # a job dir only the job can name (${hydra.job.num}): it checks itself
         holder = rd.lock_holder(path)
         if holder is not None:
             raise ConfigError("hydra.sweep.dir", rd.busy_message(path, holder))
-        plan = sweep.plan_job(rd.RunDir(path), to_container(run_cfg), run_cfg.overwrite)
+        run = rd.RunDir(path)
+        if not run.holds_data():  # (as plan_job's first answer, without building the config)
+            continue
+        run_cfg = job.run_cfg
+        plan = sweep.plan_job(run, to_container(run_cfg), run_cfg.overwrite)
         if plan.action is sweep.Action.refuse:
             refused.append((path, plan))
     if refused:
         raise ConfigError("", sweep.refusal([p for p, _ in refused], refused[0][1]))
+
+
+def _entries(folder: str) -> set[str]:
+    try:
+        return set(os.listdir(folder))
+    except OSError:  # none yet (a new sweep), or unreadable: each job's own check decides
+        return set()
 
 
 def _check_vectorized(launcher: DictConfig) -> None:
@@ -459,7 +606,27 @@ def main() -> None:
         # The run's .hydra/ records the composition that started it (which config.yaml is);
         # the resume command's own (the defaults) would replace it with a misleading one.
         sys.argv.append("hydra.output_subdir=null")
+    _skip_hydras_second_composition()
     hydra_main()
+
+
+def _skip_hydras_second_composition() -> None:
+    """Hydra's basic sweeper composes every job of a batch again before launching it
+    (``validate_batch_is_legal``, "can be a bit slow for large jobs"): 0.1 s a job, hours for
+    10^5 seeds. A batch whose every job :func:`prevalidate` validated (its group key is known)
+    is not composed a second time; any other batch is, as Hydra does."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+    hydras = BasicSweeper.validate_batch_is_legal
+    if getattr(hydras, "rllab3", False):
+        return
+
+    def validate_batch_is_legal(self: BasicSweeper, batch: Any) -> None:
+        if not all(tuple(job) in GROUP_KEYS for job in batch):
+            hydras(self, batch)
+
+    validate_batch_is_legal.rllab3 = True  # type: ignore[attr-defined]
+    BasicSweeper.validate_batch_is_legal = validate_batch_is_legal  # type: ignore[method-assign]
 
 
 @hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")
@@ -679,7 +846,7 @@ def group_key(run_cfg: RunConfig) -> str | None:
     if ALGORITHMS[run_cfg.algo.name].group_learner is None:
         return None
     config = sweep.comparable(to_container(run_cfg))
-    config.pop("seed", None)
+    config.pop(SEED_KEY, None)
     return json.dumps(config, sort_keys=True, default=str)
 
 
