@@ -201,3 +201,71 @@ def test_csv_rows_reach_the_file_every_half_second_and_at_flush(tmp_path, monkey
     log.write({"episode": 4, "return": 5.0})
     log.close()
     assert [r["episode"] for r in read_csv_rows(path)] == ["0", "1", "2", "3", "4"]
+
+
+# ----------------------------------------------------------------------------- other phases
+def test_sigterm_in_the_test_phase_stops_and_resume_tests_again(tmp_path):
+    run = tmp_path / "run"
+    args = ["env=cartpole", "algo.episodes=20", "eval.episodes=1000", "progress=lines"]
+    proc = _start([*args, f"hydra.run.dir={run}"], tmp_path)
+    for line in proc.stderr:  # the run says when its test starts (a long one: episode by episode)
+        if line.startswith("rllab3: testing"):
+            proc.send_signal(signal.SIGTERM)
+            break
+    else:
+        pytest.fail(f"the run never reached its test: {proc.wait(timeout=60)}")
+    assert proc.wait(timeout=60) == 143
+    err = proc.stderr.read()
+    assert "stopping at the next safe point" in err and "resume with" in err, err
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["train_episodes"] == 20
+    assert not (run / "eval.csv").exists()
+    proc = _start(["resume=true", f"hydra.run.dir={run}"], tmp_path)
+    assert proc.wait(timeout=300) == 0, proc.stderr.read()
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["eval_episodes"] == 1000
+    assert len(pd.read_csv(run / "eval.csv")) == 1000
+    assert len(pd.read_csv(run / "rewards.csv")) == 20
+
+
+def test_a_stop_while_the_models_are_saved_finishes_them_then_stops(tmp_path):
+    from inprocess import run_config
+    from rllab3.config import to_container
+    from rllab3.registry import ALGORITHMS
+    from rllab3.runner import Runner
+
+    run = run_config(["algo.episodes=5", "eval.episodes=3"])
+    rundir = rd.RunDir(tmp_path / "run")
+    rundir.ensure_writable()
+    rundir.write_start(to_container(run), ["pytest"])
+    learner = ALGORITHMS["reinforce"].make_learner(run)
+    save_models = learner.save_models
+
+    def saving(ctx):
+        os.kill(os.getpid(), signal.SIGTERM)  # arrives while the models are being written
+        save_models(ctx)
+
+    learner.save_models = saving
+    assert Runner(run, rundir, learner).execute()["status"] == "interrupted"
+    for model in ("best_model.pt", "final_model.pt"):  # whole files
+        assert torch.load(rundir.path / model, weights_only=True)["state_dict"]
+    assert not (rundir.path / "eval.csv").exists()
+    resumed = Runner(run, rundir, ALGORITHMS["reinforce"].make_learner(run), resume=True)
+    summary = resumed.execute()
+    assert summary["status"] == "completed" and summary["train_episodes"] == 5
+
+
+def test_a_stop_request_ends_the_batched_test_within_a_step():
+    import numpy as np
+
+    from rllab3.evaluation import TestStopped, evaluate_batched_cartpole
+
+    asked = []
+
+    def stopping():
+        asked.append(1)
+        return len(asked) > 3
+
+    with pytest.raises(TestStopped):
+        evaluate_batched_cartpole(lambda s: np.zeros((len(s), 1)), 500, 1000, 0, stopping)
+    assert len(asked) == 4

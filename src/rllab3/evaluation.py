@@ -7,7 +7,9 @@ vectorised in numpy (``envs.cartpole.cartpole_dynamics``). Initial states are dr
 ``n`` sequential ``reset()`` calls of an env seeded with ``seed`` would draw them, so the batched
 returns equal the sequential ones (``evaluate_sequential``, kept as the reference and for every
 other env; a test checks the two agree). Actions go to an env as its action space takes them:
-an int for ``Discrete``, a float32 array of the space's shape for ``Box``.
+an int for ``Discrete``, a float32 array of the space's shape for ``Box``. ``stopping`` (the
+Runner's stop flag) is asked before every episode (and every batched step): a stop request
+ends the test with :class:`TestStopped`.
 """
 
 from __future__ import annotations
@@ -25,6 +27,16 @@ from rllab3.envs.cartpole import MAX_FORCE, RESET_BOUND, cartpole_dynamics, is_f
 Actor = Callable[[np.ndarray], np.ndarray]
 
 
+class TestStopped(Exception):
+    """A stop was requested during the test: its episodes are not all run."""
+
+    __test__ = False  # not a pytest class
+
+
+def _never() -> bool:
+    return False
+
+
 def action_converter(space: spaces.Space) -> Callable[[Any], Any]:
     """``policy action -> env action``: an int for ``Discrete``, a float32 array of the space's
     shape (and dtype) for ``Box``."""
@@ -37,7 +49,7 @@ def action_converter(space: spaces.Space) -> Callable[[Any], Any]:
 
 
 def evaluate_sequential(
-    act: Actor, env_cfg: Any, episodes: int, seed: int
+    act: Actor, env_cfg: Any, episodes: int, seed: int, stopping: Callable[[], bool] = _never
 ) -> tuple[np.ndarray, np.ndarray]:
     """One env, one episode after another (the reference implementation)."""
     env = make_env(env_cfg)
@@ -45,6 +57,9 @@ def evaluate_sequential(
     returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
     obs, _ = env.reset(seed=seed)
     for i in range(episodes):
+        if stopping():
+            env.close()
+            raise TestStopped
         if i:
             obs, _ = env.reset()
         done, total, n = False, 0.0, 0
@@ -60,7 +75,7 @@ def evaluate_sequential(
 
 
 def evaluate_batched_cartpole(
-    act: Actor, max_steps: int, episodes: int, seed: int
+    act: Actor, max_steps: int, episodes: int, seed: int, stopping: Callable[[], bool] = _never
 ) -> tuple[np.ndarray, np.ndarray]:
     """All test episodes of the continuous CartPole stepped together."""
     # gymnasium seeds an env's np_random exactly like this, and each reset() draws 4 uniforms.
@@ -71,6 +86,8 @@ def evaluate_batched_cartpole(
     for _ in range(max_steps):
         if alive.size == 0:
             break
+        if stopping():
+            raise TestStopped
         s = state[alive]
         action = np.asarray(act(s.astype(np.float32)), dtype=np.float64).reshape(len(alive), -1)
         force = np.clip(action[:, 0], -MAX_FORCE, MAX_FORCE)
@@ -82,13 +99,14 @@ def evaluate_batched_cartpole(
 
 
 def evaluate_policy(
-    act: Actor, env_cfg: Any, episodes: int, seed: int
+    act: Actor, env_cfg: Any, episodes: int, seed: int, stopping: Callable[[], bool] = _never
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Returns and lengths of ``episodes`` deterministic test episodes."""
+    """Returns and lengths of ``episodes`` deterministic test episodes (raises
+    :class:`TestStopped` if ``stopping()`` says so first)."""
     if is_lab_cartpole(env_cfg) and not env_cfg.kwargs:
         steps = env_cfg.max_episode_steps
-        return evaluate_batched_cartpole(act, int(steps or 500), episodes, seed)
-    return evaluate_sequential(act, env_cfg, episodes, seed)
+        return evaluate_batched_cartpole(act, int(steps or 500), episodes, seed, stopping)
+    return evaluate_sequential(act, env_cfg, episodes, seed, stopping)
 
 
 def test_summary(

@@ -43,7 +43,7 @@ import numpy as np
 
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
-from rllab3.evaluation import Actor, evaluate_policy, test_summary
+from rllab3.evaluation import Actor, TestStopped, evaluate_policy, test_summary
 from rllab3.progress import Progress
 from rllab3.tracking import Tracking, trackers, warn
 
@@ -445,20 +445,16 @@ class Runner:
         }
         if ctx.pruned:  # the tuner's verdict: not tested, never averaged by the report
             return {"status": "pruned", **counts}
-        if ctx.stopping:
+        results = None
+        if not ctx.stopping:
+            with ctx.clock.paused("test"):  # a stop checkpoints after: not as training time
+                learner.save_models(ctx)  # a stop request meanwhile: saved whole, then stop
+                t_eval = time.perf_counter()
+                results = None if ctx.stopping else self._test()
+        if results is None:  # stopped while learning, saving or testing: resume tests again
+            if not ctx.checkpointed_now:
+                ctx.checkpoint()
             return {"status": "interrupted", **counts}
-
-        learner.save_models(ctx)
-        t_eval = time.perf_counter()
-        results = {
-            which: evaluate_policy(
-                learner.test_actor(ctx, which),
-                run.env,
-                run.eval.episodes,
-                seed=run.seed + run.eval.seed,
-            )
-            for which in ("best", "final")
-        }
         eval_time = time.perf_counter() - t_eval
         selected = run.eval.model.value
         self.rundir.write_eval(*results[selected])
@@ -472,6 +468,29 @@ class Runner:
             "eval_time_s": eval_time,
             **test_summary(results, selected),
         }
+
+    def _test(self) -> dict[str, tuple[np.ndarray, np.ndarray]] | None:
+        """Both models' test episodes (None: a stop request ended the test)."""
+        ctx, run = self.ctx, self.run
+        if ctx.progress is not None and ctx.progress.mode != "off":
+            print(
+                f"rllab3: testing the best and final models ({run.eval.episodes} episodes each)",
+                file=sys.stderr,
+                flush=True,
+            )
+        try:
+            return {
+                which: evaluate_policy(
+                    self.learner.test_actor(ctx, which),
+                    run.env,
+                    run.eval.episodes,
+                    seed=run.seed + run.eval.seed,
+                    stopping=lambda: ctx.stopping,
+                )
+                for which in ("best", "final")
+            }
+        except TestStopped:
+            return None
 
     def _write_video(self, act: Actor) -> None:
         """``logger.video=true``: the selected model's first test episode as an mp4 (for the
