@@ -709,3 +709,18 @@ def test_the_claims_verdicts_by_hand():
     assert verdict_ahead(0.1, 0.45) == "reversed"
     assert verdict_ahead(0.3, 0.8) == "undecided"
     assert verdict_ahead(float("nan"), float("nan")).startswith("undecided")
+
+
+def test_an_oversize_csv_skips_its_run_unread_and_the_good_runs_are_reported(tmp_path, compose_cfg):
+    from rllab3.report.runs import MAX_ROW_BYTES, load_runs
+
+    overrides = ("algo.episodes=20", "eval.episodes=5")
+    write_run(tmp_path / "good", reinforce_config(compose_cfg, "none", 0, *overrides), [1.0])
+    bad = write_run(tmp_path / "bad", reinforce_config(compose_cfg, "none", 1, *overrides), [1.0])
+    with open(bad / rd.REWARDS, "a") as fh:  # blank lines: pandas skips them, so they parse
+        fh.write("\n" * (22 * MAX_ROW_BYTES))  # more than 20 rows and a header can take
+    runs, skipped = load_runs([tmp_path], progress=False)
+    assert [r.path.name for r in runs] == ["good"]
+    assert [s.path.name for s in skipped] == ["bad"]
+    assert skipped[0].reason.startswith("rewards.csv unreadable (")
+    assert "bytes, more than its rows can hold" in skipped[0].reason

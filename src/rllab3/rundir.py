@@ -279,17 +279,23 @@ def read_csv_rows(path: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO(text)))
 
 
-def read_csv_frame(path: Path, required: Iterable[str] = ()) -> pd.DataFrame:
+def read_csv_frame(
+    path: Path, required: Iterable[str] = (), max_bytes: int | None = None
+) -> pd.DataFrame:
     """A run CSV as a DataFrame, ignoring a torn last line (without touching the file).
 
     ``required`` columns must exist and hold a number on every row. Anything else wrong with
-    the file (no header, ragged rows, text where a number belongs) raises ``ValueError`` naming
-    the file and the line, so a reader can list the run as corrupt instead of crashing.
+    the file (no header, ragged rows, text where a number belongs, more than ``max_bytes``)
+    raises ``ValueError`` naming the file and the line, so a reader can list the run as corrupt
+    instead of crashing (or running out of memory: a file is read whole, its size checked first).
     """
     import numpy as np
     import pandas as pd  # only readers need pandas; the trainers import this module too
 
     path = Path(path)
+    size = path.stat().st_size
+    if max_bytes is not None and size > max_bytes:
+        raise ValueError(f"{path}: {size:,} bytes, more than its rows can hold ({max_bytes:,})")
     text = path.read_text(encoding="utf-8")
     if text and not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
@@ -601,9 +607,9 @@ class RunDir:
     def read_csv(self, name: str) -> list[dict[str, str]]:
         return read_csv_rows(self.file(name))
 
-    def read_frame(self, name: str) -> pd.DataFrame:
+    def read_frame(self, name: str, max_bytes: int | None = None) -> pd.DataFrame:
         """``name`` as a DataFrame, checked against the layout (``read_csv_frame``)."""
-        return read_csv_frame(self.file(name), REQUIRED_FIELDS.get(name, ()))
+        return read_csv_frame(self.file(name), REQUIRED_FIELDS.get(name, ()), max_bytes)
 
     def status(self) -> str | None:
         summary = self.read_summary()

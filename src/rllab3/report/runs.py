@@ -209,7 +209,7 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
                 continue
             return Skipped(path, f"no {name}")
         try:
-            frames[name] = rundir.read_frame(name)
+            frames[name] = rundir.read_frame(name, csv_size_cap(config, summary, name))
         except (OSError, ValueError) as err:
             return Skipped(path, f"{name} unreadable ({_short(err, drop=str(rundir.file(name)))})")
 
@@ -224,6 +224,26 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
     except (OSError, ValueError):
         meta = None  # only used for the setup section; a run without it still counts
     return Run(rundir, config, summary, meta, rewards, losses, evals)
+
+
+# A run directory is untrusted input: a CSV is read only up to what its rows can take (the
+# summary's counts of them; every row rllab3 writes is well under MAX_ROW_BYTES), and never
+# past MAX_CSV_BYTES, so one forged or corrupt file cannot take the report's memory.
+MAX_ROW_BYTES = 1024
+MAX_CSV_BYTES = 256 * 2**20
+_ROWS_COUNTED_BY = {rd.REWARDS: "train_episodes", rd.EVAL: "eval_episodes"}
+
+
+def csv_size_cap(config: Mapping[str, Any], summary: Mapping[str, Any], name: str) -> int:
+    """The most bytes run CSV ``name`` can hold: a header and the rows the summary counts
+    (losses.csv: a row per REINFORCE episode, per SB3 update at most one per env step)."""
+    key = _ROWS_COUNTED_BY.get(name)
+    if name == rd.LOSSES:
+        key = "train_episodes" if _at(config, "algo.name") == "reinforce" else "train_timesteps"
+    rows = summary.get(key) if key else None
+    if not isinstance(rows, int) or isinstance(rows, bool) or rows < 0:
+        return MAX_CSV_BYTES  # the summary's own check names what is missing
+    return min(MAX_CSV_BYTES, (rows + 1) * MAX_ROW_BYTES)
 
 
 # Keys the CLI copies from config.yaml into summary.json: the two must agree.
