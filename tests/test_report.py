@@ -724,3 +724,30 @@ def test_an_oversize_csv_skips_its_run_unread_and_the_good_runs_are_reported(tmp
     assert [s.path.name for s in skipped] == ["bad"]
     assert skipped[0].reason.startswith("rewards.csv unreadable (")
     assert "bytes, more than its rows can hold" in skipped[0].reason
+
+
+def test_sigterm_while_reading_runs_is_one_line_and_writes_no_report(tmp_path, compose_cfg):
+    import shutil
+    import signal
+
+    config = reinforce_config(compose_cfg, "none", 0, "algo.episodes=20", "eval.episodes=5")
+    first = write_run(tmp_path / "runs" / "r0", config, [1.0])
+    for i in range(1, 400):  # enough runs that reading them takes a while
+        shutil.copytree(first, tmp_path / "runs" / f"r{i}")
+    command = ["runs", "--out", "out", "--no-figures", "--progress"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rllab3.report", *command],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    seen = ""
+    while "reading runs" not in seen:  # the phase has begun
+        char = proc.stderr.read(1)
+        assert char, f"the report ended first: {seen}"
+        seen += char
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 143
+    err = seen + proc.stderr.read()
+    assert "Traceback" not in err
+    errors = [line for line in err.replace("\r", "\n").splitlines() if "error:" in line]
+    assert len(errors) == 1 and errors[0].startswith("rllab3.report: error: interrupted by SIGTERM")
+    assert not (tmp_path / "out" / "report.md").exists()

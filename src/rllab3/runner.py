@@ -350,19 +350,36 @@ def _csv_header(path: Path) -> list[str] | None:
 
 
 # ----------------------------------------------------------------------------- the stop flag
-class StopFlag:
-    """Set by SIGINT/SIGTERM (and the scheduler's warning signal); a second signal stops now."""
+class Stopped(Exception):
+    """Raised by :meth:`StopFlag.check` at a safe point once a stop was requested."""
 
-    def __init__(self) -> None:
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (and the scheduler's warning signal); a second signal stops now.
+    ``announce``: say so on stderr when the first signal comes (the Runner's runs do)."""
+
+    def __init__(self, announce: bool = True) -> None:
         self.signum: int | None = None
+        self.announce = announce
 
     def __call__(self) -> bool:
         return self.signum is not None
+
+    def check(self) -> None:
+        """A safe point of work that has no checkpoint (the report): stop here if asked."""
+        if self.signum is not None:
+            raise Stopped(self.signum)
 
     def handler(self, signum: int, _frame: Any) -> None:
         if self.signum is not None:
             raise KeyboardInterrupt
         self.signum = signum
+        if not self.announce:
+            return
         print(
             f"\nrllab3: {signal.Signals(signum).name} received, stopping at the next safe "
             "point (checkpoint first)...",

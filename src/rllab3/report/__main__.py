@@ -4,6 +4,7 @@ from run directories."""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -71,15 +72,24 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:
         return _error(f"--out {args.out}: cannot write the report there ({err.strerror or err})")
     from rllab3.report.build import build_report
+    from rllab3.runner import StopFlag, Stopped
 
     progress = False if args.quiet else args.progress
     try:
-        report = build_report(
-            roots,
-            args.out,
-            progress=progress,
-            figures=not args.no_figures,
-            ablations=args.ablations,
+        with StopFlag(announce=False).installed([signal.SIGINT, signal.SIGTERM]) as stop:
+            report = build_report(
+                roots,
+                args.out,
+                progress=progress,
+                figures=not args.no_figures,
+                ablations=args.ablations,
+                stop=stop,
+            )
+    except Stopped as stopped:  # between two files: each file written is whole
+        return _error(
+            f"interrupted by {stopped}: stopped before {args.out / 'report.md'} was written "
+            "(the files written are whole); run the report again",
+            status=128 + stopped.signum,
         )
     except OSError as err:  # e.g. the disk filled up while writing
         name = err.filename or args.out

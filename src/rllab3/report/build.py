@@ -109,8 +109,13 @@ def build_report(
     progress: bool | None = None,
     figures: bool = True,
     ablations: Iterable[Path | str] = (),
+    stop: Any = None,
 ) -> Report:
     """Read every run below ``roots`` and write the report into ``out``.
+
+    ``stop`` (a :class:`rllab3.runner.StopFlag`) is checked between runs read and files
+    written: a stop request raises ``Stopped`` there, every file written so far whole and
+    ``report.md`` (written last) not written.
 
     ``progress``: a bar over the runs (None: only on a terminal). ``figures=False`` writes the
     tables and report.md only (much faster: drawing is most of the time). ``ablations``: roots
@@ -121,7 +126,8 @@ def build_report(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     reference = load_reference()
-    runs, skipped = load_runs(roots, progress=progress)
+    check = stop.check if stop is not None else lambda: None
+    runs, skipped = load_runs(roots, progress=progress, stop=stop)
     groups, duplicates = group_runs(runs)
     skipped += duplicates
     used = {id(r) for g in groups for r in g.runs}
@@ -135,8 +141,10 @@ def build_report(
     for section in report.sections:
         section.tables = build_tables(section.groups, reference, section.env, section.suffix)
         for table in section.tables:
+            check()
             table.write(out)
         if figures:
+            check()
             from rllab3.report.figures import build_figures  # matplotlib only when drawing
 
             section.figures = build_figures(
@@ -147,10 +155,12 @@ def build_report(
         add_ablations(report, progress)
     report.tuning = tuning_tables(roots)
     for table in report.tuning:
+        check()
         table.write(out)
     lab = [sec for sec in report.sections if sec.env in LAB_IDS]
     if lab and lab[0].groups:
         report.findings = findings_section(lab[0].groups, report.cells, reference)
+    check()
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
 

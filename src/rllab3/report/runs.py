@@ -340,9 +340,10 @@ def _short(err: Exception, drop: str = "") -> str:
 
 
 def load_runs(
-    roots: Iterable[Path], progress: bool | None = None
+    roots: Iterable[Path], progress: bool | None = None, stop: Any = None
 ) -> tuple[list[Run], list[Skipped]]:
-    """Every run below ``roots``: the usable ones and the skipped ones with their reasons."""
+    """Every run below ``roots``: the usable ones and the skipped ones with their reasons
+    (``stop``: a :class:`rllab3.runner.StopFlag`, checked before each run)."""
     from tqdm import tqdm
 
     found = rd.find_runs(*roots)
@@ -352,6 +353,8 @@ def load_runs(
         found, desc="reading runs", unit="run", disable=None if progress is None else not progress
     )
     for rundir in bar:
+        if stop is not None:
+            stop.check()
         result = load_run(rundir)
         (runs if isinstance(result, Run) else skipped).append(result)  # type: ignore[arg-type]
     return runs, skipped
