@@ -131,6 +131,8 @@ def compare_with_lock(installed: dict[str, str], pins: dict[str, set[str]]) -> d
 def environment() -> dict[str, Any]:
     """The interpreter, and how its packages compare with the lockfile (once per process)."""
     out: dict[str, Any] = {"executable": sys.executable, "prefix": sys.prefix}
+    if "torch" in sys.modules:  # the kernel set torch runs (rllab3/__init__.py pins it)
+        out["torch_cpu_capability"] = sys.modules["torch"].backends.cpu.get_cpu_capability()
     path = lockfile_path()
     if path is None:
         return {**out, "lockfile": None, "matches_lock": None}
