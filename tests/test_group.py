@@ -80,6 +80,9 @@ def test_units_group_equal_keys_and_spread_them_over_the_workers():
     # max_group splits evenly: 6 seeds, at most 4 -> 3 + 3
     assert [u for u, _ in plan_units(["a"] * 6, n_workers=8, max_group=4)] == [[0, 1, 2], [3, 4, 5]]
     assert plan_units([None, None], 2, None) == [([0], False), ([1], False)]
+    # a very large group: parts of at most MAX_PART seeds, so the first trains soon
+    big = plan_units(["a"] * 100_000, n_workers=2, max_group=None)
+    assert max(len(u) for u, _ in big) <= 64 and sum(len(u) for u, _ in big) == 100_000
 
 
 # ----------------------------------------------------------------------------- the env

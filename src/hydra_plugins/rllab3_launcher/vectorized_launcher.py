@@ -43,6 +43,10 @@ log = logging.getLogger(__name__)
 
 
 MIN_PART = 8  # null max_group: seeds in a group part at least (a group's per-round cost is shared)
+# null max_group: seeds in a group part at most. A group sets up each seed's run before its
+# first round (about 0.2 s a seed), so a part of 50000 seeds would train its first episode
+# hours after the sweep started; the per-round savings of a group level off well below 64.
+MAX_PART = 64
 
 
 @dataclass
@@ -103,7 +107,8 @@ def plan_units(
 ) -> list[tuple[list[int], bool]]:
     """Job indices per unit of work, and whether the unit is a group: jobs with the same key
     form a group, split into even parts of at most ``max_group`` seeds (None: each group in
-    ``n_workers`` parts, but none smaller than ``MIN_PART`` seeds, so a sweep of groups that
+    ``n_workers`` parts, but none smaller than ``MIN_PART`` seeds nor larger than
+    ``MAX_PART``, so a sweep of groups that
     cost differently, e.g. the value baseline's, still keeps every process busy until the end);
     a None key runs alone. Units start in the sweep's order (of
     their first job), so an experiment that lists its longest jobs first keeps them first."""
@@ -115,7 +120,7 @@ def plan_units(
     for members in groups.values():
         bound = max_group
         if bound is None:  # every group spread over the processes, parts of >= MIN_PART seeds
-            bound = max(MIN_PART, math.ceil(len(members) / max(1, n_workers)))
+            bound = min(MAX_PART, max(MIN_PART, math.ceil(len(members) / max(1, n_workers))))
         n_parts = math.ceil(len(members) / bound)
         size = math.ceil(len(members) / n_parts)  # even parts: 20 seeds, at most 8 -> 7, 7, 6
         units += [(members[i : i + size], True) for i in range(0, len(members), size)]
