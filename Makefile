@@ -12,6 +12,9 @@ ARGS   ?=
 # `make test` installs every extra and the test tools.
 EXTRAS ?=
 export UV_PYTHON := $(PYTHON)
+# uv installs no bytecode (pip did); Python writes it at first import, unless this is set,
+# when every process would compile torch's modules again (a 1-episode run: 30 s instead of 4 s).
+unexport PYTHONDONTWRITEBYTECODE
 export UV_PYTHON_DOWNLOADS := never
 SYNC      := $(UV) sync --locked --quiet
 WITH      := $(foreach extra,$(EXTRAS),--extra $(extra))
