@@ -51,3 +51,45 @@ def cli(tmp_path):
         return run_cli(list(args), tmp_path, timeout=timeout, env=env)
 
     return _run
+
+
+# The longest end-to-end tests (measured with `make test ARGS=--durations=90`: 15-65 s each on
+# 2 cores) are marked slow here, in one list, so that `make test` stays under ten minutes;
+# `make test-slow` runs them, and CI runs both.
+LONG_FILES = {"tests/test_sbx.py"}  # the JAX backend: its module fixture alone trains 65 s
+LONG_TESTS = {
+    "tests/test_algorithms.py::test_tiny_cli_run_of_every_new_algorithm",
+    "tests/test_algorithms.py::test_report_has_a_hyperparameter_table_per_other_algorithm",
+    "tests/test_reliability.py::test_sigkill_three_times_then_resume_is_identical_to_uninterrupted",
+    "tests/test_reliability.py::test_completed_run_is_not_overwritten_unless_asked",
+    "tests/test_reliability.py::test_sigterm_stops_cleanly_and_resumes",
+    "tests/test_reliability.py::test_corrupt_checkpoint_is_a_clear_error",
+    "tests/test_group.py::test_a_mixed_sweep_groups_reinforce_and_runs_ppo_alone",
+    "tests/test_optuna_sweeper.py::test_an_rdb_storage_holds_the_study_and_the_same_command_continues_it",
+    "tests/test_experiments.py::test_envs_is_seventeen_cells_times_five_seeds_on_their_envs",
+    "tests/test_experiments.py::test_reinforce_cells_of_study_and_quick_compose_with_their_budgets",
+    "tests/test_experiments.py::test_every_job_of_every_experiment_validates",
+    "tests/test_experiments.py::test_table1_is_reinforce_baselines_times_twenty_seeds",
+    "tests/test_experiments.py::test_each_ablation_differs_from_the_study_in_exactly_its_factor",
+    "tests/test_cli.py::test_same_seed_same_csvs_other_seed_differs",
+    "tests/test_cli.py::test_tensorboard_uses_the_same_tags_for_reinforce_and_ppo",
+    "tests/test_rundir_safety.py::test_resume_checks_the_csvs_and_the_budget_against_the_checkpoint",
+    "tests/test_sb3.py::test_interrupt_checkpoints_and_resume_completes",
+    "tests/test_sb3.py::test_training_is_exactly_plain_sb3",
+    "tests/test_sweeps.py::test_rerunning_a_sweep_runs_only_what_is_missing",
+    "tests/test_sweeps.py::test_submitit_local_runs_a_two_job_sweep",
+    "tests/test_sweeps.py::test_a_failed_job_is_recorded_and_the_others_finish",
+    "tests/test_sweeps.py::test_an_experiment_file_selects_the_launcher",
+    "tests/test_sweeps.py::test_completed_run_of_another_config_is_not_replaced",
+    "tests/test_sweeps.py::test_unfinished_job_resumes_from_its_checkpoint",
+    "tests/test_sweeps.py::test_joblib_runs_a_four_job_sweep_two_at_a_time",
+    "tests/test_tracking.py::test_a_sweeps_jobs_share_a_group",
+}
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m "not slow"` deselects
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        name = item.nodeid.split("[")[0]
+        if name in LONG_TESTS or name.split("::")[0] in LONG_FILES:
+            item.add_marker(pytest.mark.slow)

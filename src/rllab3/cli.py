@@ -229,7 +229,9 @@ def prevalidate(argv: list[str]) -> sweep.JobPlan | None:
 # What the jobs of a vectorized group differ in (group_key), and so what pre-validation checks
 # per job by its own schema field (an integer in range) rather than by a whole validation.
 SEED_KEY = "seed"
-_PLAIN_INT = re.compile(r"0|[1-9][0-9]*")  # Hydra's parser reads these as the int itself
+# Hydra's parser reads these as the int itself; longer ones go through the full validation,
+# whose error names them (Python converts at most 4300 digits)
+_PLAIN_INT = re.compile(r"0|[1-9][0-9]{0,99}")
 _SEED_INTERPOLATION = re.compile(r"\$\{[^}]*\bseed\b")  # (eval.seed too: erring on the safe side)
 _DEFAULT_SUBDIR = "${rllab3_job_dirname:${hydra.overrides.task}}"  # conf/config.yaml
 PROGRESS_AFTER_S = 3.0  # pre-validation that takes longer says what it is doing

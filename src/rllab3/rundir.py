@@ -232,6 +232,8 @@ def path_problem(path: Path) -> str | None:
             target = shorten(os.readlink(path))
             return f"{shorten(str(path))}: a symbolic link to {target}, which does not exist"
         return None if path.parent == path else path_problem(path.parent)
+    except NotADirectoryError:
+        return None  # a file where a directory should be: the callers say which file
     except OSError as err:  # ELOOP, ENAMETOOLONG, EACCES on a component
         return f"{shorten(str(path))}: {err.strerror}"
     return None
