@@ -121,3 +121,23 @@ def test_reevaluation_reproduces_a_ppo_run(cli, tmp_path):
     (run / "eval.csv").unlink()
     assert evaluate_main([str(run), "--write"]) == 0
     assert (run / "eval.csv").read_bytes() == original
+
+
+@pytest.mark.parametrize(("signum", "name"), [(15, "SIGTERM"), (2, "SIGINT")])
+def test_a_signal_during_a_reevaluation_is_one_line(monkeypatch, capsys, tmp_path, signum, name):
+    """SIGTERM or Ctrl-C while evaluate tests (a 100000-episode test takes minutes): one line,
+    exit 128 + the signal, nothing written (eval.csv is written whole, after the test)."""
+    import os
+    import time
+
+    from rllab3 import evaluate as evaluate_module
+
+    def long_test(args):
+        os.kill(os.getpid(), signum)
+        time.sleep(5)  # the signal arrives during the test
+        raise AssertionError("the signal did not stop the test")
+
+    monkeypatch.setattr(evaluate_module, "evaluate", long_test)
+    assert evaluate_main([str(tmp_path)]) == 128 + signum
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"rllab3.evaluate: error: interrupted by {name}; nothing was written"]

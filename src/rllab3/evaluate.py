@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -166,13 +167,28 @@ def _write_rollout(act: Actor, run: RunConfig, seed: int, path: Path, flag: str)
     print(f"wrote {path} ({len(frames)} steps rendered, episode return {total:.6g})")
 
 
+class _Terminated(Exception):
+    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    before = signal.signal(signal.SIGTERM, _terminate)
     try:
         evaluate(args)
     except _Refused as err:
         print(f"{PROG}: error: {shorten_words(str(err))}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, _Terminated) as err:  # eval.csv is written whole or not at all
+        name = "SIGTERM" if isinstance(err, _Terminated) else "SIGINT"
+        print(f"{PROG}: error: interrupted by {name}; nothing was written", file=sys.stderr)
+        return 128 + (signal.SIGTERM if name == "SIGTERM" else signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGTERM, before)
     return 0
 
 
