@@ -1,7 +1,7 @@
 """The rllab3 documentation site: ``make docs`` builds it into docs/_build/html (Sphinx, MyST).
 
-The pages are the Markdown files a reader also finds in the repository: docs/*.md, and the
-README, experiments/README.md and benchmarks/results.md included as they are. Links between
+The pages are the Markdown files a reader also finds in the repository: docs/**/*.md, and the
+README, experiments/README.md, benchmarks/results.md and CHANGELOG.md included as they are. Links between
 them are written for the repository; :func:`site_links` points the included files' links at
 the site's pages instead.
 """
@@ -22,6 +22,7 @@ SITE_PAGES = {
     "README.md": "overview.md",
     "benchmarks/results.md": "benchmarks.md",
     "experiments/README.md": "experiments.md",
+    "CHANGELOG.md": "changelog.md",
 }
 _LINK = re.compile(r"\]\((?:\.\./)?(" + "|".join(map(re.escape, SITE_PAGES)) + r")(#[^)]*)?\)")
 
