@@ -1,7 +1,7 @@
 # rllab3: every target sets up what it needs: a project .venv synced from the committed lockfile
 # uv.lock (exact versions and hashes, torch the 2.13.0 CPU build) by uv, itself pinned with its
 # hashes in tools/uv.txt and installed into .tools/. `uv sync --locked` refuses a lock that
-# pyproject.toml has moved away from: `make lock` updates it (docs/install.md).
+# pyproject.toml has moved away from: `make lock` updates it (docs/guides/install.md).
 PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -77,7 +77,7 @@ test-all: setup-test  ## every test, slow ones included (not the SLURM ones: mak
 	$(PY) -m pytest -m "not slurm" -q -n auto $(ARGS)
 
 # ----------------------------------------------------------------------------- SLURM
-# A one-node SLURM cluster on this machine (scripts/slurm-local.sh, docs/cluster.md): Debian's
+# A one-node SLURM cluster on this machine (scripts/slurm-local.sh, docs/guides/slurm.md): Debian's
 # slurm-wlm, slurmdbd, munge and MariaDB, everything under SLURM_LOCAL_DIR; the tests marked
 # slurm submit through it (hydra/launcher=slurm) and skip, saying why, where it is not up.
 SLURM_LOCAL_DIR ?= $(CURDIR)/outputs/slurm

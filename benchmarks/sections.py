@@ -13,8 +13,17 @@ HERE = Path(__file__).resolve().parent
 SECTIONS = HERE / "sections"
 RESULTS = HERE / "results.md"
 # set-up from nothing, make bench's ratio table, then the SAC backends, the whole study, how
-# cost grows.
-ORDER = ("setup", "ratios", "startup", "vectorized", "sac_backends", "study_time", "scaling")
+# cost grows, and the earlier figures the README used to quote (written by hand, no script).
+ORDER = (
+    "setup",
+    "ratios",
+    "startup",
+    "vectorized",
+    "sac_backends",
+    "study_time",
+    "scaling",
+    "earlier",
+)
 
 
 def write_section(name: str, text: str) -> Path:

@@ -4,7 +4,7 @@
 
 Each measurement clones the committed HEAD into a temporary directory and gives uv and pip an
 empty cache of their own, so every package is downloaded (or, for torch, copied from the
-machine's wheel) as on a new machine. Three figures, as the README quotes them:
+machine's wheel) as on a new machine. Three figures, as benchmarks/results.md gives them:
 
 - ``make run``: seconds from the command to its first result line (set-up, the compile of the
   REINFORCE kernels, 10000 training episodes and the test), and to the end of its set-up;
