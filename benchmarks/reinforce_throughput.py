@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from rllab3.algorithms.reinforce import Policy, TrainState, reinforce_loss, returns_to_go
-from rllab3.cli import conf_dir
+from rllab3.launch.compose import conf_dir
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.rundir import RunDir

@@ -41,7 +41,7 @@ def _train(overrides: list[str], path: Path) -> dict:
     import torch
     from hydra import compose, initialize_config_dir
 
-    from rllab3.cli import conf_dir
+    from rllab3.launch.compose import conf_dir
     from rllab3.config import to_container
     from rllab3.registry import ALGORITHMS, validate
     from rllab3.rundir import RunDir

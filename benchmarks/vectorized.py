@@ -59,7 +59,7 @@ METRICS = {
 def _runners(root: Path, seeds: list[int], episodes: int, *overrides: str):
     from hydra import compose, initialize_config_dir
 
-    from rllab3.cli import conf_dir
+    from rllab3.launch.compose import conf_dir
     from rllab3.registry import ALGORITHMS, validate
     from rllab3.rundir import RunDir
     from rllab3.runner import Runner

@@ -5,7 +5,7 @@ defaults:
   - baseline: constant    # before algo: conf/algo/{ppo,sac}.yaml override it to none
   - algo: reinforce
   - env: continuous_cartpole
-  - logger: none          # none | tensorboard | mlflow | wandb | many (conf/logger/, docs/tracking.md)
+  - logger: none          # none | tensorboard | mlflow | wandb | many (conf/logger/, docs/guides/tracking.md)
   - _self_
 
 seed: 0                 # seeds python, numpy, torch and the envs; same seed -> same CSVs

@@ -8,7 +8,7 @@
 #   cp <sweep dir>/best.yaml experiments/tuned_reinforce.yaml
 #   python -m rllab3 -m +experiment=tuned_reinforce algo.episodes=10000
 #   python -m rllab3 -m baseline=constant 'seed=range(100,110)'
-# (docs/tuning.md).
+# (docs/guides/tuning.md).
 defaults:
   - override /hydra/sweeper: optuna
   - override /baseline: constant

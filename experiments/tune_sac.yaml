@@ -9,7 +9,7 @@
 #   cp <sweep dir>/best.yaml experiments/tuned_sac.yaml
 #   python -m rllab3 -m +experiment=tuned_sac algo.total_timesteps=100000 algo.eval_freq=10000
 #   python -m rllab3 -m +cell=sac_sbx 'seed=range(100,110)'
-# (docs/tuning.md).
+# (docs/guides/tuning.md).
 defaults:
   - /cell/sac_sbx
   - override /hydra/sweeper: optuna

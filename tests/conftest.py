@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from rllab3.cli import conf_dir
+from rllab3.launch.compose import conf_dir
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 

@@ -19,8 +19,8 @@ import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
 
-from rllab3.cli import conf_dir
 from rllab3.config import RunConfig, to_container
+from rllab3.launch.compose import conf_dir
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.rundir import RunDir
 from rllab3.runner import Runner

@@ -20,7 +20,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from conftest import run_cli
 from inprocess import run_config, train_run
-from rllab3.algorithms.sb3 import build_model, make_train_env, reached_multiple, total_loss
+from rllab3.algorithms.sb3 import build_model, make_train_env
+from rllab3.algorithms.sb3_callbacks import reached_multiple, total_loss
 from rllab3.config import ConfigError
 from rllab3.registry import ALGORITHMS, validate
 
@@ -239,7 +240,7 @@ def test_every_sb3_algorithm_is_one_yaml_and_one_registry_line(compose_cfg):
 VALIDATE_REINFORCE = """
 import sys
 from hydra import compose, initialize_config_dir
-from rllab3.cli import conf_dir
+from rllab3.launch.compose import conf_dir
 from rllab3.registry import validate
 with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="t"):
     validate(compose("config"))

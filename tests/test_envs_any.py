@@ -22,14 +22,14 @@ from gymnasium import spaces
 
 from inprocess import run_config, train_run
 from rllab3 import rundir as rd
-from rllab3 import sweep
 from rllab3.algorithms.reinforce import Policy, load_policy, save_policy
-from rllab3.cli import conf_dir, load_run_config
 from rllab3.config import ConfigError, to_container
 from rllab3.envs import env_spaces, make_env, return_reference
 from rllab3.evaluate import main as evaluate_main
 from rllab3.evaluation import evaluate_policy, evaluate_sequential
-from rllab3.registry import validate
+from rllab3.launch import plan
+from rllab3.launch.compose import conf_dir
+from rllab3.registry import load_run_config, validate
 
 TESTS = Path(__file__).resolve().parent
 TINY = ["algo.episodes=3", "eval.episodes=2", "progress=off"]
@@ -156,9 +156,9 @@ def test_an_old_run_directory_still_loads_and_is_the_same_config(tmp_path, prese
     assert (loaded.env.id, loaded.env.kwargs) == (run.env.id, {})
     assert to_container(loaded) == to_container(run)
     # a sweep over the old run with the same config skips it, another config is refused
-    assert sweep.plan_job(rundir, config).action is sweep.Action.skip
+    assert plan.plan_job(rundir, config).action is plan.Action.skip
     other = to_container(run_config([f"env={preset}", *TINY, "seed=7"]))
-    assert sweep.plan_job(rundir, other).action is sweep.Action.refuse
+    assert plan.plan_job(rundir, other).action is plan.Action.refuse
 
 
 def test_an_env_without_id_is_refused_unless_its_name_is_an_old_preset():

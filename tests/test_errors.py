@@ -25,9 +25,10 @@ from omegaconf import OmegaConf
 
 from conftest import run_cli
 from rllab3 import rundir as rd
-from rllab3.cli import SWEPT_KEYS_ENV, conf_dir, prevalidate
 from rllab3.config import BASELINES, MAX_TEST_EPISODES, ConfigError, RunConfig, to_container
 from rllab3.evaluate import main as evaluate_main
+from rllab3.launch.compose import SWEPT_KEYS_ENV, conf_dir
+from rllab3.launch.preflight import prevalidate
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.report.__main__ import main as report_main
 
@@ -406,7 +407,7 @@ def test_report_out_that_cannot_be_written_is_one_line(saved_run, tmp_path, caps
 _FULL_DISK = textwrap.dedent(
     """
     import errno, os, pathlib, sys
-    from rllab3 import cli, rundir as rd
+    from rllab3 import cli, rundir as rd  # noqa: F401
 
     full = False
     def enospc(path):
@@ -495,7 +496,7 @@ def test_a_plugin_option_without_its_extra_names_the_extra(overrides, missing, c
     """Without the cluster extra Hydra finds no launcher YAML: the error says which extra."""
     from hydra.errors import MissingConfigException
 
-    from rllab3.cli import _composition_error
+    from rllab3.launch.compose import composition_error as _composition_error
 
     err = _composition_error(MissingConfigException("missing", missing), overrides)
     assert err.key == "hydra/launcher"
@@ -586,7 +587,7 @@ def test_experiment_name_is_in_the_config(monkeypatch):
     from hydra import initialize_config_dir
     from hydra.core.utils import setup_globals
 
-    from rllab3.cli import compose_job
+    from rllab3.launch.compose import compose_job
 
     setup_globals()
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):

@@ -16,7 +16,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import MissingConfigException
 from omegaconf import OmegaConf
 
-from rllab3.cli import SWEPT_KEYS_ENV, conf_dir, job_overrides
+from rllab3.launch.compose import SWEPT_KEYS_ENV, conf_dir, job_overrides
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.report import build_report
 from rllab3.rundir import find_runs

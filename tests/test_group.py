@@ -24,8 +24,9 @@ from hydra_plugins.rllab3_launcher.vectorized_launcher import plan_units
 from inprocess import wait_for, without_wall_time
 from rllab3 import sweep
 from rllab3.algorithms.reinforce import Reinforce
-from rllab3.cli import conf_dir, group_key
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
+from rllab3.launch.compose import conf_dir
+from rllab3.launch.groups import group_key
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.rundir import RunDir
 from rllab3.runner import GroupRunner, Runner

@@ -30,8 +30,9 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 # The layers, lowest first. A module may import its own layer and the layers below it.
-CORE, ALGORITHMS, REGISTRY, ENTRYPOINT = "core", "algorithms", "registry", "entrypoint"
-LAYER_ORDER = (CORE, ALGORITHMS, REGISTRY, ENTRYPOINT)
+CORE, ALGORITHMS, REGISTRY = "core", "algorithms", "registry"
+LAUNCH, ENTRYPOINT = "launch", "entrypoint"  # launch: pre-flight, plans, jobs, groups
+LAYER_ORDER = (CORE, ALGORITHMS, REGISTRY, LAUNCH, ENTRYPOINT)
 
 # Which layer a module is in: the first matching pattern (fnmatch) wins.
 LAYERS: list[tuple[str, str]] = [
@@ -40,6 +41,8 @@ LAYERS: list[tuple[str, str]] = [
     ("rllab3.evaluate", ENTRYPOINT),
     ("rllab3.report.__main__", ENTRYPOINT),
     ("rllab3.registry", REGISTRY),
+    ("rllab3.launch", LAUNCH),
+    ("rllab3.launch.*", LAUNCH),
     ("rllab3.algorithms", ALGORITHMS),  # the package docstring; the registry is rllab3.registry
     ("rllab3.algorithms.*", ALGORITHMS),
     ("rllab3", CORE),  # the package __init__ (registers the env)
@@ -341,3 +344,18 @@ def test_rllab3_imports_run_one_way():
     wrong = wrong_way_imports(edges)
     order = " -> ".join(reversed(LAYER_ORDER))
     assert not wrong, f"{len(wrong)} import(s) against {order}:\n" + "\n".join(wrong)
+
+
+def test_no_plugin_imports_an_entry_point():
+    """Hydra's plugins (launchers, the sweeper) call the library (rllab3.launch, ...), never the
+    entry point that launches them."""
+    modules = package_modules(SRC, "rllab3")
+    entry = {m for m in modules if layer_of(m) == ENTRYPOINT}
+    wrong = []
+    for path in sorted((SRC / "hydra_plugins").rglob("*.py")):
+        shown = path.relative_to(SRC.parent).as_posix()
+        name = ".".join(path.relative_to(SRC).with_suffix("").parts)
+        wrong += [
+            e for e in module_imports(name, path, modules, "rllab3", shown) if e.imported in entry
+        ]
+    assert not wrong, "\n".join(map(str, wrong))

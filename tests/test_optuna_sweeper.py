@@ -22,8 +22,8 @@ from omegaconf import OmegaConf
 from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 
 from rllab3 import rundir as rd
-from rllab3.cli import job_overrides
 from rllab3.config import ConfigError
+from rllab3.launch.compose import job_overrides
 from rllab3.registry import validate
 from rllab3.report.runs import Skipped, load_run
 from rllab3.report.tuning import tuning_tables

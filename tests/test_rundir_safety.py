@@ -18,10 +18,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from rllab3 import cli as entry
 from rllab3 import rundir as rd
-from rllab3 import sweep
 from rllab3.config import ConfigError, to_container
+from rllab3.launch import compose, plan, preflight
 from rllab3.registry import validate
 from rllab3.report.runs import Run, load_run
 
@@ -128,39 +127,39 @@ def test_overwrite_removes_only_rllab3s_own_files(tmp_path, compose_cfg):
 def test_plans_of_single_runs_and_sweep_jobs(tmp_path, compose_cfg):
     config = _config(compose_cfg)
     empty = rd.RunDir(tmp_path / "empty")
-    assert sweep.plan_run(empty, resume=False, overwrite=False).action is sweep.Action.run
-    assert "holds no run yet" in sweep.plan_run(empty, resume=True, overwrite=False).reason
+    assert plan.plan_run(empty, resume=False, overwrite=False).action is plan.Action.run
+    assert "holds no run yet" in plan.plan_run(empty, resume=True, overwrite=False).reason
     (tmp_path / "empty" / ".hydra").mkdir(parents=True)  # what a start killed at once leaves
-    assert sweep.plan_job(empty, config).action is sweep.Action.run
+    assert plan.plan_job(empty, config).action is plan.Action.run
 
     run = rd.RunDir(_fake_run(tmp_path / "run", config))
-    assert sweep.plan_run(run, resume=True, overwrite=False).action is sweep.Action.resume
-    assert sweep.plan_run(run, resume=False, overwrite=True).action is sweep.Action.run
-    assert sweep.plan_run(run, resume=True, overwrite=True).action is sweep.Action.refuse
+    assert plan.plan_run(run, resume=True, overwrite=False).action is plan.Action.resume
+    assert plan.plan_run(run, resume=False, overwrite=True).action is plan.Action.run
+    assert plan.plan_run(run, resume=True, overwrite=True).action is plan.Action.refuse
     run.write_summary({"status": "interrupted"})
-    start = sweep.plan_run(run, resume=False, overwrite=False)
-    assert start.action is sweep.Action.refuse and "unfinished run (interrupted)" in start.reason
+    start = plan.plan_run(run, resume=False, overwrite=False)
+    assert start.action is plan.Action.refuse and "unfinished run (interrupted)" in start.reason
     assert "resume=true" in start.reason and "overwrite=true" in start.reason
     run.file(rd.SUMMARY).unlink()
     (run.checkpoint_dir / "reinforce.pt").unlink()
     (run.checkpoint_dir / ".reinforce.x.tmp.pt").write_bytes(b"")  # not a checkpoint
-    fresh = sweep.plan_run(run, resume=True, overwrite=False)
-    assert fresh.action is sweep.Action.run and "no checkpoint yet" in fresh.reason
-    assert sweep.plan_job(run, config).action is sweep.Action.run
+    fresh = plan.plan_run(run, resume=True, overwrite=False)
+    assert fresh.action is plan.Action.run and "no checkpoint yet" in fresh.reason
+    assert plan.plan_job(run, config).action is plan.Action.run
 
     foreign = rd.RunDir(tmp_path / "foreign")
     foreign.path.mkdir()
     (foreign.path / "config.yaml").write_text("x: 1\n")
-    job = sweep.plan_job(foreign, config, overwrite=True)
-    assert job.action is sweep.Action.refuse and not job.overwritable
-    assert "overwrite=true" not in sweep.refusal([foreign.path], job)
+    job = plan.plan_job(foreign, config, overwrite=True)
+    assert job.action is plan.Action.refuse and not job.overwritable
+    assert "overwrite=true" not in plan.refusal([foreign.path], job)
 
 
 def test_a_sweep_over_an_unfinished_run_of_another_config_is_refused(tmp_path, compose_cfg):
     _fake_run(tmp_path / "sweep" / "seed=0", _config(compose_cfg, "seed=0", "algo.lr=0.01"))
     argv = ["-m", "seed=0,1", *TINY, f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     with pytest.raises(ConfigError, match="holds an unfinished run of a different config"):
-        entry.prevalidate(argv)
+        preflight.prevalidate(argv)
 
 
 # ----------------------------------------------------------------------------- 3. one writer
@@ -184,7 +183,7 @@ def test_a_sweep_into_a_locked_job_directory_is_refused(tmp_path):
     argv = ["-m", "seed=0,1", *TINY, f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     busy = pytest.raises(ConfigError, match="seed=1 is in use by another rllab3 run")
     with rd.locked(tmp_path / "sweep" / "seed=1"), busy:
-        entry.prevalidate(argv)
+        preflight.prevalidate(argv)
 
 
 def test_a_second_run_into_a_running_directory_is_refused(tmp_path):
@@ -290,7 +289,7 @@ def test_overrides_that_repeat_the_run_or_only_show_it_are_accepted(tmp_path, co
     ]
     given = [_config(compose_cfg, "seed=7", "baseline=value", *c) for c in cases]
     with _hydra():
-        changed = [entry._changed_by(c, g, started) for c, g in zip(cases, given, strict=True)]
+        changed = [plan._changed_by(c, g, started) for c, g in zip(cases, given, strict=True)]
     assert changed[:4] == [[], [], [], ["algo.lr"]]
     assert "baseline.name" in changed[4]
 
@@ -298,7 +297,7 @@ def test_overrides_that_repeat_the_run_or_only_show_it_are_accepted(tmp_path, co
 def _hydra():
     from hydra import initialize_config_dir
 
-    return initialize_config_dir(str(entry.conf_dir()), version_base="1.3", job_name="test")
+    return initialize_config_dir(str(compose.conf_dir()), version_base="1.3", job_name="test")
 
 
 @pytest.mark.parametrize("state", ["nothing", "no checkpoint yet"])

@@ -283,8 +283,6 @@ def test_tensorboard_of_sb3s_logger(cli, tmp_path):
             "algo.policy_kwargs.ortho_init",
             "true or false",
         ),
-        (["algo=sac", "algo.optimize_memory_usage=true"], "algo", "stable-baselines3 refused"),
-        (["algo=sac", "+algo.replay_buffer_kwargs.bogus=1"], "algo", "stable-baselines3 refused"),
     ],
 )
 def test_bad_sb3_settings_are_one_line_errors(compose_cfg, overrides, key, message):
@@ -292,6 +290,67 @@ def test_bad_sb3_settings_are_one_line_errors(compose_cfg, overrides, key, messa
         validate(compose_cfg(overrides))
     assert err.value.key == key, str(err.value)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "overrides", [["algo.optimize_memory_usage=true"], ["+algo.replay_buffer_kwargs.bogus=1"]]
+)
+@pytest.mark.parametrize("sweep", [False, True])
+def test_what_sb3s_constructor_refuses_is_one_line_before_anything_is_written(
+    tmp_path, overrides, sweep
+):
+    """A single run's pre-flight builds the model that will train, a sweep's one per setting
+    on a spare env: SB3's own refusal is a one-line error naming ``algo``, nothing written."""
+    from rllab3.launch.preflight import prevalidate
+
+    out = [f"hydra.sweep.dir={tmp_path}/s", "-m", "seed=0,1"] if sweep else []
+    argv = ["algo=sac", *overrides, *out, f"hydra.run.dir={tmp_path}/r"]
+    with pytest.raises(ConfigError) as err:
+        prevalidate(argv)
+    assert err.value.key == "algo" and "stable-baselines3 refused these SAC arguments" in str(
+        err.value
+    )
+    assert "\n" not in str(err.value) and not any(tmp_path.iterdir())
+
+
+_COUNTED_RUN = """
+import functools, sys
+import stable_baselines3
+from rllab3 import registry
+
+built, validated = [], []
+init, validate_run = stable_baselines3.PPO.__init__, registry.validate_run
+
+@functools.wraps(init)  # its signature too: PPO's schema is read from it
+def counted_init(self, *args, **kwargs):
+    if kwargs.get("_init_setup_model", True):  # built, not loaded from a zip (the best model)
+        built.append(1)
+    init(self, *args, **kwargs)
+
+def counted_validation(*args, **kwargs):
+    validated.append(1)
+    return validate_run(*args, **kwargs)
+
+stable_baselines3.PPO.__init__, registry.validate_run = counted_init, counted_validation
+from rllab3 import cli
+
+sys.argv = ["rllab3", *sys.argv[1:]]
+cli.main()
+print(f"built {len(built)} validated {len(validated)}")
+"""
+
+
+def test_a_fresh_ppo_run_builds_one_model_and_validates_once(tmp_path):
+    """Pre-flight's validated config and the model it built are what trains: no second
+    validation in Hydra's job, no throwaway model to check the arguments."""
+    args = [*TINY["ppo"], "algo.total_timesteps=512", "algo.n_steps=256", *COMMON]
+    res = subprocess.run(
+        [sys.executable, "-c", _COUNTED_RUN, *args, "hydra.run.dir=run"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "built 1 validated 1", res.stdout
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "completed"
 
 
 @pytest.mark.parametrize(

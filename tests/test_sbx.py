@@ -132,7 +132,7 @@ def test_sbx_arguments_that_map(compose_cfg, overrides):
 
 CONFINED = """
 import os, sys
-from rllab3.algorithms.sb3_config import confine_to_cpus
+from rllab3.threads import confine_to_cpus
 before = len(os.sched_getaffinity(0))
 cpus = confine_to_cpus(1)
 import jax.numpy as jnp

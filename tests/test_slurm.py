@@ -2,8 +2,9 @@
 
 ``make slurm-up`` starts the cluster, ``make test-slurm`` runs these tests (``-m slurm``; ``make
 test`` and ``make test-slow`` leave them out) and prints ``sinfo`` and the jobs' ``sacct``
-states, ``make slurm-down`` stops it (docs/cluster.md). Without a cluster they skip, saying why.
-Every sweep goes through sbatch, SLURM's job arrays, its environment, signals and accounting.
+states, ``make slurm-down`` stops it (docs/guides/slurm.md). Without a cluster they skip,
+saying why. Every sweep goes through sbatch, SLURM's job arrays, its environment, signals and
+accounting.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import yaml
 
 from conftest import run_cli
 from inprocess import wait_for
-from rllab3 import sweep
+from rllab3.launch import plan
 from rllab3.tuning import results
 from sweep_results import assert_same_results, job_dirs, last_line, summary_stamps
 
@@ -31,7 +32,7 @@ DIVERGING_LR = "1e30"  # as in test_sweeps: the policy's parameters overflow, th
 
 def _why_no_slurm() -> str | None:
     """Why these tests cannot run here (None: a cluster answers and has an idle node)."""
-    start = "start the one-node cluster with `make slurm-up` (docs/cluster.md)"
+    start = "start the one-node cluster with `make slurm-up` (docs/guides/slurm.md)"
     if not os.environ.get("SLURM_CONF"):
         return f"SLURM_CONF is not set: {start}"
     if shutil.which("sinfo") is None:
@@ -179,7 +180,7 @@ def test_a_job_slurm_kills_is_one_line_that_says_how_to_continue(tmp_path):
     assert line.startswith("rllab3: error: a job ended without a result: Job ")
     assert "has not produced any output" in line and "hydra.sweep.dir=sweep" in line
     (run,) = job_dirs(tmp_path / "sweep").values()
-    assert run.read_summary() is None and sweep.has_checkpoint(run)  # the re-run resumes it
+    assert run.read_summary() is None and plan.has_checkpoint(run)  # the re-run resumes it
 
 
 # ----------------------------------------------------------------------------- time limit
@@ -206,7 +207,7 @@ def test_a_job_at_its_time_limit_checkpoints_and_the_rerun_completes_it(tmp_path
     (run,) = job_dirs(tmp_path / "sweep").values()
     summary = run.read_summary()
     assert summary["status"] == "interrupted" and 0 < summary["train_episodes"] < episodes
-    assert sweep.has_checkpoint(run)
+    assert plan.has_checkpoint(run)
     assert "SIGUSR2 received" in _job_logs(tmp_path / "sweep")
     assert "1 interrupted" in last_line(first) and "re-run the sweep" in last_line(first)
 

@@ -22,7 +22,8 @@ from inprocess import without_wall_time as _without_timing
 from rllab3 import sweep
 from rllab3.algorithms.reinforce import TrainState
 from rllab3.checkpoint import load_reinforce_checkpoint
-from rllab3.cli import SWEPT_KEYS_ENV, job_dirname
+from rllab3.launch import plan
+from rllab3.launch.compose import SWEPT_KEYS_ENV, job_dirname
 from rllab3.rundir import RunDir
 from sweep_results import assert_same_results
 from sweep_results import job_dirs as _jobs
@@ -228,21 +229,21 @@ def test_completed_run_of_another_config_is_not_replaced(cli, tmp_path):
 def test_plan_job_decisions(tmp_path):
     config = {"seed": 0, "algo": {"lr": 0.005}, "progress": "off", "overwrite": False}
     run = RunDir(tmp_path / "job")
-    assert sweep.plan_job(run, config).action is sweep.Action.run
+    assert plan.plan_job(run, config).action is plan.Action.run
     run.ensure_writable()
     run.write_start(config, ["python"])
-    assert sweep.plan_job(run, config).action is sweep.Action.run  # no checkpoint to resume
+    assert plan.plan_job(run, config).action is plan.Action.run  # no checkpoint to resume
     run.checkpoint_dir.mkdir()
     (run.checkpoint_dir / "reinforce.pt").write_bytes(b"")
-    assert sweep.plan_job(run, config).action is sweep.Action.resume
-    other_seed = sweep.plan_job(run, {**config, "seed": 1})  # an unfinished run is not cleared
-    assert other_seed.action is sweep.Action.refuse and "an unfinished run" in other_seed.reason
+    assert plan.plan_job(run, config).action is plan.Action.resume
+    other_seed = plan.plan_job(run, {**config, "seed": 1})  # an unfinished run is not cleared
+    assert other_seed.action is plan.Action.refuse and "an unfinished run" in other_seed.reason
     run.write_summary({"status": "completed"})
     shown_differently = {**config, "progress": "lines"}
-    assert sweep.plan_job(run, shown_differently).action is sweep.Action.skip
-    other = sweep.plan_job(run, {**config, "algo": {"lr": 0.01}})
-    assert other.action is sweep.Action.refuse and "algo.lr" in other.reason
-    assert sweep.plan_job(run, {**config, "seed": 1}, overwrite=True).action is sweep.Action.run
+    assert plan.plan_job(run, shown_differently).action is plan.Action.skip
+    other = plan.plan_job(run, {**config, "algo": {"lr": 0.01}})
+    assert other.action is plan.Action.refuse and "algo.lr" in other.reason
+    assert plan.plan_job(run, {**config, "seed": 1}, overwrite=True).action is plan.Action.run
 
 
 # ----------------------------------------------------------------------------- experiments
@@ -358,70 +359,83 @@ def test_submitit_time_limit_stops_a_job_with_a_checkpoint(cli, tmp_path):
     (run,) = _jobs(tmp_path / "sweep").values()
     summary = run.read_summary()
     assert summary["status"] == "interrupted" and 0 < summary["train_episodes"] < 100000
-    assert sweep.has_checkpoint(run)
+    assert plan.has_checkpoint(run)
     assert "1 interrupted" in _last_line(res) and "re-run the sweep" in _last_line(res)
     assert json.loads(run.file("summary.json").read_text())["status"] == "interrupted"
 
 
 # ----------------------------------------------------------------------------- pre-validation
 def _count_validations(monkeypatch) -> list[int]:
-    from rllab3 import cli
+    from rllab3.launch import preflight
 
     calls: list[int] = []
-    validate = cli.validate
+    validate = preflight.validate
 
     def counted(cfg):
         calls.append(1)
         return validate(cfg)
 
-    monkeypatch.setattr(cli, "validate", counted)
-    monkeypatch.setattr(cli, "GROUP_KEYS", {})
+    monkeypatch.setattr(preflight, "validate", counted)
     monkeypatch.setenv(SWEPT_KEYS_ENV, "")
     return calls
 
 
 def test_a_sweep_of_many_seeds_is_validated_once_per_setting(monkeypatch, tmp_path):
-    from rllab3 import cli
+    from hydra import initialize_config_dir
+
+    from rllab3.launch import preflight
+    from rllab3.launch.compose import compose_job, conf_dir
+    from rllab3.launch.groups import group_keys
 
     calls = _count_validations(monkeypatch)
     argv = [
         "-m", "hydra/launcher=vectorized", "baseline=none,constant", "seed=range(0,3000)",
         f"hydra.sweep.dir={tmp_path}/sweep",
     ]  # fmt: skip
-    cli.prevalidate(argv)
+    checked = preflight.prevalidate(argv)
     assert len(calls) == 2  # one per baseline, not 6000
-    assert len(cli.GROUP_KEYS) == 6000 and len(set(cli.GROUP_KEYS.values())) == 2
-    assert (
-        cli.GROUP_KEYS[("baseline=none", "seed=2999")]
-        == cli.GROUP_KEYS[("baseline=none", "seed=0")]
-    )
+    tasks = [list(job.task) for job in checked.jobs]
+    assert len(tasks) == 6000 and tasks[2999] == ["baseline=none", "seed=2999"]
+    # the launcher's grouping: one composition per setting too, and one key per baseline
+    composed: list[int] = []
+
+    def compose(i: int):
+        composed.append(i)
+        return compose_job([*tasks[i], f"hydra.sweep.dir={tmp_path}/sweep"])
+
+    with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="rllab3"):
+        keys = group_keys(tasks, compose)
+    assert composed == [0, 3000] and len(set(keys)) == 2 and None not in keys
+    assert keys[:3000] == [keys[0]] * 3000 and keys[3000:] == [keys[3000]] * 3000
 
 
 def test_each_seed_of_a_setting_still_gets_its_range_check(monkeypatch, tmp_path):
-    from rllab3 import cli
     from rllab3.config import ConfigError
+    from rllab3.launch import preflight
 
     calls = _count_validations(monkeypatch)
     argv = ["-m", "seed=0,1,4294967296", f"hydra.sweep.dir={tmp_path}/sweep"]
     with pytest.raises(ConfigError, match=r"^seed: got 4294967296, expected an integer in \[0"):
-        cli.prevalidate(argv)
+        preflight.prevalidate(argv)
     assert len(calls) == 2  # the setting's, then the out-of-range seed's own (its message)
 
 
 def test_a_config_that_interpolates_the_seed_validates_every_job(monkeypatch, tmp_path):
-    from rllab3 import cli
+    from rllab3.launch import preflight
 
     calls = _count_validations(monkeypatch)
-    cli.prevalidate(["-m", "seed=0,1,2", "eval.seed=${seed}", f"hydra.sweep.dir={tmp_path}/s"])
+    preflight.prevalidate(
+        ["-m", "seed=0,1,2", "eval.seed=${seed}", f"hydra.sweep.dir={tmp_path}/s"]
+    )
     assert len(calls) == 3
 
 
 def test_a_sibling_seeds_existing_directory_is_still_checked(monkeypatch, tmp_path):
-    from rllab3 import cli
     from rllab3.config import ConfigError
+    from rllab3.launch import preflight
 
     _count_validations(monkeypatch)
     (tmp_path / "sweep" / "seed=7").mkdir(parents=True)
     (tmp_path / "sweep" / "seed=7" / "notes.txt").write_text("mine")
     with pytest.raises(ConfigError, match=r"seed=7.*holds no rllab3 run"):
-        cli.prevalidate(["-m", "seed=range(0,10)", f"hydra.sweep.dir={tmp_path}/sweep"])
+        preflight.prevalidate(["-m", "seed=range(0,10)", f"hydra.sweep.dir={tmp_path}/sweep"])

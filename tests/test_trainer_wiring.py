@@ -150,7 +150,7 @@ def test_the_autograd_update_trains_through_reinforce_py_and_alone(monkeypatch, 
     """``algo.update=autograd`` runs reinforce.py's loop (the reference), not the compiled
     group engine, and the vectorized launcher never groups it."""
     from rllab3.algorithms import reinforce_group
-    from rllab3.cli import group_key
+    from rllab3.launch.groups import group_key
 
     def no_group(*args, **kwargs):
         raise AssertionError("the compiled group engine ran")

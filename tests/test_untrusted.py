@@ -88,7 +88,7 @@ def poison_replay_buffer(run_dir: Path, marker: Path) -> None:
 def _run(overrides: list[str]):
     from hydra import compose, initialize_config_dir
 
-    from rllab3.cli import conf_dir
+    from rllab3.launch.compose import conf_dir
 
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="test"):
         return validate(compose("config", overrides=overrides))

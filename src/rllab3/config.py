@@ -19,7 +19,6 @@ import enum
 import importlib.util
 import math
 import typing
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,59 +26,26 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, ValidationError
 
 from rllab3.extras import needs_extra
-from rllab3.messages import shorten, shorten_words, shown
-
-
-class ConfigError(ValueError):
-    """A bad config value: ``key`` and a human sentence saying what is allowed."""
-
-    def __init__(self, key: str, message: str) -> None:
-        super().__init__(f"{key}: {message}" if key else message)
-        self.key = key
-
+from rllab3.fields import (  # noqa: F401 (ConfigError, MAX_SEED: where callers import them)
+    HOW_STARTED,
+    MAX_SEED,
+    MAX_TEST_EPISODES,
+    RECORDING,
+    ROLE,
+    SEEDING,
+    ConfigError,
+    check,
+    episode_count,
+    in_unit_interval,
+    in_words,
+    non_negative,
+    positive,
+    seed_range,
+)
+from rllab3.messages import first_line, shorten, shorten_words, shown
 
 # How a command trusts what it reads from a run directory: pickles and names of code alike.
 TRUST_FLAGS = "python -m rllab3.evaluate --trust, or trust_pickles=true"
-
-
-# numpy's legacy global seeding (np.random.seed, SB3's set_random_seed) takes 32-bit seeds only.
-MAX_SEED = 2**32 - 1
-# The test holds every episode in memory at once (the batched CartPole) or runs them one by one
-# (other envs): 1000 times the study's 100 takes seconds to minutes, more is a typo.
-MAX_TEST_EPISODES = 100_000
-
-
-def check(predicate: Callable[[Any], bool], allowed: str, finite: bool = True) -> dict[str, Any]:
-    """Field metadata: ``predicate(value)`` must hold; ``allowed`` says what is allowed.
-
-    Every number in a field (nested ones too) must be finite unless ``finite=False``; the
-    predicate then sees inf and nan itself.
-    """
-    return {"check": (predicate, allowed), "finite": finite}
-
-
-def positive(kind: str = "number") -> dict[str, Any]:
-    return check(lambda v: v > 0, f"a positive {kind}")
-
-
-def non_negative(kind: str = "integer") -> dict[str, Any]:
-    return check(lambda v: v >= 0, f"a non-negative {kind}")
-
-
-def seed_range() -> dict[str, Any]:
-    return check(lambda v: 0 <= v <= MAX_SEED, "an integer in [0, 2**32 - 1] (numpy's seeds)")
-
-
-def episode_count() -> dict[str, Any]:
-    return check(
-        lambda v: 0 < v <= MAX_TEST_EPISODES, f"a positive integer up to {MAX_TEST_EPISODES}"
-    )
-
-
-def in_unit_interval(closed_right: bool = True) -> dict[str, Any]:
-    if closed_right:
-        return check(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
-    return check(lambda v: 0.0 <= v < 1.0, "a number in [0, 1)")
 
 
 # ----------------------------------------------------------------------------- choices
@@ -184,17 +150,29 @@ class EnvConfig:
 PRESET_IDS = {"continuous_cartpole": "ContinuousCartPole-v0", "cartpole": "CartPole-v1"}
 
 
+# Keys added to an algorithm's section after runs were written, with what older runs ran.
+ADDED_ALGO_KEYS = {
+    ("sac", "backend"): "sb3",
+    ("ppo", "backend"): "sb3",
+    ("ppo", "n_envs"): 1,
+    ("sac", "n_envs"): 1,
+    ("sac", "action_noise"): None,
+    ("reinforce", "update"): "compiled",
+}
+
+
 def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     """A run's config.yaml with the keys added since it was written filled in as it ran
     (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off and its
-    timeouts at their defaults, REINFORCE's ``algo.update`` the compiled engine); a copy, the
-    input is unchanged."""
+    timeouts at their defaults, :data:`ADDED_ALGO_KEYS`); a copy, the input is unchanged."""
     logger = config.get("logger")
     if isinstance(logger, dict):  # before the logger group, or before its timeouts
         config = {**config, "logger": _with_added_logger_keys(logger)}
     algo = config.get("algo")
-    if isinstance(algo, dict) and algo.get("name") == "reinforce" and "update" not in algo:
-        config = {**config, "algo": {**algo, "update": ReinforceUpdate.compiled.value}}
+    if isinstance(algo, dict):
+        added = {k: v for (name, k), v in ADDED_ALGO_KEYS.items() if name == algo.get("name")}
+        if not added.keys() <= algo.keys():
+            config = {**config, "algo": {**added, **algo}}
     env = config.get("env")
     if not isinstance(env, dict) or ("id" in env and "kwargs" in env):
         return config
@@ -223,7 +201,8 @@ def _with_added_logger_keys(logger: dict[str, Any]) -> dict[str, Any]:
 class EvalConfig:
     episodes: int = field(default=100, metadata=episode_count())
     model: ModelChoice = ModelChoice.best
-    seed: int = field(default=1_000_000, metadata=non_negative())
+    # the test env's seed offset: part of the seeding, like the run's seed
+    seed: int = field(default=1_000_000, metadata={**non_negative(), ROLE: SEEDING})
 
 
 class WandbMode(enum.StrEnum):
@@ -294,31 +273,49 @@ class RunConfig:
     algo: Any
     baseline: Any
     env: EnvConfig
-    seed: int = field(default=0, metadata=seed_range())
-    threads: int = field(default=1, metadata=positive("integer"))
+    seed: int = field(default=0, metadata={**seed_range(), ROLE: SEEDING})
+    threads: int = field(default=1, metadata={**positive("integer"), ROLE: RECORDING})
     eval: EvalConfig = field(default_factory=EvalConfig)
-    progress: Progress = Progress.auto
-    logger: LoggerConfig = field(default_factory=LoggerConfig)
-    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
-    resume: bool = False  # continue the run in hydra.run.dir from its last checkpoint
-    overwrite: bool = False  # allow starting into a directory that holds a completed run
-    trust_pickles: bool = False  # load SB3 zips / replay buffers with SB3's own unpickling
-    experiment_name: str | None = None
+    progress: Progress = field(default=Progress.auto, metadata={ROLE: HOW_STARTED})
+    logger: LoggerConfig = field(default_factory=LoggerConfig, metadata={ROLE: RECORDING})
+    checkpoint: CheckpointConfig = field(
+        default_factory=CheckpointConfig, metadata={ROLE: RECORDING}
+    )
+    # continue the run in hydra.run.dir from its last checkpoint
+    resume: bool = field(default=False, metadata={ROLE: HOW_STARTED})
+    # allow starting into a directory that holds a completed run
+    overwrite: bool = field(default=False, metadata={ROLE: HOW_STARTED})
+    # load SB3 zips / replay buffers with SB3's own unpickling
+    trust_pickles: bool = field(default=False, metadata={ROLE: HOW_STARTED})
+    experiment_name: str | None = field(default=None, metadata={ROLE: RECORDING})
+
+
+def role_keys(schema: type, role: str, prefix: str = "") -> list[str]:
+    """The dotted keys of ``schema`` (nested dataclasses too) whose field metadata has ``role``."""
+    keys, types = [], typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        key, tp = f"{prefix}{f.name}", types[f.name]
+        if f.metadata.get(ROLE) == role:
+            keys.append(key)
+        elif isinstance(tp, type) and dataclasses.is_dataclass(tp):
+            keys += role_keys(tp, role, f"{key}.")
+    return keys
+
+
+# How a run is started or shown, never what it computes: left out when a directory's run is
+# compared with a job's config (the plan), of a group's key, and of a sweep job's name.
+NOT_COMPARED = tuple(role_keys(RunConfig, HOW_STARTED))
+# Keys that do not define what a run measures: the report's settings leave them out, and the
+# seeds. Algorithm sections are typed per algorithm (the registry): their logging cadence too.
+NOT_A_SETTING = (
+    *role_keys(RunConfig, SEEDING),
+    *NOT_COMPARED,
+    *role_keys(RunConfig, RECORDING),
+    "algo.log_every",
+)
 
 
 # ----------------------------------------------------------------------------- validation
-def _describe(tp: Any) -> str:
-    origin = typing.get_origin(tp)
-    if origin is typing.Union or origin is getattr(__import__("types"), "UnionType", None):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        return " or ".join(_describe(a) for a in args) + " (or null)"
-    if isinstance(tp, type) and issubclass(tp, enum.Enum):
-        return "one of " + ", ".join(m.value for m in tp)
-    return {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(
-        tp, getattr(tp, "__name__", str(tp))
-    )
-
-
 def _section_type(tp: Any) -> type | None:
     """The dataclass of a section's annotation (``X`` or an optional ``X | None``), else None."""
     optional = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -365,10 +362,10 @@ def _merge(schema: type, node: Any, prefix: str) -> Any:
         tp = _field_type(schema, full)
         raise ConfigError(
             f"{prefix}.{full}".strip("."),
-            f"got {_value_repr(err)}, expected {_describe(tp) if tp else 'a valid value'}",
+            f"got {_value_repr(err)}, expected {in_words(tp) if tp else 'a valid value'}",
         ) from None
     except OmegaConfBaseException as err:  # missing mandatory values and the like
-        raise ConfigError(prefix, str(err).splitlines()[0]) from None
+        raise ConfigError(prefix, first_line(err, None)) from None
     _check_ranges(obj, prefix)
     return obj
 
@@ -478,8 +475,7 @@ def _env_node(node: DictConfig) -> DictConfig:
 
 
 def _first_line(err: BaseException) -> str:
-    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-    return shorten_words(text.split(" was raised from the environment creator")[0])
+    return shorten_words(first_line(err, None).split(" was raised from the environment creator")[0])
 
 
 def check_env(env: EnvConfig) -> Any:

@@ -2,7 +2,7 @@
 
 The core install (``make run``) trains REINFORCE and SB3 and writes the report; everything else
 is an extra the user picks: ``make setup EXTRAS="tracking tune"`` or ``uv sync --extra tracking``
-(docs/install.md).
+(docs/guides/install.md).
 """
 
 from __future__ import annotations

@@ -29,3 +29,25 @@ def shown(value: Any) -> str:
         return shorten(repr(value))
     except ValueError:  # an int past Python's 4300-digit limit of int -> str
         return f"an integer of {value.bit_length()} bits"
+
+
+def first_line(what: object, limit: int | None = 200) -> str:
+    """The first line of a message (``what``: a text or an exception, whose type names it when
+    it says nothing), cut at ``limit`` characters (None: whole): to quote another's error."""
+    text = str(what).strip()
+    if not text:
+        return type(what).__name__ if isinstance(what, BaseException) else ""
+    line = text.splitlines()[0]
+    return line if limit is None or len(line) <= limit else line[: limit - 3] + "..."
+
+
+EXIT_FAILED = 1  # a run failed
+EXIT_BAD_CONFIG = 2  # refused before anything started: a bad value, a refused directory
+
+
+def error_exit(message: str, status: int = EXIT_BAD_CONFIG) -> None:
+    """One line on stderr, ``rllab3: error: ...``, and exit with ``status``."""
+    import sys
+
+    print(f"rllab3: error: {shorten_words(message)}", file=sys.stderr, flush=True)
+    sys.exit(status)

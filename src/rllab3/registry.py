@@ -23,7 +23,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
-from rllab3.algorithms.sb3_config import SB3Spec, positive_above_one, sb3_schema
+from rllab3.algorithms.sb3_config import SB3Spec, sb3_schema
 from rllab3.config import (
     TRUST_FLAGS,
     ConfigError,
@@ -34,6 +34,7 @@ from rllab3.config import (
     validate_run,
     with_added_keys,
 )
+from rllab3.fields import positive_above_one
 from rllab3.messages import shown
 
 
@@ -50,6 +51,10 @@ class Algorithm:
     discrete_actions: bool  # takes a Discrete action space
     continuous_actions: bool = True  # takes a Box action space (any shape)
     check: str | None = None  # "module:function": check(run) raises ConfigError (optional)
+    # "module:function": build_check(run) raises ConfigError for what the learner's constructor
+    # refuses (optional): pre-flight's check of a sweep's setting; a single run's pre-flight
+    # instead builds its learner's model (``learner.construct()``) and trains that one
+    build_check: str | None = None
     # "module:Class": Class(learners).learn(ctxs, fail) trains runs that differ only in their
     # seed together in one process (hydra/launcher=vectorized); None: one run per process
     group_learner: str | None = None
@@ -86,6 +91,12 @@ class Algorithm:
 
             get_method(_target(self.check))(run)
 
+    def check_build(self, run: Any) -> None:
+        if self.build_check is not None:
+            from hydra.utils import get_method
+
+            get_method(_target(self.build_check))(run)
+
 
 def sb3_algorithm(
     sb3: str,
@@ -114,6 +125,7 @@ def sb3_algorithm(
         discrete_actions=discrete_actions,
         continuous_actions=continuous_actions,
         check="rllab3.algorithms.sb3:check_config",
+        build_check="rllab3.algorithms.sb3:check_build",
     )
 
 

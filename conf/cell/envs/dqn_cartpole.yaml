@@ -1,6 +1,6 @@
 # @package _global_
 # Experiment envs: DQN on CartPole-v1 with rl-zoo's settings (hyperparams/dqn.yml,
-# docs/envs-reference.md).
+# docs/study/envs-reference.md).
 defaults:
   - override /algo: dqn
   - override /baseline: none

@@ -1,6 +1,6 @@
 # @package _global_
 # Experiment envs: PPO on Acrobot-v1 with rl-zoo's settings (hyperparams/ppo.yml,
-# docs/envs-reference.md).
+# docs/study/envs-reference.md).
 defaults:
   - /cell/ppo
   - override /env: acrobot

@@ -1,6 +1,6 @@
 # @package _global_
 # Experiment envs: PPO on MountainCarContinuous-v0 with rl-zoo's tuned settings
-# (hyperparams/ppo.yml, docs/envs-reference.md).
+# (hyperparams/ppo.yml, docs/study/envs-reference.md).
 defaults:
   - /cell/ppo
   - override /env: mountain_car_continuous

@@ -1,6 +1,6 @@
 # @package _global_
 # Experiment envs: PPO on Pendulum-v1 with rl-zoo's tuned settings (hyperparams/ppo.yml,
-# docs/envs-reference.md); every other argument SB3's default, as in conf/algo/ppo.yaml.
+# docs/study/envs-reference.md); every other argument SB3's default, as in conf/algo/ppo.yaml.
 defaults:
   - /cell/ppo
   - override /env: pendulum

@@ -43,6 +43,38 @@ _REFUSED_KEYS = (
 _REQUEST_KEYS = ("partition", "cpus_per_task", "mem_gb", "timeout_min")
 
 
+# SLURM checks time limits every 30 s: the warning signal can come that much before
+# signal_delay_s; a job then still needs time to start training (and handle the signal).
+SLURM_CHECK_S, JOB_START_S = 30, 20
+
+
+def check_keys(launcher: Any, jobs: Sequence[Any]) -> None:
+    """The launcher's keys against the jobs (rllab3's pre-flight, before anything is submitted):
+    one array job asks for one ``cpus_per_task`` for all, and a warning signal must come after
+    the job has started."""
+    from rllab3.config import ConfigError
+
+    cpus = launcher.get("cpus_per_task")
+    most = max(run_cfg.threads for run_cfg in jobs)
+    if isinstance(cpus, int) and most > cpus:
+        raise ConfigError(
+            "hydra.launcher.cpus_per_task",
+            f"is {cpus} for every job of the sweep (one SLURM job array), but a job has "
+            f"threads={most}: set hydra.launcher.cpus_per_task={most}, or sweep threads in "
+            "separate commands",
+        )
+    timeout, delay = launcher.get("timeout_min"), launcher.get("signal_delay_s")
+    if isinstance(timeout, int) and isinstance(delay, int):
+        latest = timeout * 60 - SLURM_CHECK_S - JOB_START_S
+        if delay > latest:
+            raise ConfigError(
+                "hydra.launcher.signal_delay_s",
+                f"got {delay} with timeout_min={timeout}: SLURM may send the signal up to "
+                f"{SLURM_CHECK_S} s earlier than asked, before the job has started training; "
+                f"use at most timeout_min*60 - {SLURM_CHECK_S + JOB_START_S} (here {latest})",
+            )
+
+
 def sbatch_refusal(stderr: str, params: dict[str, Any]) -> str:
     """sbatch's error lines as one message naming the launcher key they most likely refer to."""
     reasons = [
@@ -91,7 +123,7 @@ if _SubmititSlurmLauncher is not None:
         def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Any:
             from submitit.core.utils import FailedJobError, UncompletedJobError
 
-            from rllab3.cli import EXIT_FAILED, error_exit
+            from rllab3.messages import EXIT_FAILED, error_exit
 
             cpus = self.params.get("cpus_per_task")
             if cpus is not None:

@@ -2,10 +2,10 @@
 
 The launcher groups a sweep's jobs whose validated configs differ only in ``seed`` (for an
 algorithm with a group learner in rllab3's registry: REINFORCE) and trains each group in one
-process (:func:`rllab3.cli.run_group`: every seed still writes its own complete run directory).
-Other jobs run one per process, as with the joblib launcher. ``n_jobs`` processes run at a time
-(joblib's loky workers; -1: every core, as joblib counts them); ``max_group`` bounds a group's
-size (null: the grouped jobs spread evenly over the processes).
+process (:func:`rllab3.launch.groups.run_group`: every seed still writes its own complete run
+directory). Other jobs run one per process, as with the joblib launcher. ``n_jobs`` processes
+run at a time (joblib's loky workers; -1: every core, as joblib counts them); ``max_group``
+bounds a group's size (null: the grouped jobs spread evenly over the processes).
 
     python -m rllab3 -m baseline=none,constant,normalized,value 'seed=range(0,20)' \\
         hydra/launcher=vectorized
@@ -61,6 +61,22 @@ ConfigStore.instance().store(
 )
 
 
+def check_keys(launcher: DictConfig, jobs: Sequence[Any]) -> None:
+    """This launcher's keys, checked by rllab3's pre-flight before its processes start."""
+    from rllab3.config import ConfigError
+
+    max_group, n_jobs = launcher.get("max_group"), launcher.get("n_jobs")
+    if max_group is not None and (not isinstance(max_group, int) or max_group < 1):
+        raise ConfigError(
+            "hydra.launcher.max_group", f"got {max_group!r}; expected an integer >= 1 or null"
+        )
+    if not isinstance(n_jobs, int) or n_jobs == 0:
+        raise ConfigError(
+            "hydra.launcher.n_jobs",
+            f"got {n_jobs!r}; expected processes at a time (>= 1, or -1 for every core)",
+        )
+
+
 def _job_config(
     hydra_context: HydraContext, config: DictConfig, idx: int, overrides: Sequence[str]
 ) -> DictConfig:
@@ -97,7 +113,7 @@ def _execute(
             ret = JobReturn(status=JobStatus.COMPLETED)  # once the other jobs have returned
             ret.rllab3_exit_status = stop.code
         return [ret]
-    from rllab3.cli import run_group
+    from rllab3.launch.groups import run_group
 
     return run_group(hydra_context, configs)
 
@@ -185,19 +201,17 @@ class VectorizedLauncher(Launcher):
     ) -> Sequence[JobReturn]:
         from joblib import Parallel, delayed, effective_n_jobs
 
-        from rllab3.cli import job_group_key
+        from rllab3.launch.groups import group_keys
 
         assert self.config is not None and self.hydra_context is not None
         setup_globals()
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         hydra_context, config = self.hydra_context, self.config
-        keys = [
-            job_group_key(
-                list(o), lambda i=i, o=o: _job_config(hydra_context, config, initial_job_idx + i, o)
-            )
-            for i, o in enumerate(job_overrides)
-        ]
+        keys = group_keys(
+            [list(o) for o in job_overrides],
+            lambda i: _job_config(hydra_context, config, initial_job_idx + i, job_overrides[i]),
+        )
         n_workers = effective_n_jobs(self.n_jobs)
         units = plan_units(keys, n_workers, self.max_group)
         log.info(

@@ -11,7 +11,7 @@ ones (``rllab3.tuning.trial``). Re-running the command into the same ``hydra.swe
 continues the study up to ``n_trials`` trials in all (with the same search space, unless
 ``allow_space_change``). One sweeper drives a sweep directory: it holds the directory's lock
 (``rllab3.rundir.locked``) for its whole life, and drives only the trials it asked for (several
-sweep directories on one storage are workers of one study). See docs/tuning.md.
+sweep directories on one storage are workers of one study). See docs/guides/tuning.md.
 """
 
 # No ``from __future__ import annotations``: Hydra executes plugin modules before they are in
@@ -90,15 +90,15 @@ class OptunaSweeper(Sweeper):
         directory another sweeper drives) is one ``rllab3: error:`` line and exit status 2,
         with nothing left behind (no trial told, no file written)."""
         from rllab3 import rundir as rd
-        from rllab3.cli import error_exit
         from rllab3.config import ConfigError
+        from rllab3.messages import error_exit
         from rllab3.tuning.settings import check_settings
         from rllab3.tuning.space import parse_space
 
         assert self.config is not None
         self.sweep_dir = Path(str(self.config.hydra.sweep.dir))
         try:
-            check_settings(self.settings)  # rllab3.cli checked it already; a plain Hydra app too
+            check_settings(self.settings)  # pre-flight checked it already; a plain Hydra app too
             space = parse_space([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
             created = _missing_dirs(self.sweep_dir)
             with rd.locked(self.sweep_dir):
@@ -280,7 +280,7 @@ class OptunaSweeper(Sweeper):
 
     def _stale_trials(self, study: Any, space: Any) -> list[tuple]:
         """Trials a stopped run of this sweep directory left running: run again, their
-        completed jobs are skipped and their interrupted ones resumed (``rllab3.sweep``). The
+        completed jobs are skipped and their interrupted ones resumed (``rllab3.launch.plan``). The
         lock makes them stale: no other sweeper drives this directory. One whose parameters
         are not the (changed: ``allow_space_change``) space's is failed instead."""
         from optuna.trial import TrialState
@@ -389,7 +389,7 @@ class OptunaSweeper(Sweeper):
 
 
 # a sweep directory has one driver; workers of one study share its storage from their own
-_ANOTHER_DIR = "hydra.sweep.dir (each worker of a shared study has its own: docs/tuning.md)"
+_ANOTHER_DIR = "hydra.sweep.dir (each worker of a shared study has its own: docs/guides/tuning.md)"
 
 
 def _missing_dirs(path: Path) -> list[Path]:

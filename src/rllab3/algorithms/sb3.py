@@ -61,29 +61,36 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
+from rllab3.algorithms.sb3_callbacks import (
+    Checkpointer,
+    EpisodeLog,
+    LossesWriter,
+    ModelSelection,
+    StopOnRequest,
+    TrainTimesteps,
+)
 from rllab3.algorithms.sb3_config import (
     Backend,
     algo_class,
     backend_of,
-    confine_to_cpus,
     make_action_noise,
     sb3_kwargs,
 )
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_SEED, ConfigError
 from rllab3.envs import make_env
-from rllab3.evaluation import evaluate_policy
+from rllab3.messages import first_line
 from rllab3.runner import Counters
+from rllab3.threads import confine_to_cpus
 
-SELECTION_SEED = 2_000_000
 CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
 CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
@@ -152,12 +159,16 @@ def reference_model(run: Any) -> BaseAlgorithm:
         env.close()
 
 
-def load_model(run: Any, path: Path, env: Any = None) -> BaseAlgorithm:
-    """A model zip of this run, loaded without unpickling (SB3's loader with trust_pickles)."""
+def load_model(
+    run: Any, path: Path, env: Any = None, reference: BaseAlgorithm | None = None
+) -> BaseAlgorithm:
+    """A model zip of this run, loaded without unpickling (SB3's loader with trust_pickles);
+    its config-dependent entries come from ``reference`` (a model of the same config, e.g.
+    the one that trained), else from one built for the purpose."""
     return sb3_io.load_model(
         algo_class(run.algo, run.threads),
         path,
-        lambda: reference_model(run),
+        (lambda: reference) if reference is not None else (lambda: reference_model(run)),
         env=env,
         trust=run.trust_pickles,
     )
@@ -173,22 +184,36 @@ def load_actor(
 
 
 def check_config(run: Any) -> None:
-    """The registry's check for SB3 algorithms (``sb3_config``'s docstring, step 4): the
-    names and class names, then the model built as training builds it, on a spare env."""
-    algo_class(run.algo, run.threads)  # sbx: installed? JAX pinned before its first import
-    sb3_kwargs(run.algo)  # names and class names, with the precise key in the message
-    env = make_train_env(run.env, run.algo.n_envs)
+    """The registry's check for SB3 algorithms (``sb3_config``'s docstring, steps 1-3): the
+    class (sbx: installed? JAX pinned before its first import), the argument and class names
+    with the precise key in the message. What SB3's constructor itself refuses is found where
+    the model is built: :func:`build_checked`."""
+    algo_class(run.algo, run.threads)
+    sb3_kwargs(run.algo)
+
+
+def build_checked(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
+    """:func:`build_model`, whatever SB3 refuses (an assertion, a shape it cannot build) as one
+    :class:`ConfigError` line."""
     try:
-        build_model(run, env, seed=None)
+        return build_model(run, env, seed)
     except ConfigError:
         raise
     except (AssertionError, ValueError, TypeError, KeyError, RuntimeError) as err:
-        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
         library = "sbx" if backend_of(run.algo) is Backend.sbx else "stable-baselines3"
         raise ConfigError(
             "algo",
-            f"{library} refused these {algo_class(run.algo).__name__} arguments: {first}",
+            f"{library} refused these {algo_class(run.algo).__name__} arguments: "
+            f"{first_line(err, None)}",
         ) from None
+
+
+def check_build(run: Any) -> None:
+    """Pre-flight of a sweep's setting (its jobs build their own models elsewhere): the model
+    built as training builds it, on a spare env."""
+    env = make_train_env(run.env, run.algo.n_envs)
+    try:
+        build_checked(run, env, seed=None)
     finally:
         env.close()
 
@@ -208,154 +233,6 @@ class TrainState:
     loss_rows: int = 0
     last_n_updates: int | None = None
     pending_train_values: dict[str, float] = dataclasses.field(default_factory=dict)
-
-
-def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> float:
-    """``losses.csv``'s ``loss``: what the algorithm minimises, from SB3's ``train/*`` values.
-
-    SB3's own ``loss`` where it logs one (PPO, DQN); ``actor_loss + critic_loss`` (SAC, TD3,
-    DDPG; nan in a TD3 row whose dump saw no delayed actor update); A2C's
-    ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (its a2c.py's ``loss``,
-    with the config's coefficients, ``coefficient(name)``); nan for anything else.
-    """
-    if "loss" in train:
-        return float(train["loss"])
-    if "actor_loss" in train or "critic_loss" in train:
-        return float(train.get("actor_loss", math.nan)) + float(train.get("critic_loss", math.nan))
-    if {"policy_loss", "entropy_loss", "value_loss"} <= set(train):
-        return (
-            float(train["policy_loss"])
-            + coefficient("ent_coef") * float(train["entropy_loss"])
-            + coefficient("vf_coef") * float(train["value_loss"])
-        )
-    return math.nan
-
-
-class LossesWriter(KVWriter):
-    """An SB3 logger output: ``losses.csv`` rows (through the Runner) from the dumps that
-    carry ``train/*`` values.
-
-    Columns: ``update`` (row number), ``timesteps`` (env steps when the logged ``train()`` ran),
-    ``loss`` (:func:`total_loss`), then SB3's ``train/*`` keys without the prefix, whatever the
-    algorithm logs. The columns are fixed by the first row (a resumed run keeps the file's
-    header). The run's ``algo`` section gives A2C's loss coefficients.
-
-    SB3 dumps PPO's values of update ``k`` at the end of rollout ``k + 1`` (and never the last
-    update's: the learner dumps once more after ``learn``), so the step of the dump is not the
-    step of the update; :class:`TrainTimesteps` tracks the latter.
-    """
-
-    def __init__(self, ctx: Any, state: TrainState) -> None:
-        self.ctx, self.state = ctx, state
-        self.train_timesteps = 0  # set by TrainTimesteps
-
-    def coefficient(self, name: str) -> float:
-        return float(getattr(self.ctx.run.algo, name))
-
-    def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
-        train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
-        if not train or train.get("n_updates") == self.state.last_n_updates:
-            return  # no update since the last row (e.g. PPO's first dump)
-        loss = total_loss(train, self.coefficient)
-        train.pop("loss", None)
-        self.ctx.losses({"timesteps": self.train_timesteps, "loss": loss, **train})
-        self.state.loss_rows = self.ctx.counters.loss_rows
-        self.state.last_n_updates = train.get("n_updates")
-
-    def close(self) -> None:
-        pass  # the Runner closes losses.csv
-
-
-class TrainTimesteps(BaseCallback):
-    """The env steps at SB3's last ``train()``: learn alternates rollouts and ``train()``, so
-    it is the step count when the current rollout started."""
-
-    def __init__(self, losses: LossesWriter):
-        super().__init__()
-        self.losses = losses
-
-    def _on_rollout_start(self) -> None:
-        self.losses.train_timesteps = self.model.num_timesteps
-
-    def _on_step(self) -> bool:
-        return True
-
-
-class EpisodeLog(BaseCallback):
-    """Each finished training episode (Monitor's episode info) to the Runner."""
-
-    def __init__(self, ctx: Any):
-        super().__init__()
-        self.ctx = ctx
-
-    def _on_step(self) -> bool:
-        for info in self.locals["infos"]:
-            episode = info.get("episode")
-            if episode is not None:
-                self.ctx.episode(float(episode["r"]), int(episode["l"]), self.num_timesteps)
-        return True
-
-
-def reached_multiple(num_timesteps: int, n_envs: int, every: int) -> bool:
-    """True at the step that passed a multiple of ``every``: ``num_timesteps`` advances by
-    ``n_envs`` per step (with one env: ``num_timesteps % every == 0``)."""
-    return num_timesteps // every > (num_timesteps - n_envs) // every
-
-
-class ModelSelection(BaseCallback):
-    """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
-
-    def __init__(self, ctx: Any, state: TrainState):
-        super().__init__()
-        self.ctx, self.run, self.state = ctx, ctx.run, state
-
-    def _on_step(self) -> bool:
-        if not reached_multiple(self.num_timesteps, self.model.n_envs, self.run.algo.eval_freq):
-            return True
-        with self.ctx.clock.paused("selection"):
-            returns, lengths = evaluate_policy(
-                deterministic_actor(self.model),
-                self.run.env,
-                self.run.algo.eval_episodes,
-                seed=self.run.seed + SELECTION_SEED + self.state.evaluations,
-            )
-            mean = float(np.mean(returns))
-            best = mean > self.state.best_return
-            if best:
-                self.state.best_return, self.state.best_timesteps = mean, self.num_timesteps
-                with rd.atomic_path(self.ctx.rundir.model_path("best", ".zip")) as tmp:
-                    sb3_io.save_model(self.model, tmp)
-            self.ctx.evaluation(self.num_timesteps, returns, lengths, best)
-            self.state.evaluations = self.ctx.counters.evaluations
-        return True
-
-
-class Checkpointer(BaseCallback):
-    """At the Runner's checkpoint schedule (``checkpoint.every_steps``): a checkpoint."""
-
-    def __init__(self, ctx: Any):
-        super().__init__()
-        self.ctx = ctx
-
-    def _on_step(self) -> bool:
-        self.ctx.counters.timesteps = self.num_timesteps
-        if self.ctx.checkpoint_due():
-            self.ctx.checkpoint()
-        return True
-
-
-class StopOnRequest(BaseCallback):
-    """Ends ``learn`` at the next step once the Runner's stop flag is set."""
-
-    def __init__(self, ctx: Any):
-        super().__init__()
-        self.ctx = ctx
-        self.stopped = False
-
-    def _on_step(self) -> bool:
-        if self.ctx.stopping:
-            self.stopped = True
-        return not self.stopped
 
 
 # ----------------------------------------------------------------------------- checkpoints
@@ -445,12 +322,23 @@ class SB3Learner:
         self.resume_slack = 0
         self.state = TrainState()
         self.folder: Path | None = None
+        self.model: BaseAlgorithm | None = None
         if backend_of(run.algo) is Backend.sbx:  # JAX's thread pool on the job's cores
             confine_to_cpus(run.threads)
         self.env = make_train_env(run.env, run.algo.n_envs)
 
+    def construct(self) -> None:
+        """Build the model that trains (:func:`build_checked`: a ``ConfigError`` for what SB3
+        refuses), ahead of :meth:`build`: a single run's pre-flight does, before anything is
+        written. SB3 seeds every global RNG as it builds; their states after it are kept, so
+        training starts from them whenever it starts."""
+        self.model = build_checked(self.run, self.env, seed=self.run.seed)
+        self._rng_after_build = global_rng_states()
+
     def build(self, ctx: Any) -> None:
-        self.model = build_model(self.run, self.env, seed=self.run.seed)
+        if self.model is None:
+            self.construct()
+        set_global_rng_states(self._rng_after_build)
 
     def restore(self, ctx: Any) -> Counters | None:
         if not (ctx.rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
@@ -494,7 +382,7 @@ class SB3Learner:
             [
                 TrainTimesteps(losses),
                 EpisodeLog(ctx),
-                ModelSelection(ctx, state),
+                ModelSelection(ctx, state, deterministic_actor),
                 Checkpointer(ctx),
                 stop,
             ]
@@ -530,7 +418,8 @@ class SB3Learner:
     def test_actor(self, ctx: Any, which: str) -> Callable[[np.ndarray], np.ndarray]:
         if which == "final":
             return deterministic_actor(self.model)
-        return deterministic_actor(load_model(self.run, ctx.rundir.model_path("best", ".zip")))
+        best = ctx.rundir.model_path("best", ".zip")
+        return deterministic_actor(load_model(self.run, best, reference=self.model))
 
     def summary(self, ctx: Any) -> dict[str, Any]:
         state = self.state
@@ -544,3 +433,23 @@ class SB3Learner:
                 state.best_return if math.isfinite(state.best_return) else None
             ),
         }
+
+
+def global_rng_states() -> tuple[Any, ...]:
+    """Python's, numpy's global and torch's RNG states (what SB3's seeding sets)."""
+    import random
+
+    import torch
+
+    return random.getstate(), np.random.get_state(), torch.get_rng_state()
+
+
+def set_global_rng_states(states: tuple[Any, ...]) -> None:
+    import random
+
+    import torch
+
+    python, numpy, torch_state = states
+    random.setstate(python)
+    np.random.set_state(numpy)
+    torch.set_rng_state(torch_state)

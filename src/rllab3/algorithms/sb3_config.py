@@ -27,30 +27,33 @@ imports SB3 before an SB3 algorithm is validated (a REINFORCE run never does).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import enum
 import importlib.util
 import inspect
 import os
-import re
-import sys
 import types
 import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-from rllab3.config import (
+from rllab3.extras import needs_extra
+from rllab3.fields import (
     ConfigError,
     check,
     episode_count,
     in_unit_interval,
+    in_words,
+    is_auto_or_non_negative,
+    is_auto_or_number,
+    is_train_freq,
+    minus_one_or_positive,
     non_negative,
+    optional_positive,
     positive,
 )
-from rllab3.extras import needs_extra
 from rllab3.messages import shown
+from rllab3.threads import pin_jax_threads
 
 # Keys of the algo section that are rllab3's, not SB3 constructor arguments.
 RLLAB3_KEYS = (
@@ -97,41 +100,6 @@ class Backend(enum.StrEnum):
     sbx = "sbx"
 
 
-def _optional_positive() -> dict[str, Any]:
-    return check(lambda v: v > 0, "a positive number (or null)")
-
-
-def positive_above_one() -> dict[str, Any]:
-    return check(lambda v: v > 1, "an integer > 1")
-
-
-def _minus_one_or_positive() -> dict[str, Any]:
-    return check(lambda v: v == -1 or v > 0, "-1 or a positive integer")
-
-
-def _is_auto_or_non_negative(v: Any) -> bool:
-    if isinstance(v, str):
-        return re.fullmatch(r"auto(_\d+(\.\d*)?([eE][-+]?\d+)?)?", v) is not None
-    return isinstance(v, int | float) and not isinstance(v, bool) and v >= 0
-
-
-def _is_auto_or_number(v: Any) -> bool:
-    return v == "auto" or (isinstance(v, int | float) and not isinstance(v, bool))
-
-
-def _is_train_freq(v: Any) -> bool:
-    if isinstance(v, int) and not isinstance(v, bool):
-        return v > 0
-    return (
-        isinstance(v, list | tuple)
-        and len(v) == 2
-        and isinstance(v[0], int)
-        and not isinstance(v[0], bool)
-        and v[0] > 0
-        and v[1] in ("step", "episode")
-    )
-
-
 # Range checks of the SB3 arguments that several algorithms share, by argument name; a
 # registry line can replace one for its algorithm (PPO's batch_size > 1).
 CHECKS: dict[str, dict[str, Any]] = {
@@ -145,20 +113,20 @@ CHECKS: dict[str, dict[str, Any]] = {
     "n_steps": positive("integer"),
     "n_epochs": positive("integer"),
     "clip_range": positive(),
-    "clip_range_vf": _optional_positive(),
+    "clip_range_vf": optional_positive(),
     "ent_coef": non_negative("number"),
     "vf_coef": non_negative("number"),
     # inf is torch's way to turn gradient clipping off (clip_grad_norm_ then scales by 1).
     "max_grad_norm": check(lambda v: v > 0, "a positive number or inf", finite=False),
-    "sde_sample_freq": _minus_one_or_positive(),
-    "target_kl": _optional_positive(),
+    "sde_sample_freq": minus_one_or_positive(),
+    "target_kl": optional_positive(),
     "stats_window_size": positive("integer"),
-    "train_freq": check(_is_train_freq, "a positive integer or [n, step|episode]"),
+    "train_freq": check(is_train_freq, "a positive integer or [n, step|episode]"),
     "gradient_steps": check(
         lambda v: v >= -1, "-1 (one per env step of the rollout) or an integer >= 0"
     ),
     "target_update_interval": positive("integer"),
-    "target_entropy": check(_is_auto_or_number, "auto or a number"),
+    "target_entropy": check(is_auto_or_number, "auto or a number"),
     "policy_delay": positive("integer"),
     "target_policy_noise": non_negative("number"),
     "target_noise_clip": non_negative("number"),
@@ -169,7 +137,7 @@ CHECKS: dict[str, dict[str, Any]] = {
 }
 # Where the argument is not a plain number (SAC's "auto" temperature), its own check.
 CHECKS_OF_ANY = {
-    "ent_coef": check(_is_auto_or_non_negative, "auto, auto_<initial value> or a number >= 0"),
+    "ent_coef": check(is_auto_or_non_negative, "auto, auto_<initial value> or a number >= 0"),
 }
 
 
@@ -318,75 +286,6 @@ def backend_of(algo: Any) -> Backend:
     return Backend(value or Backend.sb3)
 
 
-def pin_jax_threads(threads: int) -> None:
-    """JAX on the CPU with ``threads`` threads: the environment jax reads at its first import.
-
-    ``JAX_PLATFORMS=cpu`` and ``XLA_FLAGS`` (multi-threaded Eigen off for one thread; values
-    already in the environment win). These alone do not hold XLA to one core: it sizes its
-    intra-op pool by the CPUs the process may run on; the trainer confines the job with
-    :func:`confine_to_cpus`.
-    """
-    if "jax" in sys.modules:
-        return  # too late to change anything; the first caller's setting holds
-    os.environ.setdefault("JAX_PLATFORMS", "cpu")
-    os.environ.setdefault(
-        "XLA_FLAGS",
-        f"--xla_cpu_multi_thread_eigen={str(threads > 1).lower()}"
-        f" intra_op_parallelism_threads={threads}",
-    )
-
-
-def confine_to_cpus(threads: int) -> list[int] | None:
-    """Run this process (all its threads, XLA's pool included) on ``threads`` of its CPUs.
-
-    Called by the job itself (never by a sweep's launcher, whose workers would inherit it).
-    Each CPU is claimed with a lock file that concurrent rllab3 jobs on the machine skip,
-    released when the process ends; with all claimed, jobs share, spread by process id.
-    Nothing happens when the process may use no more than ``threads`` CPUs already (e.g. under
-    ``taskset`` or a scheduler's binding) or with ``RLLAB3_JAX_AFFINITY=0``. Returns the CPUs.
-    """
-    if os.environ.get("RLLAB3_JAX_AFFINITY", "1") == "0" or not hasattr(os, "sched_setaffinity"):
-        return None
-    allowed = sorted(os.sched_getaffinity(0))
-    if threads >= len(allowed):
-        return None
-    cpus = _claim_cpus(allowed, threads)
-    for task in Path("/proc/self/task").iterdir():  # sched_setaffinity(0) is one thread's
-        with contextlib.suppress(OSError, ValueError):
-            os.sched_setaffinity(int(task.name), cpus)
-    os.sched_setaffinity(0, cpus)
-    return cpus
-
-
-_CPU_LOCKS: list[Any] = []  # held open for the life of the process
-
-
-def _claim_cpus(allowed: list[int], n: int) -> list[int]:
-    """``n`` of ``allowed``: those no other rllab3 process has claimed first (by lock file)."""
-    import fcntl
-    import tempfile
-
-    claimed: list[int] = []
-    for cpu in allowed:
-        if len(claimed) == n:
-            break
-        try:
-            fh = open(Path(tempfile.gettempdir()) / f"rllab3-cpu{cpu}.lock", "a")  # noqa: SIM115
-        except OSError:
-            continue
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        _CPU_LOCKS.append(fh)
-        claimed.append(cpu)
-    rest = [c for c in allowed if c not in claimed]  # all taken: share, spread by process id
-    start = os.getpid() % len(rest) if rest else 0
-    claimed += (rest[start:] + rest[:start])[: n - len(claimed)]
-    return claimed
-
-
 def sbx_available() -> bool:
     return importlib.util.find_spec("sbx") is not None
 
@@ -505,8 +404,7 @@ def _check_scalar_type(key: str, value: Any, annotation: Any) -> None:
     if annotation is float:
         ok = isinstance(value, int | float) and not isinstance(value, bool)
     if not ok:
-        kind = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
-        raise ConfigError(key, f"got {shown(value)}, expected {kind[annotation]}")
+        raise ConfigError(key, f"got {shown(value)}, expected {in_words(annotation)}")
 
 
 def policy_kwargs(algo: Any) -> dict[str, Any]:

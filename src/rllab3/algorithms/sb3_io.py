@@ -44,6 +44,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError, not_weights_only
 from rllab3.config import TRUST_FLAGS
+from rllab3.messages import first_line
 
 STATE_MEMBER = "rllab3_state.json"
 ARRAYS_MEMBER = "rllab3_arrays.npz"
@@ -131,9 +132,8 @@ def load_model(
         pickled = not_weights_only(err)
         if pickled:  # a .pth member (SB3 reads them weights-only too)
             raise CheckpointError(f"{path}: a tensor member {pickled}") from None
-        first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         raise CheckpointError(
-            f"{path}: not a readable SB3 model ({type(err).__name__}: {first[:200]})"
+            f"{path}: not a readable SB3 model ({type(err).__name__}: {first_line(str(err))})"
         ) from None
 
 

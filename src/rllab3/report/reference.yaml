@@ -155,7 +155,7 @@ table4:
     target_update_interval: 1
 
 # Published single-agent numbers of rl-baselines3-zoo (benchmark.md at commit 61a0d13, its
-# hyperparams/*.yml settings; docs/envs-reference.md): ONE trained agent each, mean +- std over
+# hyperparams/*.yml settings; docs/study/envs-reference.md): ONE trained agent each, mean +- std over
 # its evaluation episodes, of its last model (deterministic actions). Shown beside the
 # "models" table of runs on the same env id (never for the lab's continuous CartPole).
 published:

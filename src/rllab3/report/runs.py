@@ -23,21 +23,7 @@ import pandas as pd
 import yaml
 
 from rllab3 import rundir as rd
-from rllab3.config import with_added_keys
-
-# Config keys (dotted prefixes) that do not define what a run measures.
-NOT_A_SETTING = (
-    "seed",
-    "threads",
-    "progress",
-    "logger",
-    "checkpoint",
-    "resume",
-    "overwrite",
-    "experiment_name",
-    "algo.log_every",
-    "eval.seed",  # the test env's seed offset: part of the seeding, like `seed`
-)
+from rllab3.config import NOT_A_SETTING, with_added_keys
 
 
 @dataclass
@@ -137,23 +123,10 @@ def is_setting_key(key: str) -> bool:
     return not any(key == p or key.startswith(p + ".") for p in NOT_A_SETTING)
 
 
-# Keys added after runs were made, with the value that older runs (without the key) ran.
-IMPLIED_WHEN_ABSENT = {
-    ("sac", "algo.backend"): "sb3",
-    ("ppo", "algo.backend"): "sb3",
-    ("ppo", "algo.n_envs"): 1,
-    ("sac", "algo.n_envs"): 1,
-    ("sac", "algo.action_noise"): None,
-    ("reinforce", "algo.update"): "compiled",
-}
-
-
 def setting_key(config: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
-    flat = flatten(config)
-    for (algo, key), value in IMPLIED_WHEN_ABSENT.items():
-        if flat.get("algo.name") == algo:
-            flat.setdefault(key, value)
-    items = flat.items()
+    """What a run measures: its config with the keys added since filled in as it ran
+    (:func:`rllab3.config.with_added_keys`), without :data:`rllab3.config.NOT_A_SETTING`."""
+    items = flatten(with_added_keys(dict(config))).items()
     return tuple(sorted(((k, v) for k, v in items if is_setting_key(k)), key=lambda kv: kv[0]))
 
 

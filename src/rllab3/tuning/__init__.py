@@ -1,4 +1,4 @@
-"""Hyperparameter tuning with Optuna (``hydra/sweeper=optuna``, see docs/tuning.md).
+"""Hyperparameter tuning with Optuna (``hydra/sweeper=optuna``, see docs/guides/tuning.md).
 
 The sweeper (``hydra_plugins.rllab3_optuna_sweeper``) asks Optuna for trials and launches each
 trial's seeds as jobs through the configured Hydra launcher; this package holds what both sides

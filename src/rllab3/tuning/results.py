@@ -105,7 +105,7 @@ def write_best(
     held-out seeds with Hydra's basic sweeper."""
     if summary["best_trial"] is None:
         return None
-    from rllab3.sweep import NOT_COMPARED  # how a run is started, not what it computes
+    from rllab3.config import NOT_COMPARED  # how a run is started, not what it computes
 
     config = {k: v for k, v in job_config.items() if k != "seed" and k not in NOT_COMPARED}
     config["experiment_name"] = f"{summary['study_name']}_best"
@@ -125,7 +125,7 @@ def write_best(
         f"{summary['study_name']!r} in {sweep_dir}\n"
         f"# with its parameters {summary['best_params']}, on the held-out seeds "
         f"{HELD_OUT_SEEDS}.\n"
-        "# Run it (docs/tuning.md): cp best.yaml experiments/<name>.yaml, then\n"
+        "# Run it (docs/guides/tuning.md): cp best.yaml experiments/<name>.yaml, then\n"
         "#   python -m rllab3 -m +experiment=<name> [algo.episodes=... for the full budget]\n"
     )
     path = sweep_dir / BEST

@@ -1,5 +1,5 @@
 """The sweeper's keys (``hydra.sweeper.*``), checked before anything starts: a bad value is one
-line naming the key and what is allowed (``rllab3.cli`` prints it and exits with status 2)."""
+line naming the key and what is allowed (pre-flight prints it and exits with status 2)."""
 
 from __future__ import annotations
 

@@ -174,7 +174,7 @@ def probe_values(param: Param) -> list[Any]:
 
 def probe_jobs(space: SearchSpace, seed: int) -> list[list[str]]:
     """Job overrides that between them give every parameter each of its probe values (the
-    others at their first): what ``rllab3.cli`` composes and validates before the study."""
+    others at their first): what pre-flight composes and validates before the study."""
     first = {p.key: probe_values(p)[0] for p in space.params}
     jobs = [[*space.overrides(first), f"seed={seed}"]]
     for p in space.params:

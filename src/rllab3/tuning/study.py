@@ -72,7 +72,7 @@ def open_storage(spec: str) -> Any:
 def storage_error(spec: str, err: BaseException) -> Exception:
     """The one line for a storage Optuna could not open or read (``err``)."""
     from rllab3.config import ConfigError
-    from rllab3.sweep import first_line
+    from rllab3.messages import first_line
 
     shown = shown_storage(spec)
     if isinstance(err, IsADirectoryError):

@@ -1,7 +1,7 @@
 # @package _global_
 # The best trial (21, value 438.43333333333334) of study 'rllab3' in /work/main/outputs/multirun/tune_reinforce/session6
 # with its parameters {'algo.lr': 0.00503249075595263, 'algo.policy.std': 4.129101111126953, 'baseline.value': 48.332228189118354}, on the held-out seeds range(100,110).
-# Run it (docs/tuning.md): cp best.yaml experiments/<name>.yaml, then
+# Run it (docs/guides/tuning.md): cp best.yaml experiments/<name>.yaml, then
 #   python -m rllab3 -m +experiment=<name> [algo.episodes=... for the full budget]
 defaults:
 - override /env: continuous_cartpole

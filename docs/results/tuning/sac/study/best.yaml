@@ -1,7 +1,7 @@
 # @package _global_
 # The best trial (4, value 486.68666666666667) of study 'rllab3' in /work/sacrun/tune
 # with its parameters {'algo.learning_rate': 0.002789574430295683, 'algo.tau': 0.022790110416522014, 'algo.batch_size': 128}, on the held-out seeds range(100,110).
-# Run it (docs/tuning.md): cp best.yaml experiments/<name>.yaml, then
+# Run it (docs/guides/tuning.md): cp best.yaml experiments/<name>.yaml, then
 #   python -m rllab3 -m +experiment=<name> [algo.episodes=... for the full budget]
 defaults:
 - override /logger: none

@@ -1,0 +1,167 @@
+"""What rllab3 attaches to SB3's ``model.learn``: an output format of SB3's logger that writes
+``losses.csv`` rows, and callbacks that report episodes, select the best model, checkpoint and
+stop on request, all through the Runner's context (:mod:`rllab3.algorithms.sb3`'s docstring)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import KVWriter
+
+from rllab3 import rundir as rd
+from rllab3.algorithms import sb3_io
+from rllab3.evaluation import evaluate_policy
+
+SELECTION_SEED = 2_000_000  # selection evaluation k: seed + SELECTION_SEED + k
+
+
+def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> float:
+    """``losses.csv``'s ``loss``: what the algorithm minimises, from SB3's ``train/*`` values.
+
+    SB3's own ``loss`` where it logs one (PPO, DQN); ``actor_loss + critic_loss`` (SAC, TD3,
+    DDPG; nan in a TD3 row whose dump saw no delayed actor update); A2C's
+    ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (its a2c.py's ``loss``,
+    with the config's coefficients, ``coefficient(name)``); nan for anything else.
+    """
+    if "loss" in train:
+        return float(train["loss"])
+    if "actor_loss" in train or "critic_loss" in train:
+        return float(train.get("actor_loss", math.nan)) + float(train.get("critic_loss", math.nan))
+    if {"policy_loss", "entropy_loss", "value_loss"} <= set(train):
+        return (
+            float(train["policy_loss"])
+            + coefficient("ent_coef") * float(train["entropy_loss"])
+            + coefficient("vf_coef") * float(train["value_loss"])
+        )
+    return math.nan
+
+
+class LossesWriter(KVWriter):
+    """An SB3 logger output: ``losses.csv`` rows (through the Runner) from the dumps that
+    carry ``train/*`` values.
+
+    Columns: ``update`` (row number), ``timesteps`` (env steps when the logged ``train()`` ran),
+    ``loss`` (:func:`total_loss`), then SB3's ``train/*`` keys without the prefix, whatever the
+    algorithm logs. The columns are fixed by the first row (a resumed run keeps the file's
+    header). The run's ``algo`` section gives A2C's loss coefficients.
+
+    SB3 dumps PPO's values of update ``k`` at the end of rollout ``k + 1`` (and never the last
+    update's: the learner dumps once more after ``learn``), so the step of the dump is not the
+    step of the update; :class:`TrainTimesteps` tracks the latter.
+    """
+
+    def __init__(self, ctx: Any, state: Any) -> None:
+        self.ctx, self.state = ctx, state
+        self.train_timesteps = 0  # set by TrainTimesteps
+
+    def coefficient(self, name: str) -> float:
+        return float(getattr(self.ctx.run.algo, name))
+
+    def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
+        train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
+        if not train or train.get("n_updates") == self.state.last_n_updates:
+            return  # no update since the last row (e.g. PPO's first dump)
+        loss = total_loss(train, self.coefficient)
+        train.pop("loss", None)
+        self.ctx.losses({"timesteps": self.train_timesteps, "loss": loss, **train})
+        self.state.loss_rows = self.ctx.counters.loss_rows
+        self.state.last_n_updates = train.get("n_updates")
+
+    def close(self) -> None:
+        pass  # the Runner closes losses.csv
+
+
+class TrainTimesteps(BaseCallback):
+    """The env steps at SB3's last ``train()``: learn alternates rollouts and ``train()``, so
+    it is the step count when the current rollout started."""
+
+    def __init__(self, losses: LossesWriter):
+        super().__init__()
+        self.losses = losses
+
+    def _on_rollout_start(self) -> None:
+        self.losses.train_timesteps = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class EpisodeLog(BaseCallback):
+    """Each finished training episode (Monitor's episode info) to the Runner."""
+
+    def __init__(self, ctx: Any):
+        super().__init__()
+        self.ctx = ctx
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            episode = info.get("episode")
+            if episode is not None:
+                self.ctx.episode(float(episode["r"]), int(episode["l"]), self.num_timesteps)
+        return True
+
+
+def reached_multiple(num_timesteps: int, n_envs: int, every: int) -> bool:
+    """True at the step that passed a multiple of ``every``: ``num_timesteps`` advances by
+    ``n_envs`` per step (with one env: ``num_timesteps % every == 0``)."""
+    return num_timesteps // every > (num_timesteps - n_envs) // every
+
+
+class ModelSelection(BaseCallback):
+    """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
+
+    def __init__(self, ctx: Any, state: Any, actor: Callable[[Any], Callable]):
+        super().__init__()
+        self.ctx, self.run, self.state, self.actor = ctx, ctx.run, state, actor
+
+    def _on_step(self) -> bool:
+        if not reached_multiple(self.num_timesteps, self.model.n_envs, self.run.algo.eval_freq):
+            return True
+        with self.ctx.clock.paused("selection"):
+            returns, lengths = evaluate_policy(
+                self.actor(self.model),
+                self.run.env,
+                self.run.algo.eval_episodes,
+                seed=self.run.seed + SELECTION_SEED + self.state.evaluations,
+            )
+            mean = float(np.mean(returns))
+            best = mean > self.state.best_return
+            if best:
+                self.state.best_return, self.state.best_timesteps = mean, self.num_timesteps
+                with rd.atomic_path(self.ctx.rundir.model_path("best", ".zip")) as tmp:
+                    sb3_io.save_model(self.model, tmp)
+            self.ctx.evaluation(self.num_timesteps, returns, lengths, best)
+            self.state.evaluations = self.ctx.counters.evaluations
+        return True
+
+
+class Checkpointer(BaseCallback):
+    """At the Runner's checkpoint schedule (``checkpoint.every_steps``): a checkpoint."""
+
+    def __init__(self, ctx: Any):
+        super().__init__()
+        self.ctx = ctx
+
+    def _on_step(self) -> bool:
+        self.ctx.counters.timesteps = self.num_timesteps
+        if self.ctx.checkpoint_due():
+            self.ctx.checkpoint()
+        return True
+
+
+class StopOnRequest(BaseCallback):
+    """Ends ``learn`` at the next step once the Runner's stop flag is set."""
+
+    def __init__(self, ctx: Any):
+        super().__init__()
+        self.ctx = ctx
+        self.stopped = False
+
+    def _on_step(self) -> bool:
+        if self.ctx.stopping:
+            self.stopped = True
+        return not self.stopped
