@@ -71,7 +71,7 @@ class ReinforceUpdate(enum.StrEnum):
     autograd = "autograd"  # reinforce.py's torch loss.backward(): the reference it is tested on
 
 
-class Progress(enum.StrEnum):
+class ProgressMode(enum.StrEnum):
     auto = "auto"
     bar = "bar"
     lines = "lines"
@@ -276,7 +276,7 @@ class RunConfig:
     seed: int = field(default=0, metadata={**seed_range(), ROLE: SEEDING})
     threads: int = field(default=1, metadata={**positive("integer"), ROLE: RECORDING})
     eval: EvalConfig = field(default_factory=EvalConfig)
-    progress: Progress = field(default=Progress.auto, metadata={ROLE: HOW_STARTED})
+    progress: ProgressMode = field(default=ProgressMode.auto, metadata={ROLE: HOW_STARTED})
     logger: LoggerConfig = field(default_factory=LoggerConfig, metadata={ROLE: RECORDING})
     checkpoint: CheckpointConfig = field(
         default_factory=CheckpointConfig, metadata={ROLE: RECORDING}

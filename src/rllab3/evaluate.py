@@ -38,13 +38,6 @@ Actor = Callable[[np.ndarray], np.ndarray]
 PROG = "rllab3.evaluate"
 
 
-def load_actor(run: RunConfig, rundir: rd.RunDir, which: str, trust: bool = False) -> Actor:
-    """The deterministic test-time policy ``obs_batch -> actions`` of a saved model."""
-    from rllab3.registry import ALGORITHMS
-
-    return ALGORITHMS[run.algo.name].load_actor(run, rundir, which, trust=trust)
-
-
 class _Parser(argparse.ArgumentParser):
     """argparse, with its errors on one line (no usage block) like every rllab3 error."""
 
@@ -203,8 +196,10 @@ def evaluate(args: argparse.Namespace) -> None:
     which = args.model or run.eval.model.value
     episodes = args.episodes or run.eval.episodes
     seed = run.seed + run.eval.seed if args.seed is None else args.seed
+    from rllab3.registry import ALGORITHMS
+
     try:
-        act = load_actor(run, rundir, which, trust=args.trust)
+        act = ALGORITHMS[run.algo.name].load_actor(run, rundir, which, trust=args.trust)
     except CheckpointError as err:
         raise _Refused(str(err)) from None
     _check_fits(act, run, which, args.run_dir)

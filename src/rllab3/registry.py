@@ -8,8 +8,8 @@ used, so composing or validating a REINFORCE run never imports Stable-Baselines3
 To add a Stable-Baselines3 algorithm: ``conf/algo/<name>.yaml`` (its constructor arguments
 written out) and one :func:`sb3_algorithm` line below; its schema comes from the SB3 class's
 signature. Any other algorithm: the YAML, its schema dataclass, a learner class (the protocol
-:class:`rllab3.runner.Learner`) with a ``load_actor`` function, and one entry here (README,
-"Contributing").
+:class:`rllab3.runner.Learner`) with a ``load_actor`` function, and one entry here
+(docs/algorithms.md, "Adding an algorithm").
 """
 
 from __future__ import annotations
