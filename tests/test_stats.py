@@ -53,7 +53,7 @@ LY = np.flip(LX, axis=0)
 )
 def test_interval_estimates_bracket_the_point_estimate(metric):
     for scores in (LX, LY):
-        point, low, high = stats.interval_estimate(scores, metric, reps=100)
+        point, low, high = stats.interval_estimate(scores, metric, stats.Resampling(reps=100))
         assert point == metric(scores)
         assert low < point < high
 
@@ -65,18 +65,20 @@ def test_interval_estimate_is_a_stratified_percentile_bootstrap():
     rng = np.random.default_rng(stats.BOOTSTRAP_SEED)
     means = x[rng.integers(0, 5, size=(2000, 5, 1))][..., 0].mean(axis=1)
     expected = np.quantile(means, [0.025, 0.975])
-    got = stats.interval_estimate(x, stats.aggregate_mean, reps=2000)
+    got = stats.interval_estimate(x, stats.aggregate_mean, stats.Resampling(reps=2000))
     assert got[0] == x.mean()
     np.testing.assert_allclose(got[1:], expected)
-    assert stats.interval_estimate(x, stats.aggregate_mean, reps=2000) == got
+    assert stats.interval_estimate(x, stats.aggregate_mean, stats.Resampling(reps=2000)) == got
     # runs are resampled within each task: a task's column never borrows another's values
     two = np.stack([x, x + 100], axis=1)
-    _, low, high = stats.interval_estimate(two, lambda s: float(s[:, 1].min()), reps=500)
+    _, low, high = stats.interval_estimate(
+        two, lambda s: float(s[:, 1].min()), stats.Resampling(reps=500)
+    )
     assert 100 <= low <= high <= 110
 
 
 def test_poi_interval_brackets_the_point_estimate():
-    point, low, high = stats.poi_interval(LX, LY, reps=100)
+    point, low, high = stats.poi_interval(LX, LY, stats.Resampling(reps=100))
     assert point == stats.probability_of_improvement(LX, LY)
     assert low < point < high
 
@@ -85,7 +87,7 @@ def test_poi_interval_equals_the_bootstrap_written_out():
     rng = np.random.default_rng(3)
     x, y = rng.normal(1, 1, 8), rng.normal(0, 1, 6)
     reps = 300
-    point, low, high = stats.poi_interval(x, y, reps=reps, seed=7)
+    point, low, high = stats.poi_interval(x, y, stats.Resampling(reps=reps, seed=7))
     draw = np.random.default_rng(7)
     ix = draw.integers(0, 8, size=(reps, 8, 1))
     iy = draw.integers(0, 6, size=(reps, 6, 1))
@@ -101,7 +103,7 @@ def test_performance_profile_by_hand_and_rliables_shape():
         stats.performance_profile(scores, taus), [1.0, 0.75, 0.5, 0.25, 0.0]
     )
     taus = [0.0, 0.25, 0.5, 1.0]
-    profile, low, high = stats.profile_band(LX / LX.max(), taus, reps=100)
+    profile, low, high = stats.profile_band(LX / LX.max(), taus, stats.Resampling(reps=100))
     assert profile.shape == low.shape == high.shape == (4,)
     assert np.all(np.diff(profile) <= 0)  # non-increasing in tau (rliable's check)
     assert np.all(low <= profile + 1e-12) and np.all(profile <= high + 1e-12)

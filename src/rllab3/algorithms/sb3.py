@@ -1,52 +1,15 @@
-"""Every SB3 algorithm (PPO, SAC, A2C, DDPG, DQN, TD3; sbx's where it has one): build,
-attach callbacks, learn.
+"""Every SB3 algorithm (sbx's where it has one): the model built from the config, plain
+``model.learn``, and callbacks that report to the Runner (:mod:`.sb3_callbacks`).
 
 Training is plain SB3: ``PPO("MlpPolicy", Monitor(env), seed=seed, device="cpu", **algo)``
-(any other class likewise) with the arguments of ``conf/algo/<name>.yaml``, then
-``model.learn``; with ``algo.n_envs`` > 1 the env is SB3's ``make_vec_env`` of Monitor-wrapped
-envs. rllab3 only listens, through callbacks that write the run directory (``rllab3.rundir``):
-
-* :class:`EpisodeLog`: one ``rewards.csv`` row per training episode (Monitor's episode info);
-  progress.
-* :class:`ModelSelection`: the lab's ``EvalCallback``: every ``algo.eval_freq`` steps (with
-  several envs, at the first step past each multiple: :func:`reached_multiple`),
-  ``algo.eval_episodes`` deterministic episodes on a separate env; a strictly better mean
-  replaces ``best_model.zip``; one ``evaluations.csv`` row per evaluation.
-* :class:`Checkpointer`: on the Runner's schedule (every ``checkpoint.every_steps`` steps) the
-  model (and an off-policy replay buffer) into ``checkpoints/``, so ``resume=true`` continues.
-* :class:`StopOnRequest`: SIGINT/SIGTERM ends ``learn`` at the next step; checkpoint, then
-  status ``interrupted``.
-* :class:`TrainTimesteps`: the env step of SB3's last ``train()``, for ``losses.csv``.
-* :class:`LossesWriter`, an output format of SB3's own logger: one ``losses.csv`` row per SB3 log
-  dump that carries training values (PPO: once per rollout update; SAC: every ``log_interval``
-  episodes), every ``train/*`` value SB3 records as a column. ``loss`` means:
-
-  - PPO: SB3's ``train/loss``, the total minimised objective
-    ``policy_gradient_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (last minibatch
-    of the update); DQN: SB3's ``train/loss`` (the Huber loss, mean over the gradient steps
-    of its last ``train`` call);
-  - SAC, TD3, DDPG: ``actor_loss + critic_loss`` (SB3's means over the last ``train`` call), the
-    sum of the two networks' objectives; SAC's temperature ``ent_coef_loss`` is its own column;
-  - A2C: ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (what its a2c.py
-    minimises; SB3 logs the three terms, not their sum).
-
-Timing: ``train_time_s`` is the wall time of ``learn`` minus the time spent in the model
-selection evaluations and checkpoint saves (learning alone); ``learn_time_s`` is all of
-``learn``, the lab's measurement (it timed ``model.learn`` with its ``EvalCallback`` inside).
-
-Selection evaluation ``k`` uses the initial states of ``seed + SELECTION_SEED + k`` and the
-final test ``seed + eval.seed``, so model selection never sees the test episodes. Episodes are
-stepped as one batch (``rllab3.evaluation``); their returns equal SB3's sequential
-``evaluate_policy`` on the same initial states (tested).
-
-Resuming restores the model, SAC's replay buffer, the best model and the counters, and drops
-the CSV rows written after the checkpoint. It continues SB3's training but is not bit-identical
-to an uninterrupted run (SB3 checkpoints hold no env or RNG state, PPO's partial rollout is
-lost): the resumed part is reseeded with ``seed + timesteps``.
-
-Every model zip and replay buffer is read without unpickling anything (:mod:`.sb3_io`):
-pickled entries are rebuilt from the run's validated config; ``trust_pickles=true`` (or
-``python -m rllab3.evaluate --trust``) uses SB3's own loading instead.
+with the arguments of ``conf/algo/<name>.yaml`` (``algo.n_envs`` > 1: SB3's ``make_vec_env``),
+so the zips load with plain SB3. Selection evaluation ``k`` uses the initial states of
+``seed + SELECTION_SEED + k`` and the test ``seed + eval.seed``: selection never sees the test
+episodes. Resuming restores the model, the replay buffer, the best model and the counters and
+continues SB3's training, reseeded with ``seed + timesteps`` (not bit-identical: SB3 keeps no
+env or RNG state). Model zips and replay buffers are read without unpickling (:mod:`.sb3_io`)
+unless ``trust_pickles=true``. What ``losses.csv``'s ``loss`` is per algorithm, and the timing
+columns: docs/algorithms.md.
 """
 
 from __future__ import annotations

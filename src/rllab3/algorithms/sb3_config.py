@@ -1,28 +1,14 @@
-"""Config schemas of the SB3 algorithms (``algo=ppo|sac|a2c|ddpg|dqn|td3``): constructors, typed.
+"""Config schemas of the SB3 algorithms, typed from each class's constructor signature.
 
-One schema per algorithm, derived from the SB3 class's constructor signature
-(:func:`sb3_schema`, built once when the algorithm is chosen): rllab3's own keys
-(:data:`RLLAB3_KEYS`: budget, model selection, ``policy``, ``backend``, ``n_envs``), then every
-constructor argument under its SB3 name, typed from its annotation and default, passed as is
-(``algo.gamma=0.95`` is ``PPO(..., gamma=0.95)``). ``conf/algo/<name>.yaml`` writes each one
-out (the lab's values for PPO and SAC, SB3's defaults for the rest). ``policy_kwargs`` goes to
-the policy class (``MlpPolicy``), e.g. ``algo.policy_kwargs.net_arch=[128,128]``;
-``activation_fn`` and ``optimizer_class`` are given by name (``ReLU``, ``AdamW``);
-``action_noise`` is a mapping (:class:`ActionNoiseConfig`) built into SB3's noise object.
-
-Validation, before any training (the registry's check, :func:`rllab3.algorithms.sb3.check_config`):
-
-1. OmegaConf checks types and refuses keys that are not fields (a misspelt SB3 argument);
-2. each field's range check: :data:`CHECKS` by argument name (``rllab3.config.check``
-   metadata), or the registry line's own;
-3. the fields against the installed class's constructor signature (sbx's, with
-   ``algo.backend=sbx``), and ``policy_kwargs`` against the policy class's;
-4. the model is built, as the trainer builds it, on a fresh env: whatever SB3 itself refuses
-   (an assertion, a shape it cannot build) becomes the same one-line error.
-
-Arguments that hold Python objects (``*_buffer_class``, schedules) or that rllab3 sets itself
-(``env``, ``seed``, ``device``, ``verbose``, ``tensorboard_log``) are not fields. Nothing here
-imports SB3 before an SB3 algorithm is validated (a REINFORCE run never does).
+:func:`sb3_schema` builds one when the algorithm is chosen: rllab3's own keys
+(:data:`RLLAB3_KEYS`), then every constructor argument under its SB3 name, typed from its
+annotation and default and passed as is (``algo.gamma=0.95`` is ``PPO(..., gamma=0.95)``);
+``policy_kwargs`` goes to the policy class, with ``activation_fn``/``optimizer_class`` by name.
+Validation: OmegaConf's types and keys, each field's range check (:data:`CHECKS`, or the
+registry line's), then the names against the installed class's signature (sbx's with
+``algo.backend=sbx``). What SB3's constructor itself refuses is found where the model is built
+(:func:`rllab3.algorithms.sb3.build_checked`). Nothing here imports SB3 before an SB3 algorithm
+is chosen.
 """
 
 from __future__ import annotations

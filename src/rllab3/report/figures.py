@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -188,15 +189,26 @@ def _history_figure(
         ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
         ax.set_xlim(0, x[-1])
         ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
+    raw = Line2D([], [], marker=".", ls="", color="0.35", alpha=0.5, ms=2, label=raw_label)
+    mean = Line2D([], [], color="0.2", lw=1.0, label=f"{WINDOW}-episode moving average")
+    return _finish_grid(fig, axes, groups, ("Training episode", ylabel), [raw, mean], reference)
+
+
+def _finish_grid(
+    fig: Figure,
+    axes: np.ndarray,
+    groups: Sequence[Group],
+    labels: tuple[str, str],
+    lines: list[Any],
+    reference: Any,
+) -> Figure:
+    """A grid of panels labelled (x on the bottom row, y on the left column), with the legend
+    of ``lines``, the band over seeds and the optimum's ``reference`` line."""
     for ax in axes[-1]:
-        ax.set_xlabel("Training episode")
+        ax.set_xlabel(labels[0])
     for ax in axes[:, 0]:
-        ax.set_ylabel(ylabel)
-    handles = [
-        Line2D([], [], marker=".", ls="", color="0.35", alpha=0.5, ms=2, label=raw_label),
-        Line2D([], [], color="0.2", lw=1.0, label=f"{WINDOW}-episode moving average"),
-        Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
-    ]
+        ax.set_ylabel(labels[1])
+    handles = [*lines, Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds")]
     if reference is not None:
         handles.append(reference)
     _legend(fig, handles, groups)
@@ -261,20 +273,12 @@ def figure3(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
         ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
         ax.set_xlim(0, max(float(x[-1]) for x in xs))
         ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
-    for ax in axes[-1]:
-        ax.set_xlabel("Environment timesteps")
-    for ax in axes[:, 0]:
-        ax.set_ylabel(_return_label(groups, "Episode return"))
-    handles = [
+    lines = [
         Line2D([], [], color="0.35", alpha=0.5, lw=0.6, label="one seed"),
         Line2D([], [], color="0.2", lw=1.0, label=f"mean over seeds ({WINDOW}-ep. avg.)"),
-        Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"),
     ]
-    if reference is not None:
-        handles.append(reference)
-    _legend(fig, handles, groups)
-    fig.tight_layout(h_pad=0.6, w_pad=0.8)
-    return fig
+    labels = ("Environment timesteps", _return_label(groups, "Episode return"))
+    return _finish_grid(fig, axes, groups, labels, lines, reference)
 
 
 def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
@@ -332,7 +336,7 @@ def figure5(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
     fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 2.4))
     handles = []
     for g, x in zip(groups, scores, strict=True):
-        profile, low, high = stats.profile_band(x, taus, reps=2000)
+        profile, low, high = stats.profile_band(x, taus, stats.Resampling(reps=2000))
         color = colors[g.label]
         if low is not None:
             ax.fill_between(taus, low, high, color=color, alpha=0.15, lw=0, step="post")

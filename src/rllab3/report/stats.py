@@ -25,6 +25,19 @@ from scipy import stats
 BOOTSTRAP_SEED = 0
 BOOTSTRAP_RESAMPLES = 10_000
 CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class Resampling:
+    """How a percentile bootstrap resamples: how many times, the interval's confidence, and the
+    seed of its RNG (fixed, so a report's intervals are the same bytes every time)."""
+
+    reps: int = BOOTSTRAP_RESAMPLES
+    confidence: float = CONFIDENCE
+    seed: int = BOOTSTRAP_SEED
+
+
+DEFAULT_RESAMPLING = Resampling()
 IQM_CUT = 0.25  # trim 25% at each end: the interquartile mean
 
 
@@ -149,9 +162,7 @@ def _resample(scores: np.ndarray, reps: int, rng: np.random.Generator) -> np.nda
 def interval_estimate(
     scores: np.ndarray,
     metric: Any,
-    reps: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    seed: int = BOOTSTRAP_SEED,
+    how: Resampling = DEFAULT_RESAMPLING,
 ) -> tuple[float, float, float]:
     """Point estimate and percentile stratified-bootstrap CI of ``metric`` (a function of a
     runs x tasks matrix, e.g. :func:`aggregate_iqm`); as rliable's ``get_interval_estimates``
@@ -160,17 +171,15 @@ def interval_estimate(
     point = float(metric(scores))
     if scores.shape[0] < 2:
         return point, float("nan"), float("nan")
-    copies = _resample(scores, reps, np.random.default_rng(seed))
-    low, high = _percentiles(np.array([metric(c) for c in copies]), confidence)
+    copies = _resample(scores, how.reps, np.random.default_rng(how.seed))
+    low, high = _percentiles(np.array([metric(c) for c in copies]), how.confidence)
     return point, float(low), float(high)
 
 
 def poi_interval(
     x: np.ndarray,
     y: np.ndarray,
-    reps: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    seed: int = BOOTSTRAP_SEED,
+    how: Resampling = DEFAULT_RESAMPLING,
 ) -> tuple[float, float, float]:
     """P(X > Y) and its percentile bootstrap CI: x's and y's runs resampled independently
     within each task (rliable's ``StratifiedIndependentBootstrap``). Vectorised: the n x m
@@ -179,16 +188,16 @@ def poi_interval(
     point = probability_of_improvement(x, y)
     if min(len(x), len(y)) < 2:
         return point, float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(how.seed)
     wins = _wins(x, y)
     tasks = x.shape[1]
-    ix = _resampled_indices(len(x), tasks, reps, rng)
-    iy = _resampled_indices(len(y), tasks, reps, rng)
-    values = np.zeros(reps)
+    ix = _resampled_indices(len(x), tasks, how.reps, rng)
+    iy = _resampled_indices(len(y), tasks, how.reps, rng)
+    values = np.zeros(how.reps)
     for task in range(tasks):
         rows, cols = ix[:, :, task][:, :, None], iy[:, :, task][:, None, :]
         values += wins[:, :, task][rows, cols].mean(axis=(1, 2))
-    low, high = _percentiles(values / tasks, confidence)
+    low, high = _percentiles(values / tasks, how.confidence)
     return point, float(low), float(high)
 
 
@@ -203,9 +212,7 @@ def performance_profile(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
 def profile_band(
     scores: np.ndarray,
     taus: np.ndarray,
-    reps: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    seed: int = BOOTSTRAP_SEED,
+    how: Resampling = DEFAULT_RESAMPLING,
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """The performance profile and its pointwise percentile-bootstrap band (None with a single
     run), as rliable's ``create_performance_profile``."""
@@ -214,9 +221,9 @@ def profile_band(
     profile = performance_profile(scores, taus)
     if scores.shape[0] < 2:
         return profile, None, None
-    copies = _resample(scores, reps, np.random.default_rng(seed))  # reps, runs, tasks
+    copies = _resample(scores, how.reps, np.random.default_rng(how.seed))  # reps, runs, tasks
     above = (copies[:, None, :, :] > taus[None, :, None, None]).mean(axis=2).mean(axis=-1)
-    low, high = _percentiles(above, confidence)
+    low, high = _percentiles(above, how.confidence)
     return profile, low, high
 
 
@@ -237,23 +244,16 @@ def _bootstrap_means(values: np.ndarray, reps: int, rng: np.random.Generator) ->
     return values[rng.integers(0, values.size, size=(reps, values.size))].mean(axis=1)
 
 
-def difference(
-    x: np.ndarray,
-    y: np.ndarray,
-    reps: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    seed: int = BOOTSTRAP_SEED,
-) -> Difference:
+def difference(x: np.ndarray, y: np.ndarray) -> Difference:
     """The difference of means with its bootstrap CI and the two-sided Mann-Whitney U p-value
     (returns are bounded and often bimodal across seeds, so a rank test rather than a t-test)."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
     diff = float(x.mean() - y.mean()) if x.size and y.size else float("nan")
     if min(x.size, y.size) < 2:
         return Difference(diff, float("nan"), float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    bx = _bootstrap_means(x, reps, rng)
-    low, high = _percentiles(bx - _bootstrap_means(y, reps, rng), confidence)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    bx = _bootstrap_means(x, BOOTSTRAP_RESAMPLES, rng)
+    low, high = _percentiles(bx - _bootstrap_means(y, BOOTSTRAP_RESAMPLES, rng), CONFIDENCE)
     if np.all(x == x[0]) and np.all(y == x[0]):
         p = 1.0  # identical constant samples (e.g. every seed at the 500-step optimum)
     else:
@@ -261,27 +261,20 @@ def difference(
     return Difference(diff, float(low), float(high), p)
 
 
-def paired_difference(
-    x: np.ndarray,
-    y: np.ndarray,
-    reps: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    seed: int = BOOTSTRAP_SEED,
-) -> Difference:
+def paired_difference(x: np.ndarray, y: np.ndarray) -> Difference:
     """Mean(x - y) over pairs (x[i], y[i]: the same seed under two settings) with the
     percentile-bootstrap CI of the mean difference (pairs resampled) and the two-sided Wilcoxon
     signed-rank p-value (1 when every pair is equal: nothing to rank)."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
     if x.shape != y.shape:
         raise ValueError(f"paired samples need equal lengths, got {x.size} and {y.size}")
     d = x - y
-    diff = float(d.mean()) if d.size else float("nan")
     if d.size < 2:
-        return Difference(diff, float("nan"), float("nan"), float("nan"))
-    low, high = _percentiles(_bootstrap_means(d, reps, np.random.default_rng(seed)), confidence)
+        return Difference(float(d.mean()) if d.size else float("nan"), *[float("nan")] * 3)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    low, high = _percentiles(_bootstrap_means(d, BOOTSTRAP_RESAMPLES, rng), CONFIDENCE)
     p = 1.0 if np.all(d == 0) else float(stats.wilcoxon(d, alternative="two-sided").pvalue)
-    return Difference(diff, float(low), float(high), p)
+    return Difference(float(d.mean()), float(low), float(high), p)
 
 
 def percentile_of(value: float, scores: np.ndarray) -> float:
