@@ -35,7 +35,7 @@ hydra:
     name: rllab3
     chdir: false
   run:
-    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${algo.name}_${baseline.name}_seed${seed}
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${rllab3_run_name:${algo.name},${baseline.name},${env.id}}_seed${seed}
   sweep:
     dir: outputs/multirun/${rllab3_experiment:${experiment_name}}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${rllab3_job_dirname:${hydra.overrides.task}}  # e.g. baseline=none,seed=3

@@ -52,6 +52,44 @@ def test_every_env_option_has_a_test_here():
     assert options == {*PRESETS, "gymnasium"}
 
 
+def test_an_env_id_on_a_preset_is_refused_naming_the_generic_env(tmp_path):
+    """``env.id=Pendulum-v1`` alone would train Pendulum with the lab preset's 500-step terminal
+    limit and record it as continuous_cartpole (issue #30): one line, nothing written."""
+    from rllab3.launch.preflight import prevalidate
+
+    out = f"hydra.run.dir={tmp_path}/run"
+    with pytest.raises(ConfigError) as err:
+        prevalidate(["env.id=Pendulum-v1", out])
+    assert err.value.key == "env.id" and "env=gymnasium env.id=Pendulum-v1" in str(err.value)
+    assert "env=continuous_cartpole is the preset of ContinuousCartPole-v0" in str(err.value)
+    assert not any(tmp_path.iterdir())
+    # the generic env takes any id, and a preset its own
+    assert prevalidate(["env=gymnasium", "env.id=Pendulum-v1", "algo.episodes=1", out])
+    assert prevalidate(["env=pendulum", "env.id=Pendulum-v1", "algo.episodes=1", out])
+
+
+@pytest.mark.parametrize(
+    "overrides, name",
+    [
+        ([], "reinforce_constant_ContinuousCartPole-v0_seed0"),
+        (["baseline=none", "seed=3"], "reinforce_none_ContinuousCartPole-v0_seed3"),
+        (["algo=ppo", "env=pendulum"], "ppo_Pendulum-v1_seed0"),
+        (
+            ["algo=sac", "env=gymnasium", f"env.id={PLANE}"],
+            "sac_rllab3_test_envs_PlaneReach-v0_seed0",
+        ),
+    ],
+)
+def test_a_run_directory_is_named_by_its_algorithm_baseline_and_env_id(
+    compose_cfg, overrides, name
+):
+    from hydra.core.utils import setup_globals
+
+    setup_globals()  # Hydra's ${now:...}
+    cfg = compose_cfg(overrides, return_hydra_config=True)
+    assert str(cfg.hydra.run.dir).split("_", 2)[2] == name  # after the date and the time
+
+
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_every_env_preset_composes_validates_and_reads_its_spaces(compose_cfg, preset):
     env_id, space = PRESETS[preset]

@@ -63,6 +63,19 @@ def experiment_dirname(name: Any) -> str:
     return "adhoc" if name is None else str(name)
 
 
+def run_name(algo: Any, baseline: Any, env_id: Any) -> str:
+    """A single run's directory name from what it runs: ``ppo_Pendulum-v1``,
+    ``reinforce_constant_ContinuousCartPole-v0`` (a baseline only where the algorithm takes
+    one; ``module:EnvId`` as ``module_EnvId``)."""
+    from rllab3.registry import ALGORITHMS
+
+    entry = ALGORITHMS.get(str(algo))
+    parts = [str(algo), *([str(baseline)] if entry is None or entry.uses_baseline else [])]
+    return "_".join([*parts, str(env_id).replace(":", "_").replace("/", "_")])
+
+
+if not OmegaConf.has_resolver("rllab3_run_name"):
+    OmegaConf.register_new_resolver("rllab3_run_name", run_name)
 if not OmegaConf.has_resolver("rllab3_job_dirname"):
     OmegaConf.register_new_resolver("rllab3_job_dirname", job_dirname)
 if not OmegaConf.has_resolver("rllab3_experiment"):
@@ -159,6 +172,24 @@ def _tuning_jobs(controller: DictConfig, lines: list[str]) -> list[list[str]]:
     if settings["sampler"] == "grid":
         space.grid()
     return probe_jobs(space, settings["seeds"][0])
+
+
+def check_env_choice(cfg: DictConfig, overrides: list[str]) -> None:
+    """``env.id=X`` on a preset (``env=<name>`` other than ``gymnasium``) would run X with the
+    preset's time limit, rewards and kwargs, and record the preset's name: refused, naming the
+    way to choose an env by its id. Naming the preset's own id is allowed."""
+    chosen = OmegaConf.select(cfg, "hydra.runtime.choices.env", default=None)
+    given = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") == "env.id"]
+    if not given or chosen in (None, "gymnasium"):
+        return
+    preset = compose_job([o for o in overrides if o not in given]).env.id
+    if str(cfg.env.id) != str(preset):
+        env_id = shown(str(cfg.env.id))
+        raise ConfigError(
+            "env.id",
+            f"got {env_id}, but env={chosen} is the preset of {preset} (its time limit, rewards "
+            f"and kwargs); choose an env by its id with env=gymnasium env.id={cfg.env.id}",
+        )
 
 
 def compose_job(overrides: list[str]) -> DictConfig:

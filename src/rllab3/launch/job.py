@@ -239,10 +239,11 @@ def _command(out: Path, in_sweep: bool) -> list[str]:
 def result_line(summary: dict[str, Any], out: Path) -> str:
     """A completed run in one line: what ran, its test return, its speed, where it is."""
     mean, std = summary.get("eval_return_mean"), summary.get("eval_return_std")
+    env = summary.get("env_id") or summary.get("env")
     line = (
         f"rllab3: {summary['algo']}"
         + (f" ({summary['baseline']} baseline)" if summary["algo"] == "reinforce" else "")
-        + f" seed {summary['seed']}: test return {mean:.2f} +- {std:.2f} over "
+        + f" on {env} seed {summary['seed']}: test return {mean:.2f} +- {std:.2f} over "
         f"{summary.get('eval_episodes')} episodes ({summary.get('selected_model')} model) | "
         f"train {summary.get('train_time_s', 0):.1f} s"
     )

@@ -191,6 +191,7 @@ def _validate_jobs(jobs: list[list[str]], out_key: str | None) -> list[Checked]:
             checked.append(Checked(job.cfg, job.setting, task, seed, out, named))
             continue
         cfg = compose.compose_job(overrides)
+        compose.check_env_choice(cfg, overrides)
         job = Checked(cfg, validate(cfg), tuple(str(o) for o in cfg.hydra.overrides.task))
         checked.append(job)
         out = None
