@@ -20,8 +20,9 @@ import pandas as pd
 import pytest
 
 from rllab3 import config as config_module
-from rllab3.config import ConfigError, check_logger
+from rllab3.config import ConfigError
 from rllab3.registry import validate
+from rllab3.validation import check_logger
 
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")  # this process reads the store too
 pytest.importorskip("mlflow")

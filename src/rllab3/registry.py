@@ -29,13 +29,11 @@ from rllab3.config import (
     ConfigError,
     ReinforceConfig,
     RunConfig,
-    check_actions,
-    check_env,
-    validate_run,
     with_added_keys,
 )
 from rllab3.fields import positive_above_one
 from rllab3.messages import shown
+from rllab3.validation import check_actions, check_env, validate_run
 
 
 def _target(name: str) -> str:
