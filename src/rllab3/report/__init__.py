@@ -5,7 +5,9 @@ Tables 1-4 (``tableN.md``/``.csv``/``.tex``), Figures 1-5 (PNG and PDF) and ``re
 
 - :mod:`rllab3.report.runs`: discovery, checks (skipped runs and why), grouping by setting
 - :mod:`rllab3.report.stats`: bootstrap CI, IQM, moving averages, curve alignment
-- :mod:`rllab3.report.tables`, :mod:`rllab3.report.figures`: the tables and figures
+- :mod:`rllab3.report.tables`, :mod:`rllab3.report.hyperparameters`,
+  :mod:`rllab3.report.figures`: the tables and figures (:mod:`rllab3.report.format`: a table's
+  Markdown, CSV and LaTeX; :mod:`rllab3.report.scores`: the per-seed numbers they share)
 - ``reference.yaml``: the lab report's numbers and names, the only place they live
 """
 

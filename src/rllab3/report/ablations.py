@@ -20,8 +20,9 @@ import numpy as np
 import pandas as pd
 
 from rllab3.report import stats
+from rllab3.report.format import Table, fmt_ci, fmt_num, fmt_p
 from rllab3.report.runs import Group, differing_keys
-from rllab3.report.tables import Table, fmt_ci, fmt_num, fmt_p, run_scores
+from rllab3.report.scores import finite, run_scores
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ class Cell:
         return self.lab.label
 
     def scores(self) -> tuple[np.ndarray, np.ndarray]:
-        return _finite(run_scores(self.lab)), _finite(run_scores(self.alternative))
+        return finite(run_scores(self.lab)), finite(run_scores(self.alternative))
 
     @property
     def paired(self) -> bool:
@@ -99,10 +100,6 @@ class Cell:
         if self.paired:
             return stats.paired_difference(alt, lab)
         return stats.difference(alt, lab)
-
-
-def _finite(values: np.ndarray) -> np.ndarray:
-    return values[np.isfinite(values)]
 
 
 def factor_of(keys: Sequence[str]) -> Factor | None:
@@ -172,46 +169,9 @@ def ablation_table(cells: Sequence[Cell]) -> Table:
     """One row per cell and setting: the lab's, then the alternative with its difference."""
     rows, display = [], []
     for cell in cells:
-        lab, alt = cell.scores()
-        d = cell.difference()
-        poi = stats.probability_of_improvement(alt, lab) if lab.size and alt.size else np.nan
-        for is_lab, group, scores in ((True, cell.lab, lab), (False, cell.alternative, alt)):
-            s = stats.seed_stats(scores)
-            setting = cell.factor.lab if is_lab else cell.factor.alternative
-            rows.append(
-                {
-                    "factor": cell.factor.name,
-                    "setting": setting,
-                    "is_lab_setting": is_lab,
-                    "method": cell.method,
-                    "algo": group.algo,
-                    "baseline": group.baseline,
-                    "seeds": s.n,
-                    "seed_list": " ".join(str(x) for x in sorted(group.seeds)),
-                    "mean": s.mean,
-                    "ci95_low": s.ci_low,
-                    "ci95_high": s.ci_high,
-                    "diff_vs_lab": np.nan if is_lab else d.diff,
-                    "diff_ci95_low": np.nan if is_lab else d.ci_low,
-                    "diff_ci95_high": np.nan if is_lab else d.ci_high,
-                    "p_value": np.nan if is_lab else d.p_value,
-                    "test": "" if is_lab else ("wilcoxon" if cell.paired else "mannwhitneyu"),
-                    "p_improvement": np.nan if is_lab else poi,
-                }
-            )
-            display.append(
-                [
-                    cell.factor.title if is_lab else "",
-                    setting,
-                    cell.method,
-                    str(s.n),
-                    fmt_num(s.mean),
-                    fmt_ci(s.ci_low, s.ci_high),
-                    "(lab)" if is_lab else f"{d.diff:+.2f}",
-                    "" if is_lab else fmt_ci(d.ci_low, d.ci_high),
-                    "" if is_lab else fmt_p(d.p_value) + ("" if cell.paired else " (U)"),
-                ]
-            )
+        cell_rows, cell_display = _cell_rows(cell)
+        rows += cell_rows
+        display += cell_display
     caption = (
         "Ablations: each of the lab's choices against its alternative, per method, on the "
         "continuous CartPole. Score: the test return of each seed's selected model (the mean "
@@ -232,6 +192,52 @@ def ablation_table(cells: Sequence[Cell]) -> Table:
         "lllrrcrcr",
         heading="Ablations",
     )
+
+
+def _cell_rows(cell: Cell) -> tuple[list[dict[str, Any]], list[list[str]]]:
+    """A cell's two CSV rows and their cells: the lab's setting, then the alternative's."""
+    rows, display = [], []
+    lab, alt = cell.scores()
+    d = cell.difference()
+    poi = stats.probability_of_improvement(alt, lab) if lab.size and alt.size else np.nan
+    for is_lab, group, scores in ((True, cell.lab, lab), (False, cell.alternative, alt)):
+        s = stats.seed_stats(scores)
+        setting = cell.factor.lab if is_lab else cell.factor.alternative
+        rows.append(
+            {
+                "factor": cell.factor.name,
+                "setting": setting,
+                "is_lab_setting": is_lab,
+                "method": cell.method,
+                "algo": group.algo,
+                "baseline": group.baseline,
+                "seeds": s.n,
+                "seed_list": " ".join(str(x) for x in sorted(group.seeds)),
+                "mean": s.mean,
+                "ci95_low": s.ci_low,
+                "ci95_high": s.ci_high,
+                "diff_vs_lab": np.nan if is_lab else d.diff,
+                "diff_ci95_low": np.nan if is_lab else d.ci_low,
+                "diff_ci95_high": np.nan if is_lab else d.ci_high,
+                "p_value": np.nan if is_lab else d.p_value,
+                "test": "" if is_lab else ("wilcoxon" if cell.paired else "mannwhitneyu"),
+                "p_improvement": np.nan if is_lab else poi,
+            }
+        )
+        display.append(
+            [
+                cell.factor.title if is_lab else "",
+                setting,
+                cell.method,
+                str(s.n),
+                fmt_num(s.mean),
+                fmt_ci(s.ci_low, s.ci_high),
+                "(lab)" if is_lab else f"{d.diff:+.2f}",
+                "" if is_lab else fmt_ci(d.ci_low, d.ci_high),
+                "" if is_lab else fmt_p(d.p_value) + ("" if cell.paired else " (U)"),
+            ]
+        )
+    return rows, display
 
 
 def summary_of(cells: Sequence[Cell]) -> list[dict[str, Any]]:

@@ -17,9 +17,10 @@ from typing import Any
 from rllab3.envs import ENV_ID, LAB_IDS
 from rllab3.report.ablations import Cell, ablation_table, match_cells
 from rllab3.report.findings import findings_section
+from rllab3.report.format import Table, fmt_value
 from rllab3.report.reference import load_reference
 from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs, split_by_env
-from rllab3.report.tables import Table, build_tables, fmt_value
+from rllab3.report.tables import build_tables
 from rllab3.report.tuning import tuning_tables
 
 FIGURE_CAPTIONS = {
@@ -279,6 +280,19 @@ def setup_section(report: Report) -> list[str]:
         span = _timespan(runs)
         if span:
             lines.append(f"- Time span: {span}.")
+    lines += _provenance_lines(runs)
+    lines.append(
+        "- Statistics: one score per seed (its mean test return); std across seeds is the "
+        "sample std; 95% CIs are percentile bootstraps over seeds (10000 resamples, fixed "
+        "seed); IQM is scipy's 25% trimmed mean over seeds. Runs whose configs differ in "
+        "anything but the seed and bookkeeping are never averaged together."
+    )
+    return lines
+
+
+def _provenance_lines(runs: list[Run]) -> list[str]:
+    """Where the runs ran: machines, package versions and code commits, each with its count."""
+    lines = []
     metas = [r.meta for r in runs if r.meta]
     machines = Counter(_machine_line(m.get("machine", {})) for m in metas)
     for machine, n in machines.items():
@@ -297,12 +311,6 @@ def setup_section(report: Report) -> list[str]:
         lines.append(f"- Code ({n} runs): `{commit}`.")
     if len(metas) < len(runs):
         lines.append(f"- {len(runs) - len(metas)} runs have no readable meta.json.")
-    lines.append(
-        "- Statistics: one score per seed (its mean test return); std across seeds is the "
-        "sample std; 95% CIs are percentile bootstraps over seeds (10000 resamples, fixed "
-        "seed); IQM is scipy's 25% trimmed mean over seeds. Runs whose configs differ in "
-        "anything but the seed and bookkeeping are never averaged together."
-    )
     return lines
 
 

@@ -19,8 +19,9 @@ import numpy as np
 
 from rllab3.report import stats
 from rllab3.report.ablations import FACTORS, Cell
+from rllab3.report.format import fmt_ci, fmt_num, p_text
 from rllab3.report.runs import Group, matches
-from rllab3.report.tables import fmt_ci, fmt_num, p_text, reference_for, run_scores
+from rllab3.report.scores import reference_for, run_scores
 
 TYPICAL = (10.0, 90.0)  # percentiles between which a single run's number counts as typical
 

@@ -1,291 +1,48 @@
-"""Tables 1-4: built from groups of runs, written as Markdown, CSV and LaTeX (booktabs).
-
-Each :class:`Table` keeps the raw numbers (``data``, the CSV) apart from their display (``cells``,
-the Markdown and LaTeX), so a CSV reader gets full precision and the paper gets two decimals.
-"""
+"""The report's tables of one env: Table 1 (REINFORCE per baseline), Table 2 (the other
+algorithms), both models against rl-zoo's numbers (envs beyond the study), the probability of
+improvement of every pair; :func:`build_tables` makes them with the hyperparameter tables."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from rllab3.report import stats
-from rllab3.report.runs import Group, flatten, matches, same_value
+from rllab3.report.format import NA, Table, fmt_ci, fmt_count, fmt_num, fmt_p, fmt_pm
+from rllab3.report.hyperparameters import hyperparameter_table, other_algorithms
+from rllab3.report.runs import Group, matches
+from rllab3.report.scores import (
+    DAGGER,
+    budget_differs,
+    budget_note,
+    finite,
+    in_order,
+    last_training_scores,
+    model_scores,
+    reference_for,
+    run_scores,
+    run_within_std,
+    seed_list,
+    summary_values,
+    timestep_budget,
+)
 
-
-@dataclass
-class Table:
-    name: str  # file stem: table1
-    caption: str
-    header: list[str]
-    cells: list[list[str]]  # formatted, one list per row
-    data: pd.DataFrame  # raw values, one row per displayed row
-    align: str = ""  # LaTeX column spec, e.g. "lrr"
-    notes: list[str] = field(default_factory=list)
-    env: str = ""  # the env's label when the report has tables of several envs
-    heading: str = ""  # the title of a table that is not numbered (default: from the name)
-
-    @property
-    def title(self) -> str:
-        number = self.name.removeprefix("table").split("_", 1)[0]
-        head = f"Table {number}" if number.isdigit() else (self.heading or "Best and final models")
-        return head + (f" ({self.env})" if self.env else "")
-
-    @property
-    def empty(self) -> bool:
-        return not self.cells
-
-    def to_markdown(self) -> str:
-        return markdown_table(self.header, self.cells, self.align)
-
-    def to_latex(self) -> str:
-        return latex_table(self.header, self.cells, self.align, self.caption, f"tab:{self.name}")
-
-    def write(self, out: Path) -> list[Path]:
-        out = Path(out)
-        paths = [out / f"{self.name}.{ext}" for ext in ("md", "csv", "tex")]
-        md = f"**{self.title}.** {self.caption}\n\n"
-        md += self.to_markdown() if not self.empty else "_No completed runs for this table._\n"
-        for note in self.notes:
-            md += f"\n{note}\n"
-        paths[0].write_text(md, encoding="utf-8")
-        self.data.to_csv(paths[1], index=False, float_format="%.10g")
-        paths[2].write_text(self.to_latex(), encoding="utf-8")
-        return paths
-
-
-# ----------------------------------------------------------------------------- formatting
-NA = "n/a"
-
-
-def isnan(x: Any) -> bool:
-    return x is None or (isinstance(x, float) and math.isnan(x))
-
-
-def fmt_num(x: Any, digits: int = 2) -> str:
-    if isnan(x):
-        return NA
-    if isinstance(x, bool):
-        return str(x).lower()
-    if isinstance(x, int | np.integer):
-        return str(int(x))
-    return f"{float(x):.{digits}f}"
-
-
-def fmt_count(x: Any) -> str:
-    """Timesteps / episodes: an integer when it is one (the mean of equal budgets is)."""
-    if isnan(x):
-        return NA
-    return str(int(x)) if float(x).is_integer() else f"{float(x):.1f}"
-
-
-def fmt_ci(low: float, high: float, digits: int = 2) -> str:
-    return NA if isnan(low) else f"[{low:.{digits}f}, {high:.{digits}f}]"
-
-
-def fmt_pm(mean: float, std: float, digits: int = 2) -> str:
-    if isnan(mean):
-        return NA
-    return fmt_num(mean, digits) if isnan(std) else f"{mean:.{digits}f} ± {std:.{digits}f}"
-
-
-def fmt_value(v: Any) -> str:
-    """A config value as it would be typed in YAML."""
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, tuple | list):
-        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
-    return str(v)
-
-
-def markdown_table(header: list[str], rows: list[list[str]], align: str = "") -> str:
-    def esc(cell: str) -> str:
-        return cell.replace("|", "\\|")
-
-    spec = {"l": ":---", "r": "---:", "c": ":---:"}
-    marks = [spec.get(a, "---") for a in (align or "l" * len(header))]
-    lines = ["| " + " | ".join(esc(h) for h in header) + " |", "| " + " | ".join(marks) + " |"]
-    lines += ["| " + " | ".join(esc(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
-
-
-_TEX_SPECIAL = {
-    "\\": r"\textbackslash{}",
-    "&": r"\&",
-    "%": r"\%",
-    "$": r"\$",
-    "#": r"\#",
-    "_": r"\_",
-    "{": r"\{",
-    "}": r"\}",
-    "~": r"\textasciitilde{}",
-    "^": r"\textasciicircum{}",
-}
-_TEX_UNICODE = {
-    "±": r"$\pm$",
-    "λ": r"$\lambda$",
-    "τ": r"$\tau$",
-    "γ": r"$\gamma$",
-    "ε": r"$\varepsilon$",
-    "σ": r"$\sigma$",
-    "≠": r"$\neq$",
-    "×": r"$\times$",
-    "–": "--",
-    "—": "---",
-}
-
-
-def tex_escape(text: str) -> str:
-    out = []
-    for ch in text:
-        out.append(_TEX_SPECIAL.get(ch) or _TEX_UNICODE.get(ch) or ch)
-    return "".join(out)
-
-
-def latex_table(
-    header: list[str], rows: list[list[str]], align: str, caption: str, label: str
-) -> str:
-    align = align or "l" * len(header)
-    lines = [
-        "% booktabs table generated by rllab3.report; needs \\usepackage{booktabs}",
-        "\\begin{table}[t]",
-        "\\centering",
-        "\\small",
-        f"\\caption{{{tex_escape(caption)}}}",
-        f"\\label{{{label}}}",
-        f"\\begin{{tabular}}{{{align}}}",
-        "\\toprule",
-        " & ".join(tex_escape(h) for h in header) + " \\\\",
-        "\\midrule",
-    ]
-    if rows:
-        lines += [" & ".join(tex_escape(c) for c in row) + " \\\\" for row in rows]
-    else:
-        lines.append(f"\\multicolumn{{{len(header)}}}{{c}}{{No completed runs.}} \\\\")
-    lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
-    return "\n".join(lines) + "\n"
-
-
-# ----------------------------------------------------------------------------- per-group numbers
-def run_scores(group: Group) -> np.ndarray:
-    """One score per seed: the run's mean test return (over its eval.csv episodes)."""
-    return np.array([float(r.test_returns.mean()) for r in group.runs])
-
-
-def run_within_std(group: Group) -> np.ndarray:
-    """Each run's std over its test episodes (population std: the lab's and SB3's np.std)."""
-    return np.array([float(np.std(r.test_returns.to_numpy(dtype=float))) for r in group.runs])
-
-
-def summary_values(group: Group, key: str) -> np.ndarray:
-    return np.array(
-        [float(r.summary[key]) if _is_number(r.summary.get(key)) else np.nan for r in group.runs]
-    )
-
-
-def _is_number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
-
-
-def reference_for(group: Group, spec: Mapping[str, Any]) -> Mapping[str, Any] | None:
-    """The reference row whose ``match`` (and the table's) fits the group's setting."""
-    if not matches(group.setting, spec.get("match", {})):
-        return None
-    for row in spec.get("rows", []):
-        if matches(group.setting, row.get("match", {})):
-            return row
-    return None
-
-
-DAGGER = "†"
-
-
-def budget_differs(group: Group, spec: Mapping[str, Any]) -> bool:
-    """True if the group's budget is not the report's (its reference number gets a dagger)."""
-    return not matches(group.setting, spec.get("budget", {}))
-
-
-def budget_note(spec: Mapping[str, Any]) -> str:
-    budget = ", ".join(f"{k}={fmt_value(v)}" for k, v in spec.get("budget", {}).items())
-    return f"{DAGGER} the report's run had another budget ({budget}) than this row's."
-
-
-def _order(groups: list[Group], key: str, order: list[str]) -> list[Group]:
-    def rank(g: Group) -> tuple[int, str]:
-        value = str(g.get(key))
-        return (order.index(value) if value in order else len(order), g.label)
-
-    return sorted(groups, key=rank)
-
-
-def _seed_list(group: Group) -> str:
-    return " ".join(str(s) for s in group.seeds)
-
-
-# ----------------------------------------------------------------------------- Table 1
 STUDY_ENV = "the continuous CartPole"
 
 
+# ----------------------------------------------------------------------------- Table 1
 def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_ENV) -> Table:
     """REINFORCE per baseline: test return over seeds, with the report's number beside it."""
     spec = reference["table1"]
     order = list(reference["labels"]["baselines"])
     rows, cells = [], []
-    for g in _order([g for g in groups if g.algo == "reinforce"], "baseline.name", order):
-        s = stats.seed_stats(run_scores(g))
-        last = stats.seed_stats(last_training_scores(g))
-        t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
-        ref = reference_for(g, spec)
-        ref_value = ref.get("return_mean") if ref else None
-        dagger = DAGGER if ref_value is not None and budget_differs(g, spec) else ""
-        rows.append(
-            {
-                "method": g.label,
-                "algo": g.algo,
-                "baseline": g.baseline,
-                "train_episodes": g.get("algo.episodes"),
-                "eval_episodes": g.get("eval.episodes"),
-                "seeds": s.n,
-                "seed_list": _seed_list(g),
-                "return_mean": s.mean,
-                "return_std_across_seeds": s.std,
-                "ci95_low": s.ci_low,
-                "ci95_high": s.ci_high,
-                "iqm": s.iqm,
-                "last100_train_mean": last.mean,
-                "last100_train_ci95_low": last.ci_low,
-                "last100_train_ci95_high": last.ci_high,
-                "train_time_mean_s": t_mean,
-                "train_time_std_s": t_std,
-                "report_return_mean": ref_value,
-                "report_budget_differs": bool(dagger),
-            }
-        )
-        cells.append(
-            [
-                g.label,
-                fmt_count(g.get("algo.episodes")),
-                fmt_count(g.get("eval.episodes")),
-                str(s.n),
-                fmt_num(s.mean),
-                fmt_num(s.std),
-                fmt_ci(s.ci_low, s.ci_high),
-                fmt_num(s.iqm),
-                f"{fmt_num(last.mean)} {fmt_ci(last.ci_low, last.ci_high)}",
-                fmt_pm(t_mean, t_std, 1),
-                fmt_num(ref_value) + dagger if ref_value is not None else "",
-            ]
-        )
+    for g in in_order([g for g in groups if g.algo == "reinforce"], "baseline.name", order):
+        row, cell = _table1_row(g, spec)
+        rows.append(row)
+        cells.append(cell)
     caption = (
         f"REINFORCE on {env}: test return of the selected model, mean over "
         "seeds (one score per seed: its mean over the test episodes), sample std across seeds, "
@@ -294,25 +51,79 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
         "rl-zoo and CleanRL report; mean over seeds [95% CI]), and training time. Report: the "
         "lab report's Table 1 (one unseeded run)."
     )
-    header = [
-        "Method",
-        "Train episodes",
-        "Test episodes",
-        "Seeds",
-        "Test return",
-        "Std (seeds)",
-        "95% CI",
-        "IQM",
-        "Last 100 train episodes [95% CI]",
-        "Train time [s]",
-        "Report",
-    ]
+    header = list(_T1_HEADER)
     table = Table("table1", caption, header, cells, pd.DataFrame(rows, columns=_T1), "lrrrrrcrcrr")
     if any(r["report_budget_differs"] for r in rows):
         table.notes.append(budget_note(spec))
     return table
 
 
+def _table1_row(g: Group, spec: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """One baseline's CSV row and cells."""
+    s = stats.seed_stats(run_scores(g))
+    last = stats.seed_stats(last_training_scores(g))
+    t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
+    ref = reference_for(g, spec)
+    ref_value = ref.get("return_mean") if ref else None
+    dagger = DAGGER if ref_value is not None and budget_differs(g, spec) else ""
+    row = {
+        "method": g.label,
+        "algo": g.algo,
+        "baseline": g.baseline,
+        "train_episodes": g.get("algo.episodes"),
+        "eval_episodes": g.get("eval.episodes"),
+        "seeds": s.n,
+        "seed_list": seed_list(g),
+        **_seed_columns(s, last),
+        "train_time_mean_s": t_mean,
+        "train_time_std_s": t_std,
+        "report_return_mean": ref_value,
+        "report_budget_differs": bool(dagger),
+    }
+    cells = [
+        g.label,
+        fmt_count(g.get("algo.episodes")),
+        fmt_count(g.get("eval.episodes")),
+        str(s.n),
+        fmt_num(s.mean),
+        fmt_num(s.std),
+        fmt_ci(s.ci_low, s.ci_high),
+        fmt_num(s.iqm),
+        f"{fmt_num(last.mean)} {fmt_ci(last.ci_low, last.ci_high)}",
+        fmt_pm(t_mean, t_std, 1),
+        fmt_num(ref_value) + dagger if ref_value is not None else "",
+    ]
+    return row, cells
+
+
+def _seed_columns(s: stats.SeedStats, last: stats.SeedStats) -> dict[str, Any]:
+    """The CSV columns Tables 1 and 2 share (their order is the table's ``columns``): the test
+    return over seeds, and the last 100 training episodes' mean with its CI."""
+    return {
+        "return_mean": s.mean,
+        "return_std_across_seeds": s.std,
+        "ci95_low": s.ci_low,
+        "ci95_high": s.ci_high,
+        "iqm": s.iqm,
+        "last100_train_mean": last.mean,
+        "last100_train_ci95_low": last.ci_low,
+        "last100_train_ci95_high": last.ci_high,
+    }
+
+
+_T1_HEADER = (
+    "Method",
+    "Train episodes",
+    "Test episodes",
+    "Seeds",
+    "Test return",
+    "Std (seeds)",
+    "95% CI",
+    "IQM",
+    "Last 100 train episodes [95% CI]",
+    "Train time [s]",
+    "Report",
+)
 _T1 = [
     "method",
     "algo",
@@ -343,50 +154,12 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
     spec = reference["table2"]
     order = list(reference["labels"]["algos"])
     rows, cells = [], []
-    others = _order([g for g in groups if g.algo != "reinforce"], "algo.name", order)
+    others = in_order([g for g in groups if g.algo != "reinforce"], "algo.name", order)
     daggers = False
     for i, g in enumerate(others):
-        s = stats.seed_stats(run_scores(g))
-        last = stats.seed_stats(last_training_scores(g))
-        within = run_within_std(g)
-        t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
-        steps = summary_values(g, "train_timesteps")
-        rows.append(
-            {
-                "method": g.label,
-                "source": "rllab3",
-                "algo": g.algo,
-                "seeds": s.n,
-                "seed_list": _seed_list(g),
-                "eval_episodes": g.get("eval.episodes"),
-                "return_mean": s.mean,
-                "return_std_within_run_mean": float(within.mean()),
-                "return_std_across_seeds": s.std,
-                "ci95_low": s.ci_low,
-                "ci95_high": s.ci_high,
-                "iqm": s.iqm,
-                "last100_train_mean": last.mean,
-                "last100_train_ci95_low": last.ci_low,
-                "last100_train_ci95_high": last.ci_high,
-                "total_timesteps": _budget(g),
-                "train_timesteps_mean": float(np.nanmean(steps)) if len(steps) else np.nan,
-                "train_time_mean_s": t_mean,
-                "train_time_std_s": t_std,
-            }
-        )
-        cells.append(
-            [
-                g.label,
-                str(s.n),
-                fmt_num(s.mean),
-                fmt_num(float(within.mean())),
-                fmt_num(s.std),
-                fmt_ci(s.ci_low, s.ci_high),
-                f"{fmt_num(last.mean)} {fmt_ci(last.ci_low, last.ci_high)}",
-                fmt_count(rows[-1]["train_timesteps_mean"]),
-                fmt_pm(t_mean, t_std),
-            ]
-        )
+        row, cell = _table2_row(g)
+        rows.append(row)
+        cells.append(cell)
         last_of_algo = i + 1 == len(others) or others[i + 1].algo != g.algo
         ref = _reference_row(others, g.algo, spec) if last_of_algo else None
         if ref is not None:
@@ -394,31 +167,9 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
             same_algo = [o for o in others if o.algo == g.algo]
             dagger = DAGGER if any(budget_differs(o, spec) for o in same_algo) else ""
             daggers = daggers or bool(dagger)
-            rows.append(
-                {
-                    "method": f"{name} (lab report)",
-                    "source": "lab report",
-                    "algo": g.algo,
-                    "seeds": 1,
-                    "return_mean": ref.get("return_mean"),
-                    "return_std_within_run_mean": ref.get("return_std"),
-                    "train_timesteps_mean": ref.get("timesteps"),
-                    "train_time_mean_s": ref.get("train_time_s"),
-                }
-            )
-            cells.append(
-                [
-                    f"{name} (lab report){dagger}",
-                    "1",
-                    fmt_num(ref.get("return_mean")),
-                    fmt_num(ref.get("return_std")),
-                    NA,
-                    NA,
-                    NA,
-                    fmt_count(ref.get("timesteps")),
-                    fmt_num(ref.get("train_time_s")),
-                ]
-            )
+            row, cell = _table2_report_row(g.algo, name, ref, dagger)
+            rows.append(row)
+            cells.append(cell)
     names = list(dict.fromkeys(g.algo.upper() for g in others)) or ["PPO", "SAC"]
     algos = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
     caption = (
@@ -429,23 +180,87 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
         "(mean ± std over seeds), each followed by the lab report's Table 2 row (one unseeded "
         "run)."
     )
-    header = [
-        "Method",
-        "Seeds",
-        "Test return",
-        "Std (episodes)",
-        "Std (seeds)",
-        "95% CI",
-        "Last 100 train episodes [95% CI]",
-        "Timesteps",
-        "Train time [s]",
-    ]
+    header = list(_T2_HEADER)
     table = Table("table2", caption, header, cells, pd.DataFrame(rows, columns=_T2), "lrrrrccrr")
     if daggers:
         table.notes.append(budget_note(spec))
     return table
 
 
+def _table2_row(g: Group) -> tuple[dict[str, Any], list[str]]:
+    """One setting's CSV row and cells."""
+    s = stats.seed_stats(run_scores(g))
+    last = stats.seed_stats(last_training_scores(g))
+    within = run_within_std(g)
+    t_mean, t_std = stats.mean_std(summary_values(g, "train_time_s"))
+    steps = summary_values(g, "train_timesteps")
+    row = {
+        "method": g.label,
+        "source": "rllab3",
+        "algo": g.algo,
+        "seeds": s.n,
+        "seed_list": seed_list(g),
+        "eval_episodes": g.get("eval.episodes"),
+        "return_std_within_run_mean": float(within.mean()),
+        **_seed_columns(s, last),
+        "total_timesteps": timestep_budget(g),
+        "train_timesteps_mean": float(np.nanmean(steps)) if len(steps) else np.nan,
+        "train_time_mean_s": t_mean,
+        "train_time_std_s": t_std,
+    }
+    cells = [
+        g.label,
+        str(s.n),
+        fmt_num(s.mean),
+        fmt_num(float(within.mean())),
+        fmt_num(s.std),
+        fmt_ci(s.ci_low, s.ci_high),
+        f"{fmt_num(last.mean)} {fmt_ci(last.ci_low, last.ci_high)}",
+        fmt_count(row["train_timesteps_mean"]),
+        fmt_pm(t_mean, t_std),
+    ]
+    return row, cells
+
+
+def _table2_report_row(
+    algo: str, name: str, ref: Mapping[str, Any], dagger: str
+) -> tuple[dict[str, Any], list[str]]:
+    """The lab report's row of ``algo`` (``name``: its label)."""
+    row = {
+        "method": f"{name} (lab report)",
+        "source": "lab report",
+        "algo": algo,
+        "seeds": 1,
+        "return_mean": ref.get("return_mean"),
+        "return_std_within_run_mean": ref.get("return_std"),
+        "train_timesteps_mean": ref.get("timesteps"),
+        "train_time_mean_s": ref.get("train_time_s"),
+    }
+    cells = [
+        f"{name} (lab report){dagger}",
+        "1",
+        fmt_num(ref.get("return_mean")),
+        fmt_num(ref.get("return_std")),
+        NA,
+        NA,
+        NA,
+        fmt_count(ref.get("timesteps")),
+        fmt_num(ref.get("train_time_s")),
+    ]
+    return row, cells
+
+
+_T2_HEADER = (
+    "Method",
+    "Seeds",
+    "Test return",
+    "Std (episodes)",
+    "Std (seeds)",
+    "95% CI",
+    "Last 100 train episodes [95% CI]",
+    "Timesteps",
+    "Train time [s]",
+)
 _T2 = [
     "method",
     "source",
@@ -469,13 +284,6 @@ _T2 = [
 ]
 
 
-def _budget(g: Group) -> Any:
-    for key, value in g.setting.items():
-        if key.startswith("algo.") and key.rsplit(".", 1)[-1] == "total_timesteps":
-            return value
-    return None
-
-
 def _reference_row(groups: list[Group], algo: str, spec: Mapping[str, Any]) -> Any:
     for g in groups:
         if g.algo == algo:
@@ -486,25 +294,6 @@ def _reference_row(groups: list[Group], algo: str, spec: Mapping[str, Any]) -> A
 
 
 # ----------------------------------------------------------------------------- both models
-def model_scores(group: Group, which: str) -> np.ndarray:
-    """One score per seed: the run's mean test return of its ``which`` model (summary.json's
-    ``eval_by_model``; every run tests both)."""
-    out = []
-    for r in group.runs:
-        by_model = r.summary.get("eval_by_model") or {}
-        value = (by_model.get(which) or {}).get("return_mean")
-        out.append(float(value) if _is_number(value) else np.nan)
-    return np.array(out)
-
-
-def last_training_scores(group: Group, window: int = 100) -> np.ndarray:
-    """One score per seed: the mean return of its last ``window`` training episodes (what
-    rl-zoo and CleanRL report as training performance)."""
-    return np.array(
-        [float(r.rewards["return"].to_numpy(dtype=float)[-window:].mean()) for r in group.runs]
-    )
-
-
 def _ci_cell(values: np.ndarray) -> tuple[str, stats.SeedStats]:
     s = stats.seed_stats(values[np.isfinite(values)])
     return f"{fmt_num(s.mean)} {fmt_ci(s.ci_low, s.ci_high)}", s
@@ -514,7 +303,7 @@ def _budget_text(g: Group) -> str:
     episodes = g.get("algo.episodes")
     if episodes is not None:
         return f"{fmt_count(episodes)} episodes"
-    return f"{fmt_count(_budget(g))} steps"
+    return f"{fmt_count(timestep_budget(g))} steps"
 
 
 def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) -> Table:
@@ -524,7 +313,7 @@ def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) ->
     spec = reference.get("published", {})
     order = list(reference["labels"]["algos"])
     rows, cells = [], []
-    for g in _order(groups, "algo.name", order):
+    for g in in_order(groups, "algo.name", order):
         best, s_best = _ci_cell(model_scores(g, "best"))
         final, s_final = _ci_cell(model_scores(g, "final"))
         train, s_train = _ci_cell(last_training_scores(g))
@@ -540,7 +329,7 @@ def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) ->
                 "method": g.label,
                 "algo": g.algo,
                 "seeds": s_best.n,
-                "seed_list": _seed_list(g),
+                "seed_list": seed_list(g),
                 "budget": _budget_text(g),
                 "best_mean": s_best.mean,
                 "best_ci95_low": s_best.ci_low,
@@ -582,7 +371,7 @@ def comparisons_table(groups: list[Group], env: str) -> Table:
     two-sided Mann-Whitney U p-value; one row per pair, X before Y in the tables' order
     (P(Y > X) = 1 - P(X > Y))."""
     rows, cells = [], []
-    scored = [(g, _finite(run_scores(g))) for g in groups]
+    scored = [(g, finite(run_scores(g))) for g in groups]
     scored = [(g, x) for g, x in scored if x.size]
     for i, (gx, x) in enumerate(scored):
         for gy, y in scored[i + 1 :]:
@@ -643,126 +432,6 @@ _COMPARISONS = [
     "p_improvement_ci95_high",
     "p_value_mannwhitney",
 ]
-
-
-def _finite(values: np.ndarray) -> np.ndarray:
-    return values[np.isfinite(values)]
-
-
-def fmt_p(p: float) -> str:
-    """A p-value: three decimals, "< 0.001" below that."""
-    if isnan(p):
-        return NA
-    return "< 0.001" if p < 0.001 else f"{p:.3f}"
-
-
-def p_text(p: float) -> str:
-    """A p-value in a sentence: "p = 0.058", "p < 0.001"."""
-    shown = fmt_p(p)
-    return f"p {shown}" if shown.startswith("<") else f"p = {shown}"
-
-
-# ----------------------------------------------------------------------------- Tables 3 and 4
-def hyperparameters(group: Group) -> dict[str, list[Any]]:
-    """Every key of the runs' algo node (flattened, ``name`` aside) -> its distinct values.
-
-    Read from each run's config.yaml, so ``algo.learning_rate`` and
-    ``algo.hyperparams.learning_rate`` both show up (as ``learning_rate`` /
-    ``hyperparams.learning_rate``) whatever the algorithm's config nests.
-    """
-    out: dict[str, list[Any]] = {}
-    for run in group.runs:
-        for key, value in flatten(run.config.get("algo", {})).items():
-            if key == "name":
-                continue
-            values = out.setdefault(key, [])
-            if not any(same_value(value, v) and type(value) is type(v) for v in values):
-                values.append(value)
-    return out
-
-
-def hyperparameter_table(
-    name: str,
-    groups: list[Group],
-    reference: Mapping[str, Any],
-    spec_key: str | None = None,
-    spec: Mapping[str, Any] | None = None,
-) -> Table:
-    """One row per hyperparameter, one column per group of ``spec.algo``, then the report's.
-
-    ``spec``: ``reference[spec_key]`` (Tables 3 and 4), or for an algorithm the report did not
-    run ``{"algo": name, "title": ...}`` (no report column).
-    """
-    spec = reference[spec_key] if spec is None else spec
-    has_report = "hyperparameters" in spec
-    labels = reference["labels"]["hyperparameters"]
-    ref_values: Mapping[str, Any] = spec.get("hyperparameters", {})
-    algo_groups = sorted([g for g in groups if g.algo == spec["algo"]], key=lambda g: g.label)
-    per_group = [hyperparameters(g) for g in algo_groups]
-
-    keys: list[str] = []
-    for hp in per_group:
-        keys += [k for k in hp if k not in keys]
-    # the study's rows first, in its order; then the config's other keys in config order
-    study_order = list(ref_values)
-
-    def rank(key: str) -> tuple[int, int]:
-        leaf = key.rsplit(".", 1)[-1]
-        return (study_order.index(leaf) if leaf in study_order else len(study_order), 0)
-
-    keys = sorted(keys, key=rank)  # stable: config order within the rest
-
-    multi = len(algo_groups) > 1
-    header = ["Hyperparameter"] + [
-        (g.label if multi else "rllab3") + f" ({len(g.runs)} runs)" for g in algo_groups
-    ]
-    if has_report:
-        header.append("Report")
-    rows, cells = [], []
-    for key in keys:
-        leaf = key.rsplit(".", 1)[-1]
-        label = labels.get(leaf, key)
-        shown = [" | ".join(fmt_value(v) for v in hp.get(key, [])) or "—" for hp in per_group]
-        ref = ref_values.get(leaf)
-        row = {"key": key, "hyperparameter": label}
-        for g, value in zip(algo_groups, shown, strict=True):
-            row[g.label] = value
-        if has_report:
-            row["report"] = fmt_value(ref) if ref is not None else ""
-        differs = len({v for v in shown}) > 1 or any(" | " in v for v in shown)
-        row["differs"] = differs
-        rows.append(row)
-        report_cell = [row["report"]] if has_report else []
-        cells.append([label + (" *" if differs else ""), *shown, *report_cell])
-    title = spec.get("title", f"{spec['algo']} hyperparameters")
-    caption = (
-        f"{title}, read from the runs' resolved config.yaml (every key of the algo node); "
-        "one column per setting."
-    )
-    if has_report:
-        caption += " Report: the lab report's value where it lists one."
-    table = Table(
-        name,
-        caption,
-        header,
-        cells if algo_groups else [],
-        pd.DataFrame(rows),
-        "l" + "r" * (len(header) - 1),
-    )
-    if any(r["differs"] for r in rows):
-        table.notes.append("\\* the value differs between the columns (or between runs: a | b).")
-    return table
-
-
-def other_algorithms(groups: list[Group], reference: Mapping[str, Any]) -> list[str]:
-    """The algorithms among the runs without a table of the study's (Tables 3 and 4: PPO,
-    SAC), in the labels' order, then by name."""
-    own = {"reinforce"} | {
-        spec["algo"] for spec in reference.values() if isinstance(spec, Mapping) and "algo" in spec
-    }
-    order = list(reference["labels"]["algos"])
-    present = {g.algo for g in groups} - own
-    return sorted(present, key=lambda a: (order.index(a) if a in order else len(order), a))
 
 
 def build_tables(

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from rllab3.report.tables import Table, fmt_value
+from rllab3.report.format import Table, fmt_value
 from rllab3.tuning.results import RESULTS, read_results
 
 
