@@ -32,7 +32,7 @@ class _Sender:
     """The process that owns the tracker clients, one per training process.
 
     A plain ``python -c`` child (not multiprocessing's spawn, which would import the trainer's
-    ``__main__`` and everything behind it again): it imports only this module and the tracker
+    ``__main__`` and everything behind it again): it imports only rllab3.tracking and the tracker
     libraries, and talks over two pipes with multiprocessing's ``Connection``.
     """
 
