@@ -413,7 +413,7 @@ _FULL_DISK = textwrap.dedent(
     def enospc(path):
         return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
 
-    real_write, real_bytes = rd.CsvLog.write, rd.atomic_write_bytes
+    real_write, real_bytes = rd.CsvLog.write, rd.files.atomic_write_bytes
     real_text = pathlib.Path.write_text
     def write(self, row):
         global full
@@ -432,7 +432,7 @@ _FULL_DISK = textwrap.dedent(
 
     rd.CsvLog.write = write
     if os.environ["FULL"] == "all":
-        rd.atomic_write_bytes, pathlib.Path.write_text = atomic, text
+        rd.files.atomic_write_bytes, pathlib.Path.write_text = atomic, text
     sys.argv = ["rllab3", *sys.argv[1:]]
     cli.main()
     """

@@ -7,11 +7,9 @@ use ``from rllab3 import rundir as rd`` and ``rd.X``; the modules: ``layout`` (t
 logs), ``resume`` (a resumed run's checks), ``lock`` (one writer per directory).
 """
 
-import sys
 import time as time  # rd.time: the clock the CSV logs flush by (tests patch rd.time.monotonic)
-import types
 
-from rllab3.rundir import csvlog, files, layout, lock, resume
+from rllab3.rundir import files as files  # rd.files: where the atomic writes are (tests patch)
 from rllab3.rundir.csvlog import (
     CsvLog,
     csv_value,
@@ -127,21 +125,3 @@ __all__ = [
     "resume_logs",
     "truncate_csv",
 ]
-
-
-class _Package(types.ModuleType):
-    """``rd.X = value`` (a test's monkeypatch, e.g. a full disk's ``atomic_write_bytes``) also
-    rebinds ``X`` in the modules that use it, as it did when ``rundir`` was one module."""
-
-    def __setattr__(self, name: str, value: object) -> None:
-        missing = object()
-        old = self.__dict__.get(name, missing)
-        super().__setattr__(name, value)
-        if old is missing:
-            return
-        for module in (csvlog, files, layout, lock, resume):
-            if module.__dict__.get(name, missing) is old:
-                setattr(module, name, value)
-
-
-sys.modules[__name__].__class__ = _Package

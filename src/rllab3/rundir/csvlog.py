@@ -11,7 +11,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rllab3.rundir.files import atomic_write_bytes
+from rllab3.rundir import files
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -181,4 +181,4 @@ def truncate_csv(path: Path, keep: int) -> None:
     drop_torn_last_line(path)
     with open(path, "rb") as fh:
         lines = fh.readlines()
-    atomic_write_bytes(path, b"".join(lines[: 1 + keep]))
+    files.atomic_write_bytes(path, b"".join(lines[: 1 + keep]))
