@@ -221,7 +221,13 @@ def csv_size_cap(config: Mapping[str, Any], summary: Mapping[str, Any], name: st
 
 
 # Keys the CLI copies from config.yaml into summary.json: the two must agree.
-_IDENTITY = {"algo": "algo.name", "baseline": "baseline.name", "env": "env.name", "seed": "seed"}
+_IDENTITY = {
+    "algo": "algo.name",
+    "baseline": "baseline.name",
+    "env": "env.name",
+    "env_id": "env.id",
+    "seed": "seed",
+}
 
 
 def _contradiction(

@@ -94,6 +94,7 @@ class Tracking:
                 "algo": run.algo.name,
                 "baseline": run.baseline.name,
                 "env": run.env.name,
+                "env_id": str(run.env.id),  # what really ran (env is the preset's name)
                 "seed": str(run.seed),
             },
             "git": meta.get("git", {}),
