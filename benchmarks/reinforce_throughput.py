@@ -5,8 +5,9 @@ same env, in this process, one torch thread each, alternating rounds so that mac
 both alike. The naive reference is how the lab's code (and most tutorials) does it: a torch
 forward with autograd for every env step, the log-probs collected one by one, then
 ``stack(log_probs)`` for the update. rllab3's trainer is the registry's REINFORCE learner
-(``CompiledReinforce``: the episode played and the update computed in compiled kernels, as a
-vectorized group of one seed), run through the Runner with its CSV logs and checkpoints.
+(``Reinforce`` with ``algo.update=compiled``: the episode played and the update computed in
+compiled kernels, as a vectorized group of one seed), run through the Runner with its CSV logs
+and checkpoints.
 
     python benchmarks/reinforce_throughput.py [--episodes 200] [--rounds 3] [--warmup 3000]
 
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rllab3.algorithms.reinforce import Policy, TrainState, reinforce_loss, returns_to_go
+from rllab3.algorithms.reinforce import Policy, reinforce_loss, returns_to_go
 from rllab3.cli import conf_dir
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
 from rllab3.registry import ALGORITHMS, validate
@@ -95,7 +96,7 @@ def rllab3_reinforce(episodes: int, seed: int, warmup: int = 0) -> tuple[int, fl
     from the warm-up's checkpoint): the long episodes of later training. Returns (steps,
     seconds, the policy weights the timed part started from).
     """
-    from rllab3.checkpoint import load_reinforce_checkpoint
+    from rllab3.algorithms.reinforce_checkpoint import load_reinforce_checkpoint
 
     with tempfile.TemporaryDirectory() as tmp:
         rundir = RunDir(Path(tmp))
@@ -103,7 +104,7 @@ def rllab3_reinforce(episodes: int, seed: int, warmup: int = 0) -> tuple[int, fl
         if warmup:
             warm = train(_run_config(warmup, seed, checkpoint_every=warmup), rundir)
             steps0, time0 = warm["train_timesteps"], warm["train_time_s"]
-            start_weights = load_reinforce_checkpoint(rundir, TrainState)["policy"]
+            start_weights = load_reinforce_checkpoint(rundir)["policy"]
         run = _run_config(warmup + episodes, seed, checkpoint_every=500)
         summary = train(run, rundir, resume=bool(warmup))
     return summary["train_timesteps"] - steps0, summary["train_time_s"] - time0, start_weights

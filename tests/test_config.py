@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from rllab3.algorithms.reinforce_config import ReinforceConfig
 from rllab3.cli import conf_dir
-from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig
+from rllab3.config import ConfigError, ConstantBaselineConfig
 from rllab3.registry import ALGORITHMS, validate
 
 GROUPS = ("algo", "baseline", "env")

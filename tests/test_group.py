@@ -93,7 +93,7 @@ def test_the_compiled_cartpole_makes_the_scalar_envs_transitions(seed, max_force
     """Random policies (std 5: forces inside and beyond the clip), one seed per lane: every
     state the kernel produced is the scalar env's after the kernel's own actions, at the lab's
     1 N and at CartPole's own 10 N (the force ablation)."""
-    from rllab3.algorithms.reinforce_group_jit import lab_rollout as kernel
+    from rllab3.algorithms.reinforce_kernels import lab_rollout as kernel
 
     rng = np.random.default_rng(seed)
     n, hidden, limit = 3, 8, 500
@@ -176,7 +176,7 @@ def _stacked_mlp(gen, n: int, hidden: int, n_out: int) -> list[torch.Tensor]:
 
 
 def _kernel(params):
-    from rllab3.algorithms.reinforce_group import _kernel_params
+    from rllab3.algorithms.reinforce_compiled import _kernel_params
 
     return _kernel_params(params)
 
@@ -187,8 +187,8 @@ def _close(a, b) -> bool:  # float32 sums in another order: rounding apart, not 
 
 @pytest.mark.parametrize(("action_dim", "tanh"), [(1, False), (1, True), (3, False)])
 def test_the_compiled_policy_gradient_is_autograds(action_dim, tanh):
-    from rllab3.algorithms.reinforce_group import _torch_grads, mlp_forward
-    from rllab3.algorithms.reinforce_group_jit import normal_policy_grads
+    from rllab3.algorithms.reinforce_compiled import _torch_grads, mlp_forward
+    from rllab3.algorithms.reinforce_kernels import normal_policy_grads
 
     gen = torch.Generator().manual_seed(action_dim + 2 * tanh)
     n, t_max, hidden, std = 6, 40, 16, 5.0
@@ -215,8 +215,8 @@ def test_the_compiled_policy_gradient_is_autograds(action_dim, tanh):
 
 
 def test_the_compiled_critic_gradient_is_autograds():
-    from rllab3.algorithms.reinforce_group import _torch_grads, mlp_forward
-    from rllab3.algorithms.reinforce_group_jit import mse_critic_grads
+    from rllab3.algorithms.reinforce_compiled import _torch_grads, mlp_forward
+    from rllab3.algorithms.reinforce_kernels import mse_critic_grads
 
     gen = torch.Generator().manual_seed(11)
     n, t_max, hidden = 5, 30, 16
@@ -251,7 +251,7 @@ def test_a_seeds_numbers_do_not_depend_on_its_group(tmp_path, baseline):
 
 
 def test_a_noise_stream_draws_ahead_and_syncs_its_generator_to_the_draws_used():
-    from rllab3.algorithms.reinforce_group import NoiseStream
+    from rllab3.algorithms.reinforce_compiled import NoiseStream
 
     rng, twin = np.random.default_rng(3), np.random.default_rng(3)
     stream = NoiseStream(rng)
@@ -302,7 +302,7 @@ def test_a_group_gives_the_same_bytes_every_time(tmp_path, baseline):
 
 
 def _resumed_group(root: Path, seeds: list[int], align: bool) -> None:
-    from rllab3.algorithms.reinforce_group import ReinforceGroup
+    from rllab3.algorithms.reinforce_compiled import ReinforceGroup
 
     dirs = [RunDir(root / f"seed={s}") for s in seeds]
     if align:
@@ -356,7 +356,7 @@ def test_a_group_killed_while_it_checkpointed_resumes_every_seed_at_one_episode(
 
 
 def test_a_seed_more_than_one_checkpoint_ahead_stays_where_it_is(tmp_path):
-    from rllab3.checkpoint import align_group_checkpoints
+    from rllab3.algorithms.reinforce_checkpoint import align_group_checkpoints
 
     _train_group(_runners(tmp_path, [0, 2], "algo.episodes=40", "checkpoint.every_episodes=10"))
     dirs = [RunDir(tmp_path / f"seed={s}") for s in (0, 2)]

@@ -8,7 +8,7 @@ import torch
 
 from inprocess import train_run
 from rllab3.algorithms.reinforce import Policy
-from rllab3.checkpoint import NumericalError, guard_finite_params
+from rllab3.numerics import NumericalError, guard_finite_params
 
 
 def test_guard_names_the_parameter_and_where():

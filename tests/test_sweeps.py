@@ -20,8 +20,7 @@ import pytest
 from inprocess import wait_for
 from inprocess import without_wall_time as _without_timing
 from rllab3 import sweep
-from rllab3.algorithms.reinforce import TrainState
-from rllab3.checkpoint import load_reinforce_checkpoint
+from rllab3.algorithms.reinforce_checkpoint import load_reinforce_checkpoint
 from rllab3.cli import SWEPT_KEYS_ENV, job_dirname
 from rllab3.rundir import RunDir
 from sweep_results import assert_same_results
@@ -195,7 +194,7 @@ def test_unfinished_job_resumes_from_its_checkpoint(cli, tmp_path):
     run = RunDir(tmp_path / "sweep" / "seed=0")
     eval_before = run.file("eval.csv").read_bytes()
     csvs_before = {n: _without_timing(run.file(n)) for n in ("rewards.csv", "losses.csv")}
-    assert load_reinforce_checkpoint(run, TrainState)["train_state"].episode == 14
+    assert load_reinforce_checkpoint(run)["counters"].episodes == 14
     # As a job killed after its last checkpoint leaves it: no summary, no models, no test.
     for name in ("summary.json", "eval.csv", "best_model.pt", "final_model.pt"):
         run.file(name).unlink()

@@ -147,15 +147,15 @@ def test_fifty_episodes_equal_the_golden_files(tmp_path, baseline):
 
 
 def test_the_autograd_update_trains_through_reinforce_py_and_alone(monkeypatch, tmp_path):
-    """``algo.update=autograd`` runs reinforce.py's loop (the reference), not the compiled
-    group engine, and the vectorized launcher never groups it."""
-    from rllab3.algorithms import reinforce_group
+    """``algo.update=autograd`` runs reinforce.py's update (the reference), not the compiled
+    backend, and the vectorized launcher never groups it."""
+    from rllab3.algorithms import reinforce_compiled
     from rllab3.cli import group_key
 
     def no_group(*args, **kwargs):
         raise AssertionError("the compiled group engine ran")
 
-    monkeypatch.setattr(reinforce_group.ReinforceGroup, "learn", no_group)
+    monkeypatch.setattr(reinforce_compiled.Lockstep, "train_round", no_group)
     train_run(["algo.update=autograd", "algo.episodes=2", "eval.episodes=1"], tmp_path / "a")
     with pytest.raises(AssertionError, match="group engine"):
         train_run(["algo.episodes=2", "eval.episodes=1"], tmp_path / "c")

@@ -83,26 +83,9 @@ def in_unit_interval(closed_right: bool = True) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- choices
-class Squash(enum.StrEnum):
-    none = "none"
-    tanh = "tanh"
-
-
-class Init(enum.StrEnum):
-    normal = "normal"
-    default = "default"
-
-
 class ModelChoice(enum.StrEnum):
     best = "best"
     final = "final"
-
-
-class ReinforceUpdate(enum.StrEnum):
-    """How a REINFORCE update is computed (a Normal policy's; a softmax policy's is autograd)."""
-
-    compiled = "compiled"  # numba kernels: the default, a seed's bytes the same in any group
-    autograd = "autograd"  # reinforce.py's torch loss.backward(): the reference it is tested on
 
 
 class Progress(enum.StrEnum):
@@ -110,26 +93,6 @@ class Progress(enum.StrEnum):
     bar = "bar"
     lines = "lines"
     off = "off"
-
-
-# ----------------------------------------------------------------------------- algo group
-@dataclass
-class PolicyConfig:
-    hidden_size: int = field(default=64, metadata=positive("integer"))
-    init: Init = Init.normal
-    std: float = field(default=5.0, metadata=positive())
-    squash: Squash = Squash.none
-
-
-@dataclass
-class ReinforceConfig:
-    name: str = "reinforce"
-    episodes: int = field(default=10000, metadata=positive("integer"))
-    lr: float = field(default=5e-3, metadata=positive())
-    gamma: float = field(default=0.98, metadata=in_unit_interval())
-    policy: PolicyConfig = field(default_factory=PolicyConfig)
-    update: ReinforceUpdate = ReinforceUpdate.compiled
-    log_every: int = field(default=100, metadata=positive("integer"))
 
 
 # ----------------------------------------------------------------------------- baseline group
@@ -194,7 +157,7 @@ def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
         config = {**config, "logger": _with_added_logger_keys(logger)}
     algo = config.get("algo")
     if isinstance(algo, dict) and algo.get("name") == "reinforce" and "update" not in algo:
-        config = {**config, "algo": {**algo, "update": ReinforceUpdate.compiled.value}}
+        config = {**config, "algo": {**algo, "update": "compiled"}}  # ReinforceUpdate's
     env = config.get("env")
     if not isinstance(env, dict) or ("id" in env and "kwargs" in env):
         return config
@@ -289,7 +252,8 @@ class CheckpointConfig:
 
 @dataclass
 class RunConfig:
-    """The whole run. ``algo`` and ``baseline`` hold the dataclass of the chosen option."""
+    """The whole run. ``algo`` and ``baseline`` hold the dataclass of the chosen option (the
+    algorithm's schema is the registry's, beside its algorithm)."""
 
     algo: Any
     baseline: Any

@@ -23,11 +23,11 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
+from rllab3.algorithms.reinforce_config import ReinforceConfig
 from rllab3.algorithms.sb3_config import SB3Spec, positive_above_one, sb3_schema
 from rllab3.config import (
     TRUST_FLAGS,
     ConfigError,
-    ReinforceConfig,
     RunConfig,
     check_actions,
     check_env,
@@ -120,11 +120,11 @@ def sb3_algorithm(
 ALGORITHMS: dict[str, Algorithm] = {
     "reinforce": Algorithm(
         schema_source=ReinforceConfig,
-        learner="rllab3.algorithms.reinforce_group:CompiledReinforce",
+        learner="rllab3.algorithms.reinforce:Reinforce",
         actor_loader="rllab3.algorithms.reinforce:load_actor",
         uses_baseline=True,
         discrete_actions=True,
-        group_learner="rllab3.algorithms.reinforce_group:ReinforceGroup",
+        group_learner="rllab3.algorithms.reinforce_compiled:ReinforceGroup",
     ),
     # PPO asserts batch_size > 1 and n_steps * n_envs > 1: refused by key, not by SB3.
     "ppo": sb3_algorithm(

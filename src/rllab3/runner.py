@@ -5,7 +5,8 @@ A run, whatever the algorithm::
     seed python, numpy, torch                       seed_everything
     build the learner, or restore its checkpoint    Learner.build / Learner.restore
       (resuming: check the budget, drop the CSV rows written after the checkpoint)
-    learn                                           Learner.learn, which reports to the Runner:
+    learn: the Runner's loop over Learner.train_step  (budget, checkpoint schedule, stop flag:
+      (SB3 keeps its own loop: Learner.learn)          train_episodes), reporting to the Runner:
       each finished training episode                  ctx.episode(...)   -> rewards.csv
       each update's losses                            ctx.losses(...)    -> losses.csv
       each model-selection evaluation                 ctx.evaluation(...) -> evaluations.csv
@@ -20,7 +21,9 @@ A run, whatever the algorithm::
 The Runner owns the CSV logs, the progress display, the trackers (``rllab3.tracking``:
 TensorBoard, MLflow, W&B, each given every row the CSVs get), the clock, the stop flag
 (SIGINT/SIGTERM, and the scheduler's warning signal in a SLURM job), the checkpoint schedule,
-the test phase and the summary; a learner owns its model, its loop and its checkpoint files.
+the test phase and the summary, and the loop's shell of an episodic learner (REINFORCE alone or
+in a lockstep group: :func:`train_episodes`); a learner owns its model, its update and its
+checkpoint files.
 Every hook is called once per episode, update or evaluation, never per env step, so a learner's
 hot loop pays nothing for them. This module sits below the algorithms: it imports none.
 """
@@ -106,6 +109,9 @@ class Stopwatch:
 class Learner(Protocol):
     """One algorithm behind the Runner (``rllab3.registry`` names each one's class).
 
+    It trains through ``train_step(ctx)`` (one episode and its update; the Runner's
+    :func:`train_episodes` runs the loop around it, as SB3's ``OnPolicyAlgorithm.learn`` calls
+    ``PPO.train``) or, an SB3 learner keeping SB3's own ``learn`` loop, ``learn(ctx)``.
     ``unit`` is what ``budget`` counts (``"episode"`` or ``"step"``), ``budget_key`` the config
     key that sets it. ``resume_slack``: how far past the budget a checkpoint may legitimately be
     (PPO's last rollout). ``selects_by_evaluation``: the best model is chosen by evaluations
@@ -129,8 +135,9 @@ class Learner(Protocol):
     def after_restore(self, ctx: RunContext) -> None:
         """Put back what the checkpoint holds for the run directory (e.g. the best model)."""
 
-    def learn(self, ctx: RunContext) -> None:
-        """Train until the budget is reached or ``ctx.stopping``; report through ``ctx``."""
+    def train_step(self, ctx: RunContext) -> None:
+        """One training episode and its update, reported through ``ctx`` (or, instead, ``learn``:
+        train until the budget is reached or ``ctx.stopping``)."""
 
     def save_checkpoint(self, ctx: RunContext) -> None:
         """Everything the next step depends on, and ``ctx.counters``, into the checkpoint."""
@@ -154,6 +161,34 @@ class IntermediateReporter(Protocol):
 
     def report(self, progress: int, value: float) -> bool:
         """``value`` after ``progress`` episodes (or env steps); True: prune the run now."""
+
+
+# ----------------------------------------------------------------------------- the loop's shell
+def train_episodes(
+    ctxs: list[RunContext], train_round: Callable[[list[RunContext]], list[RunContext]]
+) -> None:
+    """The loop around an episodic learner, one run or a lockstep group (SB3 keeps its own):
+    until the budget or a stop request, ``train_round(live)`` trains each live run's next
+    episode and returns the runs still live (a failed or pruned one leaves); checkpoints when
+    the schedule says so (the runs share their episode count)."""
+    live = list(ctxs)
+    while live and live[0].counters.episodes < live[0].learner.budget:
+        live = train_round(live)
+        if not live:
+            return
+        if live[0].checkpoint_due():
+            for ctx in live:
+                ctx.checkpoint()
+        if live[0].stopping:
+            return  # the Runner checkpoints each run
+
+
+def _single(learner: Learner) -> Callable[[list[RunContext]], list[RunContext]]:
+    def train_round(live: list[RunContext]) -> list[RunContext]:
+        learner.train_step(live[0])
+        return live
+
+    return train_round
 
 
 # ----------------------------------------------------------------------------- the context
@@ -431,7 +466,10 @@ class Runner:
         """Train, save the models and test them; the summary's fields (no identity)."""
         self.begin()
         try:
-            self.learner.learn(self.ctx)
+            if hasattr(self.learner, "train_step"):
+                train_episodes([self.ctx], _single(self.learner))
+            else:  # SB3: its own learn loop, whose callbacks ask ctx
+                self.learner.learn(self.ctx)
             self.end_learning()
         finally:
             self.ctx.close_logs()

@@ -7,16 +7,20 @@ The maths mirrors the report's equations:
     loss     = -1/T sum_t log pi(a_t|s_t) G'_t             reinforce_loss
     theta   <- theta - lr * Adam(grad loss)                one update per episode
 
-Acting needs no autograd: the policy's mean (or logits) for each step is computed in numpy
-from the current weights; after the episode, one batched forward of all its states gives the
-log-probabilities and ``loss.backward()`` the gradient.
+This is the learner that trains (the registry's ``algo=reinforce``). The Runner runs its loop
+(:func:`rllab3.runner.train_episodes`) and calls :meth:`Reinforce.train_step`: one episode and
+its update, through the backend ``algo.update`` names:
 
-This file is the reference. What trains a run is the registry's learner,
-:class:`rllab3.algorithms.reinforce_group.CompiledReinforce`: this class, with a Normal
-policy's episodes and updates run by the compiled kernels of ``hydra/launcher=vectorized``
-as a group of one seed (the same maths; the kernels are tested against this file's autograd
-loss), so a single run gives the same bytes as its seed in any vectorized sweep. A softmax
-policy trains with :meth:`Reinforce.learn` below.
+* ``autograd``, the reference (and a softmax policy's update): the episode played in numpy
+  from the current weights (:meth:`Reinforce.play_episode`), then one batched forward of its
+  states, ``loss.backward()`` and an Adam step (:meth:`Reinforce.autograd_update`);
+* ``compiled``, the default for a Normal policy: the same maths in numba kernels
+  (:mod:`rllab3.algorithms.reinforce_compiled`, tested against this file's loss), the lab
+  CartPole's episode too, as a lockstep group of one seed, so a single run gives the same
+  bytes as its seed in any vectorized sweep.
+
+Both step this learner's own policy and Adam, which its checkpoint holds
+(:mod:`rllab3.algorithms.reinforce_checkpoint`).
 
 The lab's choices kept here (see ``docs/lab-setup.md``): Normal(mean, std=5) with the raw,
 unclipped sample sent to the env (the env clips it) and its log-prob used; weights N(0, 1),
@@ -28,10 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
-import random
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -41,13 +42,16 @@ from torch import nn
 from torch.distributions import Categorical, Normal
 
 from rllab3 import rundir as rd
+from rllab3.algorithms import reinforce_checkpoint as ckpt
+from rllab3.algorithms.reinforce_config import ReinforceUpdate
 from rllab3.baselines import ValueBaseline, baseline_weights
+from rllab3.checkpoint import CheckpointError, safe_torch_load
 from rllab3.envs import is_discrete, is_lab_cartpole, make_env
+from rllab3.numerics import guard_finite, guard_finite_params
 from rllab3.optim import adam_step
-from rllab3.runner import Counters
+from rllab3.runner import Counters, RunContext
 
 MODEL_FORMAT = "rllab3-reinforce-policy/1"
-CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
 
 
 # ----------------------------------------------------------------------------- the maths
@@ -251,8 +255,6 @@ def save_policy(
 
 def load_policy(path: str | Path) -> Policy:
     """Rebuild a saved policy. Raises ``CheckpointError`` naming the file if it is not one."""
-    from rllab3.checkpoint import CheckpointError, safe_torch_load
-
     data = safe_torch_load(path, expected_format=MODEL_FORMAT)
     spec = data.get("spec")
     if not isinstance(spec, dict):
@@ -291,44 +293,13 @@ def load_actor(
     return load_policy(rundir.model_path(which, ".pt")).deterministic_action
 
 
-# ----------------------------------------------------------------------------- training state
-@dataclass
-class TrainState:
-    """Everything a checkpoint needs to continue exactly where training stopped."""
-
-    episode: int = 0
-    timesteps: int = 0
-    wall_time_s: float = 0.0
-    best_return: float = float("-inf")
-    best_episode: int = -1
-    best_state: dict[str, torch.Tensor] | None = None
-    recent_returns: deque = field(default_factory=lambda: deque(maxlen=100))
-
-
-def _rng_states(rng: np.random.Generator, env: Any) -> dict[str, Any]:
-    return {
-        "python": random.getstate(),
-        "numpy": np.random.get_state(),
-        "generator": rng.bit_generator.state,
-        "torch": torch.get_rng_state(),
-        "env": env.unwrapped.np_random.bit_generator.state,
-    }
-
-
-def _set_rng_states(states: dict[str, Any], rng: np.random.Generator, env: Any) -> None:
-    random.setstate(states["python"])
-    np.random.set_state(states["numpy"])
-    rng.bit_generator.state = states["generator"]
-    torch.set_rng_state(states["torch"])
-    env.unwrapped.np_random.bit_generator.state = states["env"]
-
-
 # ----------------------------------------------------------------------------- the learner
 class Reinforce:
     """REINFORCE behind :class:`rllab3.runner.Runner`: one update per training episode.
 
     The Runner has seeded python, numpy and torch; :meth:`build` seeds the action sampler and
-    the env with the run's seed, then builds the policy (and the value baseline's critic).
+    the env with the run's seed, then builds the policy, its Adam (the one optimiser state,
+    whichever backend steps it) and the value baseline's critic.
     """
 
     unit = "episode"
@@ -344,7 +315,7 @@ class Reinforce:
         self.final_state: dict[str, torch.Tensor] | None = None
 
     # ---- building and restoring
-    def build(self, ctx: Any) -> None:
+    def build(self, ctx: RunContext) -> None:
         run, algo, base = self.run, self.run.algo, self.run.baseline
         self.rng = np.random.default_rng(run.seed)
         self.env = make_env(run.env)
@@ -367,11 +338,17 @@ class Reinforce:
             if base.name == "value"
             else None
         )
+        self.noise = None  # the compiled lab episode's draws ahead (a NoiseStream), once used
+        self.compiled = None
+        if not self.policy.discrete and algo.update == ReinforceUpdate.compiled:
+            from rllab3.algorithms.reinforce_compiled import Lockstep
+            from rllab3.algorithms.reinforce_kernels import load_kernels
 
-    def restore(self, ctx: Any) -> Counters | None:
-        from rllab3 import checkpoint as ckpt
+            load_kernels()  # before the run's clock starts
+            self.compiled = Lockstep(run)  # a group of one seed
 
-        saved = ckpt.load_reinforce_checkpoint(ctx.rundir, TrainState)
+    def restore(self, ctx: RunContext) -> Counters | None:
+        saved = ckpt.load_reinforce_checkpoint(ctx.rundir)
         if saved is None:
             return None
         self.build(ctx)
@@ -381,117 +358,100 @@ class Reinforce:
             if self.critic is not None:
                 self.critic.load_state(saved["critic"])
         except (RuntimeError, KeyError, ValueError, TypeError) as err:
-            raise ckpt.CheckpointError(
+            raise CheckpointError(
                 f"{ctx.rundir.checkpoint_dir}: checkpoint does not fit this run's config ({err})"
             ) from None
-        state = saved["train_state"]
-        _set_rng_states(saved["rng"], self.rng, self.env)
-        self.best_return, self.best_episode = state.best_return, state.best_episode
-        self.best_state = state.best_state
-        return Counters(
-            episodes=state.episode,
-            timesteps=state.timesteps,
-            loss_rows=state.episode,
-            train_time_s=state.wall_time_s,
-            recent_returns=state.recent_returns,
-        )
+        ckpt.set_rng_states(saved["rng"], self.rng, self.env)
+        self.best_return, self.best_episode, self.best_state = saved["best"]
+        return saved["counters"]
 
-    def after_restore(self, ctx: Any) -> None:
+    def after_restore(self, ctx: RunContext) -> None:
         pass  # the checkpoint holds everything in memory; no file to put back
 
-    def save_checkpoint(self, ctx: Any) -> None:
-        from rllab3 import checkpoint as ckpt
+    def save_checkpoint(self, ctx: RunContext) -> None:
+        guard_finite_params(self.policy, f"episode {ctx.counters.episodes - 1}")
+        if self.noise is not None:
+            self.noise.sync()  # the generator where the draws used leave it
+        ckpt.save_reinforce_checkpoint(ctx.rundir, self, ctx.counters)
 
+    # ---- training: one episode and its update (the Runner runs the loop around it)
+    def train_step(self, ctx: RunContext) -> None:
+        if self.compiled is not None:
+            self.compiled.train_round([ctx])
+            return
+        states, actions, rewards = self.play_episode()
+        loss, value_loss = self.autograd_update(ctx, states, actions, rewards)
+        self.record(ctx, float(rewards.sum()), len(rewards), loss, value_loss)
+
+    def play_episode(self) -> tuple[list[np.ndarray], list[Any], np.ndarray]:
+        """One episode with the current policy, acting without autograd: its states, actions
+        and rewards (the env's, failing step too)."""
+        # The lab's CartPole takes plain float actions (the fast path)
+        act = self.policy.actor(self.rng, scalar=is_lab_cartpole(self.run.env))
+        states: list[np.ndarray] = []
+        actions: list[float | int | np.ndarray] = []
+        rewards: list[float] = []
+        add_state, add_action, add_reward = states.append, actions.append, rewards.append
+        env_step = self.env.step
+        obs, _ = self.env.reset()
+        done = False
+        while not done:  # the hot loop: bound methods, no attribute look-ups
+            action = act(obs)
+            add_state(obs)
+            add_action(action)
+            obs, reward, terminated, truncated, _ = env_step(action)
+            add_reward(reward)
+            done = terminated or truncated
+        return states, actions, np.asarray(rewards, dtype=np.float64)
+
+    def autograd_update(
+        self, ctx: RunContext, states: list[np.ndarray], actions: list[Any], rewards: np.ndarray
+    ) -> tuple[float, float | None]:
+        """The reference update: G_t, the baseline's G'_t, one batched forward of the episode,
+        autograd's gradient of the loss, one Adam step; then the critic's regression on G_t.
+        The losses (policy, critic's or None). (np.array casts in the same round-to-nearest
+        as the tensors' own casts.)"""
+        algo, policy, critic = self.run.algo, self.policy, self.critic
+        returns = returns_to_go(rewards, algo.gamma)
+        states_t = torch.from_numpy(np.array(states, dtype=np.float32).reshape(len(rewards), -1))
+        actions_t = torch.from_numpy(
+            np.array(actions, dtype=np.int64 if policy.discrete else np.float32)
+        )
+        weights = baseline_weights(self.run.baseline, returns, states_t, critic)
+        loss = reinforce_loss(
+            policy.log_prob(states_t, actions_t), torch.from_numpy(weights.astype(np.float32))
+        )
+        loss_value = loss.item()
+        guard_finite(loss_value, "loss", f"episode {ctx.counters.episodes}")
+        self.optimizer.zero_grad()
+        loss.backward()
+        adam_step(self.optimizer)  # optimizer.step(), the same bits, less overhead
+        value_loss = critic.update(states_t, returns) if critic is not None else None
+        return loss_value, value_loss
+
+    def record(
+        self,
+        ctx: RunContext,
+        episode_return: float,
+        length: int,
+        loss: float,
+        value_loss: float | None,
+    ) -> None:
+        """After an episode's update (either backend's): the lab's best-model rule (strictly
+        higher), then the Runner's rows."""
         c = ctx.counters
-        ckpt.guard_finite_params(self.policy, f"episode {c.episodes - 1}")
-        state = TrainState(
-            episode=c.episodes,
-            timesteps=c.timesteps,
-            wall_time_s=c.train_time_s,
-            best_return=self.best_return,
-            best_episode=self.best_episode,
-            best_state=self.best_state,
-            recent_returns=c.recent_returns,
-        )
-        ckpt.save_reinforce_checkpoint(
-            ctx.rundir,
-            self.policy,
-            self.optimizer,
-            self.critic,
-            state,
-            _rng_states(self.rng, self.env),
-        )
-
-    # ---- the loop
-    def learn(self, ctx: Any) -> None:
-        """Train until ``algo.episodes`` episodes (or a stop request)."""
-        from rllab3.checkpoint import guard_finite
-
-        algo, base, c = self.run.algo, self.run.baseline, ctx.counters
-        env, policy, optimizer, critic = self.env, self.policy, self.optimizer, self.critic
-        action_dtype = np.int64 if self.n_actions else np.float32
-        scalar = is_lab_cartpole(self.run.env)  # its actions are plain floats (the fast path)
-        episode_states: list[np.ndarray] = []
-        episode_actions: list[float | int | np.ndarray] = []
-        episode_rewards: list[float] = []
-        add_state, add_action = episode_states.append, episode_actions.append
-        add_reward, env_step = episode_rewards.append, env.step
-        while c.episodes < algo.episodes:
-            # ---- one episode, acting without autograd
-            obs, _ = env.reset()
-            episode_states.clear()
-            episode_actions.clear()
-            episode_rewards.clear()
-            act = policy.actor(self.rng, scalar=scalar)
-            done = False
-            while not done:  # the hot loop: bound methods, no attribute look-ups
-                action = act(obs)
-                add_state(obs)
-                add_action(action)
-                obs, reward, terminated, truncated, _ = env_step(action)
-                add_reward(reward)
-                done = terminated or truncated
-            length = len(episode_actions)
-            rewards = np.asarray(episode_rewards, dtype=np.float64)  # the env's, failing step too
-
-            # ---- one update: one batched forward of the episode, then autograd's backward
-            # (np.array casts in the same round-to-nearest as the tensors' own casts)
-            returns = returns_to_go(rewards, algo.gamma)
-            states_t = torch.from_numpy(
-                np.array(episode_states, dtype=np.float32).reshape(length, -1)
-            )
-            actions_t = torch.from_numpy(np.array(episode_actions, dtype=action_dtype))
-            weights = baseline_weights(base, returns, states_t, critic)
-            loss = reinforce_loss(
-                policy.log_prob(states_t, actions_t), torch.from_numpy(weights.astype(np.float32))
-            )
-            loss_value = loss.item()
-            guard_finite(loss_value, "loss", f"episode {c.episodes}")
-            optimizer.zero_grad()
-            loss.backward()
-            adam_step(optimizer)  # optimizer.step(), the same bits, less overhead
-            value_loss = critic.update(states_t, returns) if critic is not None else None
-
-            # ---- bookkeeping: the lab's best-model rule, then the Runner's rows
-            episode_return = float(rewards.sum())
-            if episode_return > self.best_return:
-                self.best_return, self.best_episode = episode_return, c.episodes
-                self.best_state = _clone(policy.state_dict())
-            timesteps = c.timesteps + length
-            loss_row = {"timesteps": timesteps, "loss": loss_value}
-            if critic is not None:
-                loss_row["value_loss"] = value_loss
-            ctx.losses(loss_row)
-            ctx.episode(episode_return, length, timesteps, loss=loss_value)
-            if ctx.checkpoint_due():
-                ctx.checkpoint()
-            if ctx.stopping:
-                break
+        if episode_return > self.best_return:
+            self.best_return, self.best_episode = episode_return, c.episodes
+            self.best_state = _clone(self.policy.state_dict())
+        timesteps = c.timesteps + length
+        loss_row = {"timesteps": timesteps, "loss": loss}
+        if value_loss is not None:
+            loss_row["value_loss"] = value_loss
+        ctx.losses(loss_row)
+        ctx.episode(episode_return, length, timesteps, loss=loss)
 
     # ---- models, test, summary
-    def save_models(self, ctx: Any) -> None:
-        from rllab3.checkpoint import guard_finite_params
-
+    def save_models(self, ctx: RunContext) -> None:
         last = ctx.counters.episodes - 1
         guard_finite_params(self.policy, f"episode {last}")
         self.final_state = _clone(self.policy.state_dict())
@@ -503,9 +463,9 @@ class Reinforce:
             ctx.rundir.model_path("final", ".pt"), self.policy, self.final_state, {"episode": last}
         )
 
-    def test_actor(self, ctx: Any, which: str) -> Callable[[np.ndarray], np.ndarray]:
+    def test_actor(self, ctx: RunContext, which: str) -> Callable[[np.ndarray], np.ndarray]:
         self.policy.load_state_dict(self.best_state if which == "best" else self.final_state)
         return self.policy.deterministic_action
 
-    def summary(self, ctx: Any) -> dict[str, Any]:
+    def summary(self, ctx: RunContext) -> dict[str, Any]:
         return {"best_episode": self.best_episode, "best_train_return": self.best_return}

@@ -1,8 +1,9 @@
-"""The grouped REINFORCE's compiled loops (numba): the lab CartPole's episodes, and returns.
+"""REINFORCE's numba kernels: the lab CartPole's episodes, returns, the policy's and the critic's
+losses and gradients, for S seeds at once (each seed's numbers from its own episode alone).
 
-Imported only by :mod:`rllab3.algorithms.reinforce_group`; numba compiles each function on its
-first call and caches the machine code beside this file (``__pycache__``), so later processes
-load it in a fraction of a second.
+Called by the compiled backend, :mod:`rllab3.algorithms.reinforce_compiled`; numba compiles
+each function on its first call and caches the machine code beside this file (``__pycache__``),
+so later processes load it in a fraction of a second.
 """
 
 from __future__ import annotations
