@@ -100,9 +100,9 @@ def test_eval_model_tests_the_weights_it_names(best_run, selected):
 
 
 def test_the_reference_learner_keeps_the_first_of_tied_best_episodes(tmp_path):
-    """The softmax learner (env=cartpole trains through ``Reinforce.learn``, not the compiled
-    engine) applies the same strict rule: with episodes capped at 12 steps most of them tie at
-    the cap, and the best model is the first to reach it."""
+    """The softmax learner (env=cartpole trains through ``Reinforce.autograd_update``, not the
+    compiled backend) applies the same strict rule: with episodes capped at 12 steps most of
+    them tie at the cap, and the best model is the first to reach it."""
     rundir, summary = train_run(
         ["env=cartpole", "env.max_episode_steps=12", "algo.episodes=20", "eval.episodes=2"],
         tmp_path / "softmax",

@@ -18,7 +18,8 @@ import torch
 from inprocess import run_config
 from rllab3 import rundir as rd
 from rllab3.envs import make_env
-from rllab3.runner import Counters, Runner, seed_everything
+from rllab3.run_context import Counters
+from rllab3.runner import Runner, seed_everything
 
 
 class Coin:

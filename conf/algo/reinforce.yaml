@@ -1,5 +1,5 @@
-# REINFORCE as the lab ran it (docs/lab-setup.md): src/rllab3/algorithms/reinforce.py, its
-# update computed by the compiled kernels of reinforce_group.py unless update=autograd.
+# REINFORCE as the lab ran it (docs/lab-setup.md): src/rllab3/algorithms/reinforce.py trains
+# it, its update's backend chosen by update (below): reinforce_compiled.py's kernels or autograd.
 name: reinforce
 episodes: 10000         # training episodes, one policy update per episode
 lr: 0.005               # Adam learning rate

@@ -49,7 +49,7 @@ from rllab3.checkpoint import CheckpointError, safe_torch_load
 from rllab3.envs import is_discrete, is_lab_cartpole, make_env
 from rllab3.numerics import guard_finite, guard_finite_params
 from rllab3.optim import adam_step
-from rllab3.runner import Counters, RunContext
+from rllab3.run_context import Counters, RunContext
 
 MODEL_FORMAT = "rllab3-reinforce-policy/1"
 

@@ -24,7 +24,7 @@ import torch
 
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError, safe_torch_load
-from rllab3.runner import RECENT_EPISODES, Counters
+from rllab3.run_context import RECENT_EPISODES, Counters
 
 CHECKPOINT_FORMAT = "rllab3-reinforce-checkpoint/1"
 
@@ -112,7 +112,7 @@ def save_reinforce_checkpoint(rundir: rd.RunDir, learner: Any, counters: Counter
 def load_reinforce_checkpoint(rundir: rd.RunDir) -> dict[str, Any] | None:
     """The last checkpoint of ``rundir`` (None if it has none): its ``policy``, ``optimizer``,
     ``critic``, ``rng`` and ``best`` (return, episode, state) entries and the Runner's
-    ``counters`` (:class:`~rllab3.runner.Counters`, one loss row per episode)."""
+    ``counters`` (:class:`~rllab3.run_context.Counters`, one loss row per episode)."""
     path = _checkpoint_path(rundir)
     if not path.exists():
         return None

@@ -47,7 +47,8 @@ from rllab3.envs.cartpole import RESET_BOUND
 from rllab3.numerics import NumericalError
 from rllab3.optim import adam_step
 from rllab3.progress import Progress
-from rllab3.runner import RunContext, train_episodes
+from rllab3.run_context import RunContext
+from rllab3.runner import train_episodes
 
 Layers = tuple[torch.nn.Linear, torch.nn.Linear]
 

@@ -81,7 +81,7 @@ from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_SEED, ConfigError
 from rllab3.envs import make_env
 from rllab3.evaluation import evaluate_policy
-from rllab3.runner import Counters
+from rllab3.run_context import Counters
 
 SELECTION_SEED = 2_000_000
 CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
