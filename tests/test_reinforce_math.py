@@ -227,3 +227,26 @@ def test_value_baseline_learns_the_discounted_returns_to_go(tmp_path, monkeypatc
     for got, length in zip(targets, lengths, strict=True):
         np.testing.assert_allclose(got, returns_to_go(np.ones(int(length)), 0.9))
         assert got[0] < length - 1  # discounted: below the undiscounted sum
+
+
+def test_the_compiled_critic_learns_the_discounted_returns_to_go(tmp_path, monkeypatch):
+    """The compiled backend (the lab CartPole, what trains by default) regresses its critic on
+    the same G_t as the reference: every epoch's targets are the discounted returns-to-go."""
+    from inprocess import train_run
+    from rllab3.algorithms import reinforce_compiled
+
+    targets = []
+    real = reinforce_compiled.mse_critic_grads
+
+    def record(w1t, b1, w2, b2, states, episode_targets, lengths):
+        targets.extend(row[:n].copy() for row, n in zip(episode_targets, lengths, strict=True))
+        return real(w1t, b1, w2, b2, states, episode_targets, lengths)
+
+    monkeypatch.setattr(reinforce_compiled, "mse_critic_grads", record)
+    run = ["baseline=value", "baseline.epochs=2", "algo.gamma=0.9", "algo.episodes=3"]
+    rundir, _ = train_run([*run, "eval.episodes=1"], tmp_path / "run")
+    lengths = np.loadtxt(rundir.file("rewards.csv"), delimiter=",", skiprows=1, usecols=3)
+    assert len(targets) == 2 * len(lengths) == 6  # two epochs per episode
+    for got, length in zip(targets, np.repeat(lengths, 2), strict=True):
+        np.testing.assert_allclose(got, returns_to_go(np.ones(int(length)), 0.9), rtol=1e-6)
+        assert got[0] < length - 1  # discounted: below the undiscounted sum
