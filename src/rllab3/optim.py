@@ -40,21 +40,15 @@ def _plain(optimizer: torch.optim.Optimizer) -> bool:
     return all(p.device.type == "cpu" and p.dtype == torch.float32 for p in params)
 
 
-def adam_step(*optimizers: torch.optim.Optimizer) -> None:
-    """``optimizer.step()`` for each of ``optimizers``, the same bits, for their parameters'
-    current ``.grad``: one set of ``foreach`` kernels over all of them (the seeds of a lockstep
-    group step together; each optimiser keeps its own state). Optimisers stepped together share
-    their ``lr``, ``betas`` and ``eps`` (the configs of a group differ only in the seed)."""
-    groups = [opt.param_groups[0] for opt in optimizers]
-    params = [p for group in groups for p in group["params"]]
-    states = [opt.state.get(p) for opt in optimizers for p in opt.param_groups[0]["params"]]
-    if not (all(_plain(opt) for opt in optimizers) and all(states)):
-        for opt in optimizers:
-            opt.step()
+def adam_step(optimizer: torch.optim.Optimizer) -> None:
+    """``optimizer.step()``, the same bits, for the parameters' current ``.grad``."""
+    params = optimizer.param_groups[0]["params"]
+    states = [optimizer.state.get(p) for p in params]
+    if not (_plain(optimizer) and all(states)):
+        optimizer.step()
         return
-    group = groups[0]
+    group = optimizer.param_groups[0]
     lr, (beta1, beta2), eps = group["lr"], group["betas"], group["eps"]
-    assert all((g["lr"], g["betas"], g["eps"]) == (lr, (beta1, beta2), eps) for g in groups)
     grads = [p.grad for p in params]
     exp_avgs = [s["exp_avg"] for s in states]
     exp_avg_sqs = [s["exp_avg_sq"] for s in states]

@@ -82,6 +82,18 @@ def _keep_previous(path: Path, previous: Path) -> None:
             shutil.copyfile(path, tmp)
 
 
+def _own(state: Any) -> Any:
+    """``state`` with each tensor copied: the compiled backend's are views of a group's stacked
+    tensors, which ``torch.save`` would write whole."""
+    if isinstance(state, torch.Tensor):
+        return state.clone()
+    if isinstance(state, dict):
+        return {k: _own(v) for k, v in state.items()}
+    if isinstance(state, list):
+        return [_own(v) for v in state]
+    return state
+
+
 def save_reinforce_checkpoint(rundir: rd.RunDir, learner: Any, counters: Counters) -> None:
     """``learner``'s (a :class:`~rllab3.algorithms.reinforce.Reinforce`) state and ``counters``
     into the run's checkpoint, the one before it kept beside it."""
@@ -89,9 +101,9 @@ def save_reinforce_checkpoint(rundir: rd.RunDir, learner: Any, counters: Counter
     critic = learner.critic
     payload = {
         "format": CHECKPOINT_FORMAT,
-        "policy": learner.policy.state_dict(),
-        "optimizer": learner.optimizer.state_dict(),
-        "critic": critic.state() if critic is not None else None,
+        "policy": _own(learner.policy.state_dict()),
+        "optimizer": _own(learner.optimizer.state_dict()),
+        "critic": _own(critic.state()) if critic is not None else None,
         "train_state": {
             "episode": counters.episodes,
             "timesteps": counters.timesteps,

@@ -6,16 +6,17 @@ A round trains every seed's next episode with its own policy, env and noise::
                                                 any other env: each seed's own env and sampler
     G_t, and each seed's baseline weights G'_t  (the critic's V(s_t) compiled)
     each seed's loss and gradient               compiled, step by step over its own episode
-    each seed's own Adam, all in one step       rllab3.optim.adam_step over S optimisers
+    one Adam step over the stacked weights      each seed's own Adam (Adam is elementwise)
     each seed's critic, rows and best model     Reinforce.record, as the autograd update's
 
-Each seed is a :class:`~rllab3.algorithms.reinforce.Reinforce` learner behind its own Runner,
-and the backend steps the learner's own parameters and optimiser: there is no second copy of
-either, so a checkpoint reads them directly. The kernels
-(:mod:`rllab3.algorithms.reinforce_kernels`) take the seeds' weights stacked, but compute each
-seed's gradient from its own episode alone (no padding, no sums across seeds): **a seed's
-numbers do not depend on its group** (which seeds, how many, how the launcher split them). A
-softmax policy's grouped update goes through autograd over the padded batch (and so does
+Each seed is a :class:`~rllab3.algorithms.reinforce.Reinforce` learner behind its own Runner.
+Its policy's (and critic's) parameters and Adam moments are views of its slice of the stacked
+tensors the kernels and the Adam step work on (:class:`SharedAdam`): its own modules and
+optimiser are always current, nothing is copied back, and a checkpoint reads them directly.
+The kernels (:mod:`rllab3.algorithms.reinforce_kernels`) take the seeds' weights stacked, but
+compute each seed's gradient from its own episode alone (no padding, no sums across seeds):
+**a seed's numbers do not depend on its group** (which seeds, how many, how the launcher split
+them). A softmax policy's grouped update goes through autograd over the padded batch (and so does
 depend on its group; a softmax single run uses reinforce.py's autograd update).
 
 Not the same bits as ``algo.update=autograd``: the kernel sums a seed's gradient in another
@@ -85,20 +86,65 @@ def _torch_grads(grads: Sequence[np.ndarray]) -> list[torch.Tensor]:
     return [torch.from_numpy(g) for g in (gw1, gb1, gw2, gb2)]
 
 
-def _set_grads(modules: Sequence[torch.nn.Module], grads: Sequence[torch.Tensor]) -> None:
-    """Seed ``k``'s slice of each stacked gradient as its module's ``.grad`` (what backward()
-    would leave), for its own optimiser to step."""
-    for k, module in enumerate(modules):
-        for p, grad in zip(module.parameters(), grads, strict=True):
-            p.grad = grad[k]
+class SharedAdam:
+    """S seeds' modules and their Adam optimisers as slices of stacked tensors: each seed's
+    parameters and moments become views of its slice, so one Adam step over the stacks steps
+    every seed's own module and optimiser in place (elementwise: each seed's own update), with
+    nothing to copy back. Made when a lockstep set starts (after any restore) and again when a
+    seed leaves it."""
+
+    def __init__(self, modules: Sequence[torch.nn.Module], optimizers: Sequence[Any]) -> None:
+        self.optimizers = list(optimizers)
+        self.slots = [list(m.parameters()) for m in modules]  # [seed][parameter]
+        self.params = []
+        with torch.no_grad():
+            for j in range(len(self.slots[0])):
+                stacked = torch.stack([ps[j].detach() for ps in self.slots])
+                for k, ps in enumerate(self.slots):
+                    ps[j].data = stacked[k]
+                self.params.append(stacked)
+        group = self.optimizers[0].param_groups[0]
+        self.adam = torch.optim.Adam(
+            self.params, lr=group["lr"], betas=group["betas"], eps=group["eps"], foreach=False
+        )
+        self._share_state()
+
+    def _share_state(self) -> None:
+        """The stacked moments and step count from the seeds' own (none before the first
+        step), then each seed's optimiser state made views of its slice."""
+        for j, p in enumerate(self.params):
+            pairs = list(zip(self.optimizers, self.slots, strict=True))
+            states = [opt.state.get(ps[j]) for opt, ps in pairs]
+            if p not in self.adam.state:
+                if not all(states):
+                    continue  # a fresh start: the first step creates the state
+                steps = {float(s["step"]) for s in states}
+                assert len(steps) == 1, f"seeds in lockstep at different Adam steps {steps}"
+                self.adam.state[p] = {
+                    "step": states[0]["step"].clone(),
+                    "exp_avg": torch.stack([s["exp_avg"] for s in states]),
+                    "exp_avg_sq": torch.stack([s["exp_avg_sq"] for s in states]),
+                }
+            shared = self.adam.state[p]
+            for k, (opt, ps) in enumerate(pairs):
+                opt.state[ps[j]] = {
+                    "step": shared["step"],  # one count for the set, stepped in place
+                    "exp_avg": shared["exp_avg"][k],
+                    "exp_avg_sq": shared["exp_avg_sq"][k],
+                }
+
+    def step(self, grads: Sequence[torch.Tensor]) -> None:
+        """One Adam step of every seed from its slice of the stacked gradients."""
+        first = not self.adam.state
+        for p, grad in zip(self.params, grads, strict=True):
+            p.grad = grad  # what backward() would leave
+        adam_step(self.adam)
+        if first:
+            self._share_state()
 
 
 def _policy_layers(members: Sequence[Any]) -> list[Layers]:
     return [(m.policy.fc1, m.policy.fc2) for m in members]
-
-
-def _critic_layers(members: Sequence[Any]) -> list[Layers]:
-    return [(m.critic.net[0], m.critic.net[2]) for m in members]
 
 
 # ----------------------------------------------------------------------------- acting
@@ -160,8 +206,9 @@ class Episodes:
         )
 
 
-def play_lab(members: Sequence[Any]) -> Episodes:
-    """The lab CartPole: every seed's episode in one compiled kernel call."""
+def play_lab(members: Sequence[Any], weights: Sequence[torch.Tensor]) -> Episodes:
+    """The lab CartPole: every seed's episode in one compiled kernel call (``weights``: the
+    policies' stacked)."""
     env0, policy0 = members[0].env.unwrapped, members[0].policy
     limit, n = env0.max_episode_steps, len(members)
     # Each env's start state from its own RNG, as its reset() draws it (the float64 state;
@@ -169,7 +216,7 @@ def play_lab(members: Sequence[Any]) -> Episodes:
     start = np.stack(
         [m.env.unwrapped.np_random.uniform(-RESET_BOUND, RESET_BOUND, size=4) for m in members]
     )
-    w1t, b1, w2, b2 = _kernel_params(stack_mlp(_policy_layers(members)))
+    w1t, b1, w2, b2 = _kernel_params(weights)
     streams = [_noise(m) for m in members]
     noise = np.stack([stream.peek(limit) for stream in streams])
     states = np.zeros((n, limit, 4), np.float32)
@@ -234,11 +281,27 @@ class Lockstep:
     ) -> None:
         self.run, self.fail, self.progress = run, fail, progress
         self.lab = is_lab_cartpole(run.env)
+        self._live: list[Any] = []
+        self.policies: SharedAdam | None = None
+        self.critics: SharedAdam | None = None
+
+    def share(self, members: list[Any]) -> None:
+        """The live seeds' :class:`SharedAdam` stacks, made at their first round and again when
+        one of them leaves."""
+        if members == self._live:
+            return
+        self._live = members
+        self.policies = SharedAdam([m.policy for m in members], [m.optimizer for m in members])
+        self.critics = None
+        if members[0].critic is not None:
+            nets = [m.critic.net for m in members]
+            self.critics = SharedAdam(nets, [m.critic.optimizer for m in members])
 
     def train_round(self, ctxs: list[RunContext]) -> list[RunContext]:
         """Each seed's next episode and its update; returns the seeds still live."""
         members = [ctx.learner for ctx in ctxs]
-        episodes = play_lab(members) if self.lab else play_envs(members)
+        self.share(members)
+        episodes = play_lab(members, self.policies.params) if self.lab else play_envs(members)
         live = [ctx for ctx in self.update(ctxs, episodes) if not ctx.pruned]  # a trial's verdict
         if live and self.progress is not None:
             recent = [ctx.counters.recent_returns for ctx in live]
@@ -250,19 +313,19 @@ class Lockstep:
         """Every seed's update from its episode, then its rows; a seed whose loss is not finite
         fails and the rest update without it. Returns the seeds that updated."""
         members = [ctx.learner for ctx in ctxs]
+        self.share(members)
         returns = discounted_returns(ep.rewards, self.run.algo.gamma)
         states = np.ascontiguousarray(ep.states, np.float32)
         targets = returns.astype(np.float32)  # the critic's: the discounted G_t
-        weights, critic_first = self.baseline_weights(members, ep, returns, states, targets)
+        weights, critic_first = self.baseline_weights(ep, returns, states, targets)
         losses, grads = self.policy_gradient(members, ep, states, weights)
         bad = [i for i, v in enumerate(losses.tolist()) if not math.isfinite(v)]
         if bad:
             self.fail_non_finite([ctxs[i] for i in bad], losses[bad])
             keep = [i for i in range(len(ctxs)) if i not in bad]
             return self.update([ctxs[i] for i in keep], ep.subset(keep)) if keep else []
-        _set_grads([m.policy for m in members], grads)
-        adam_step(*(m.optimizer for m in members))
-        value_losses = self.update_critic(members, states, targets, ep.lengths, critic_first)
+        self.policies.step(grads)
+        value_losses = self.update_critic(states, targets, ep.lengths, critic_first)
         for i, (ctx, m) in enumerate(zip(ctxs, members, strict=True)):
             length = int(ep.lengths[i])
             value_loss = None if value_losses is None else float(value_losses[i])
@@ -271,7 +334,6 @@ class Lockstep:
 
     def baseline_weights(
         self,
-        members: Sequence[Any],
         ep: Episodes,
         returns: np.ndarray,
         states: np.ndarray,
@@ -279,16 +341,14 @@ class Lockstep:
     ) -> tuple[np.ndarray, tuple | None]:
         """Each seed's G'_t (zero after its episode's end); with a critic, G_t - V(s_t), V from
         the critic's first-epoch kernel call (its losses, values and gradient, returned too)."""
-        if members[0].critic is None:
+        if self.critics is None:
             weights = np.zeros_like(returns)
             for i, length in enumerate(ep.lengths):
                 weights[i, :length] = baseline_weights(
                     self.run.baseline, returns[i, :length], None, None
                 )
             return weights, None
-        first = mse_critic_grads(
-            *_kernel_params(stack_mlp(_critic_layers(members))), states, targets, ep.lengths
-        )
+        first = mse_critic_grads(*_kernel_params(self.critics.params), states, targets, ep.lengths)
         mask = np.arange(returns.shape[1]) < ep.lengths[:, None]
         return np.where(mask, returns - first[1].astype(np.float64), 0.0), first
 
@@ -297,8 +357,8 @@ class Lockstep:
     ) -> tuple[np.ndarray, list[torch.Tensor]]:
         """Each seed's loss -(1/T) sum_t log pi(a_t|s_t) G'_t (S,) and its gradient, stacked."""
         policy0 = members[0].policy
-        params = stack_mlp(_policy_layers(members), grad=policy0.discrete)
-        if policy0.discrete:  # autograd over the padded batch
+        if policy0.discrete:  # autograd over the padded batch, from a copy of the weights
+            params = stack_mlp(_policy_layers(members), grad=True)
             out = mlp_forward(params, torch.from_numpy(states))
             actions = torch.from_numpy(ep.actions.astype(np.int64))
             log_probs = torch.log_softmax(out, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
@@ -310,7 +370,7 @@ class Lockstep:
             return losses.detach().numpy().astype(np.float64), [p.grad for p in params]
         n, t_max = weights.shape
         losses, *grads = normal_policy_grads(  # each seed's own episode: the same in any group
-            *_kernel_params(params),
+            *_kernel_params(self.policies.params),
             states,
             ep.actions.astype(np.float32).reshape(n, t_max, policy0.action_dim),
             weights.astype(np.float32),
@@ -335,7 +395,6 @@ class Lockstep:
 
     def update_critic(
         self,
-        members: Sequence[Any],
         states: np.ndarray,
         targets: np.ndarray,
         lengths: np.ndarray,
@@ -348,11 +407,10 @@ class Lockstep:
         mse = first[0]
         for epoch in range(self.run.baseline.epochs):
             if epoch > 0:
-                params = _kernel_params(stack_mlp(_critic_layers(members)))
+                params = _kernel_params(self.critics.params)
                 first = mse_critic_grads(*params, states, targets, lengths)
             mse, _, *grads = first
-            _set_grads([m.critic.net for m in members], _torch_grads(grads))
-            adam_step(*(m.critic.optimizer for m in members))
+            self.critics.step(_torch_grads(grads))
         return mse
 
 
