@@ -41,8 +41,8 @@ def _train(overrides: list[str], path: Path) -> dict:
     import torch
     from hydra import compose, initialize_config_dir
 
-    from rllab3.launch.compose import conf_dir
     from rllab3.config import to_container
+    from rllab3.launch.compose import conf_dir
     from rllab3.registry import ALGORITHMS, validate
     from rllab3.rundir import RunDir
     from rllab3.runner import Runner

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from rllab3.config import ConfigError, ConstantBaselineConfig, ReinforceConfig
+from rllab3.algorithms.reinforce_config import ReinforceConfig
+from rllab3.config import ConfigError, ConstantBaselineConfig
 from rllab3.launch.compose import conf_dir
 from rllab3.registry import ALGORITHMS, validate
 

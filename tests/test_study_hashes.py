@@ -40,7 +40,7 @@ def test_study_cell_trained_as_a_group_gives_the_recorded_csv_bytes(grouped, tmp
 
 @pytest.mark.parametrize("grouped", study_hashes.GROUPED)
 def test_a_single_run_is_recorded_with_its_seeds_grouped_bytes(grouped):
-    """A single REINFORCE run trains as a group of one (``CompiledReinforce``) and a seed's
+    """A single REINFORCE run trains as a group of one (the compiled backend) and a seed's
     numbers do not depend on its group, so the fixture's single run of seed 0 (checked by
     the test above) and seed 0 in a group of three must be the same bytes."""
     cell = grouped.removesuffix("@vectorized")

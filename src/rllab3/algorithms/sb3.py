@@ -51,7 +51,7 @@ from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_SEED, ConfigError
 from rllab3.envs import make_env
 from rllab3.messages import first_line
-from rllab3.runner import Counters
+from rllab3.run_context import Counters
 from rllab3.threads import confine_to_cpus
 
 CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
