@@ -18,7 +18,6 @@ import dataclasses
 import math
 import shutil
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +36,7 @@ from rllab3.algorithms.sb3_callbacks import (
     EpisodeLog,
     LossesWriter,
     ModelSelection,
+    SB3State,
     StopOnRequest,
     TrainTimesteps,
 )
@@ -51,7 +51,7 @@ from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_SEED, ConfigError
 from rllab3.envs import make_env
 from rllab3.messages import first_line
-from rllab3.run_context import Counters
+from rllab3.run_context import Counters, RunContext
 from rllab3.threads import confine_to_cpus
 
 CHECKPOINT_STATE = rd.SB3_CHECKPOINT_POINTER
@@ -182,24 +182,14 @@ def check_build(run: Any) -> None:
 
 
 # ----------------------------------------------------------------------------- bookkeeping
-@dataclass
-class TrainState:
-    """The counters a checkpoint carries (besides the SB3 model itself)."""
-
-    episodes: int = 0
-    train_time_s: float = 0.0
-    learn_time_s: float = 0.0
-    selection_time_s: float = 0.0
-    best_return: float = float("-inf")
-    best_timesteps: int | None = None
-    evaluations: int = 0
-    loss_rows: int = 0
-    last_n_updates: int | None = None
-    pending_train_values: dict[str, float] = dataclasses.field(default_factory=dict)
+# The Counters a checkpoint's "state" carries beside SB3State's fields (timesteps: the model's).
+SAVED_COUNTERS = ("episodes", "train_time_s", "evaluations", "loss_rows")
 
 
 # ----------------------------------------------------------------------------- checkpoints
-def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) -> None:
+def save_checkpoint(
+    model: BaseAlgorithm, rundir: rd.RunDir, state: SB3State, counters: Counters
+) -> None:
     """``checkpoints/sb3_<steps>/`` (model, SAC's replay buffer, best model), then the pointer.
 
     ``sb3_latest.json`` is written last and names the complete directory, so a crash while
@@ -225,7 +215,10 @@ def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) 
             "format": CHECKPOINT_FORMAT,
             "folder": folder.name,
             "timesteps": model.num_timesteps,
-            "state": dataclasses.asdict(state),
+            "state": {
+                **{name: getattr(counters, name) for name in SAVED_COUNTERS},
+                **dataclasses.asdict(state),
+            },
         },
     )
     for old in root.glob("sb3_*"):
@@ -235,16 +228,18 @@ def save_checkpoint(model: BaseAlgorithm, rundir: rd.RunDir, state: TrainState) 
 
 def load_checkpoint(
     run: Any, rundir: rd.RunDir, env: Any
-) -> tuple[BaseAlgorithm, TrainState, Path]:
-    """The model, counters and folder of the last checkpoint (``CheckpointError`` naming what
-    is wrong). Reads only: the checkpoint's best model is checked here and put back into the
-    run by :func:`restore_best_model` once the resume checks have passed."""
+) -> tuple[BaseAlgorithm, SB3State, Counters, Path]:
+    """The model, state, counters and folder of the last checkpoint (``CheckpointError``
+    naming what is wrong). Reads only: the checkpoint's best model is checked here and put back
+    into the run by :func:`restore_best_model` once the resume checks have passed."""
     pointer = rundir.checkpoint_dir / CHECKPOINT_STATE
     try:
         data = rd.read_json(pointer)
         if data.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"format {data.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
-        state = TrainState(**data["state"])
+        saved = dict(data["state"])
+        counted = {name: saved.pop(name) for name in SAVED_COUNTERS}
+        state = SB3State(**saved)
         folder = rundir.checkpoint_dir / data["folder"]
         model = load_model(run, folder / "model.zip", env=env)
         if getattr(model, "replay_buffer", None) is not None:
@@ -256,7 +251,7 @@ def load_checkpoint(
         raise
     except (OSError, KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
-    return model, state, folder
+    return model, state, Counters(timesteps=int(model.num_timesteps), **counted), folder
 
 
 def restore_best_model(rundir: rd.RunDir, folder: Path) -> None:
@@ -283,7 +278,7 @@ class SB3Learner:
         self.run = run
         self.budget = run.algo.total_timesteps
         self.resume_slack = 0
-        self.state = TrainState()
+        self.state = SB3State()
         self.folder: Path | None = None
         self.model: BaseAlgorithm | None = None
         if backend_of(run.algo) is Backend.sbx:  # JAX's thread pool on the job's cores
@@ -298,39 +293,31 @@ class SB3Learner:
         self.model = build_checked(self.run, self.env, seed=self.run.seed)
         self._rng_after_build = global_rng_states()
 
-    def build(self, ctx: Any) -> None:
+    def build(self, ctx: RunContext) -> None:
         if self.model is None:
             self.construct()
         set_global_rng_states(self._rng_after_build)
 
-    def restore(self, ctx: Any) -> Counters | None:
+    def restore(self, ctx: RunContext) -> Counters | None:
         if not (ctx.rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
             return None  # a resume before the first checkpoint: a fresh start
-        model, state, self.folder = load_checkpoint(self.run, ctx.rundir, self.env)
+        model, state, counters, self.folder = load_checkpoint(self.run, ctx.rundir, self.env)
         # Wrapped into numpy's seed range (identical for every sum below 2**32).
         model.set_random_seed((self.run.seed + model.num_timesteps) % (MAX_SEED + 1))
         self.resume_slack = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout
         self.model, self.state = model, state
-        return Counters(
-            episodes=state.episodes,
-            timesteps=int(model.num_timesteps),
-            loss_rows=state.loss_rows,
-            evaluations=state.evaluations,
-            train_time_s=state.train_time_s,
-        )
+        return counters
 
-    def after_restore(self, ctx: Any) -> None:
+    def after_restore(self, ctx: RunContext) -> None:
         restore_best_model(ctx.rundir, self.folder)
 
-    def save_checkpoint(self, ctx: Any) -> None:
-        clock, state, c = ctx.clock, self.state, ctx.counters
-        state.episodes, state.loss_rows, state.evaluations = c.episodes, c.loss_rows, c.evaluations
-        state.train_time_s = c.train_time_s
+    def save_checkpoint(self, ctx: RunContext) -> None:
+        clock, state = ctx.clock, self.state
         state.learn_time_s = self._learn_time_before + clock.total()
         state.selection_time_s = self._selection_time_before + clock.paused_s.get("selection", 0)
-        save_checkpoint(self.model, ctx.rundir, state)
+        save_checkpoint(self.model, ctx.rundir, state, ctx.counters)
 
-    def learn(self, ctx: Any) -> None:
+    def learn(self, ctx: RunContext) -> None:
         model, state, algo = self.model, self.state, self.run.algo
         start_timesteps = model.num_timesteps
         losses = LossesWriter(ctx, state)
@@ -369,7 +356,7 @@ class SB3Learner:
             model.logger.close()
             self.env.close()
 
-    def save_models(self, ctx: Any) -> None:
+    def save_models(self, ctx: RunContext) -> None:
         final_path = ctx.rundir.model_path("final", ".zip")
         best_path = ctx.rundir.model_path("best", ".zip")
         with rd.atomic_path(final_path) as tmp:
@@ -378,19 +365,19 @@ class SB3Learner:
             with rd.atomic_path(best_path) as tmp:
                 shutil.copyfile(final_path, tmp)
 
-    def test_actor(self, ctx: Any, which: str) -> Callable[[np.ndarray], np.ndarray]:
+    def test_actor(self, ctx: RunContext, which: str) -> Callable[[np.ndarray], np.ndarray]:
         if which == "final":
             return deterministic_actor(self.model)
         best = ctx.rundir.model_path("best", ".zip")
         return deterministic_actor(load_model(self.run, best, reference=self.model))
 
-    def summary(self, ctx: Any) -> dict[str, Any]:
+    def summary(self, ctx: RunContext) -> dict[str, Any]:
         state = self.state
         return {
             "backend": backend_of(self.run.algo).value,
             "learn_time_s": self._learn_time_before + self._learn_time,
             "selection_time_s": self._selection_time_before + self._selection_time,
-            "selection_evaluations": state.evaluations,
+            "selection_evaluations": ctx.counters.evaluations,
             "best_timesteps": state.best_timesteps,
             "best_selection_return": (
                 state.best_return if math.isfinite(state.best_return) else None

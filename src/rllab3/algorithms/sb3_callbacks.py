@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -15,8 +16,22 @@ from stable_baselines3.common.logger import KVWriter
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
 from rllab3.evaluation import evaluate_policy
+from rllab3.run_context import RunContext
 
 SELECTION_SEED = 2_000_000  # selection evaluation k: seed + SELECTION_SEED + k
+
+
+@dataclass
+class SB3State:
+    """What an SB3 checkpoint carries besides the model and the Runner's :class:`Counters`:
+    the selection's best, SB3's logger values not yet written, the timing columns."""
+
+    learn_time_s: float = 0.0
+    selection_time_s: float = 0.0
+    best_return: float = float("-inf")
+    best_timesteps: int | None = None
+    last_n_updates: int | None = None
+    pending_train_values: dict[str, float] = field(default_factory=dict)
 
 
 def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> float:
@@ -54,7 +69,7 @@ class LossesWriter(KVWriter):
     step of the update; :class:`TrainTimesteps` tracks the latter.
     """
 
-    def __init__(self, ctx: Any, state: Any) -> None:
+    def __init__(self, ctx: RunContext, state: SB3State) -> None:
         self.ctx, self.state = ctx, state
         self.train_timesteps = 0  # set by TrainTimesteps
 
@@ -68,7 +83,6 @@ class LossesWriter(KVWriter):
         loss = total_loss(train, self.coefficient)
         train.pop("loss", None)
         self.ctx.losses({"timesteps": self.train_timesteps, "loss": loss, **train})
-        self.state.loss_rows = self.ctx.counters.loss_rows
         self.state.last_n_updates = train.get("n_updates")
 
     def close(self) -> None:
@@ -93,7 +107,7 @@ class TrainTimesteps(BaseCallback):
 class EpisodeLog(BaseCallback):
     """Each finished training episode (Monitor's episode info) to the Runner."""
 
-    def __init__(self, ctx: Any):
+    def __init__(self, ctx: RunContext):
         super().__init__()
         self.ctx = ctx
 
@@ -114,7 +128,7 @@ def reached_multiple(num_timesteps: int, n_envs: int, every: int) -> bool:
 class ModelSelection(BaseCallback):
     """The lab's ``EvalCallback``: keep the model with the strictly best evaluation mean."""
 
-    def __init__(self, ctx: Any, state: Any, actor: Callable[[Any], Callable]):
+    def __init__(self, ctx: RunContext, state: SB3State, actor: Callable[[Any], Callable]):
         super().__init__()
         self.ctx, self.run, self.state, self.actor = ctx, ctx.run, state, actor
 
@@ -126,7 +140,7 @@ class ModelSelection(BaseCallback):
                 self.actor(self.model),
                 self.run.env,
                 self.run.algo.eval_episodes,
-                seed=self.run.seed + SELECTION_SEED + self.state.evaluations,
+                seed=self.run.seed + SELECTION_SEED + self.ctx.counters.evaluations,
             )
             mean = float(np.mean(returns))
             best = mean > self.state.best_return
@@ -135,14 +149,13 @@ class ModelSelection(BaseCallback):
                 with rd.atomic_path(self.ctx.rundir.model_path("best", ".zip")) as tmp:
                     sb3_io.save_model(self.model, tmp)
             self.ctx.evaluation(self.num_timesteps, returns, lengths, best)
-            self.state.evaluations = self.ctx.counters.evaluations
         return True
 
 
 class Checkpointer(BaseCallback):
     """At the Runner's checkpoint schedule (``checkpoint.every_steps``): a checkpoint."""
 
-    def __init__(self, ctx: Any):
+    def __init__(self, ctx: RunContext):
         super().__init__()
         self.ctx = ctx
 
@@ -156,7 +169,7 @@ class Checkpointer(BaseCallback):
 class StopOnRequest(BaseCallback):
     """Ends ``learn`` at the next step once the Runner's stop flag is set."""
 
-    def __init__(self, ctx: Any):
+    def __init__(self, ctx: RunContext):
         super().__init__()
         self.ctx = ctx
         self.stopped = False
