@@ -172,19 +172,15 @@ def mse_critic_grads(w1t, b1, w2, b2, states, targets, lengths):
     values = np.zeros(targets.shape, np.float32)
     losses, (gw1t, gb1, gw2, gb2), (h, gh), dout = _buffers(w1t, b1, w2, b2, 1)
     for s in range(n_seeds):
-        length = lengths[s]
-        scale = np.float32(2.0) / np.float32(length)
-        total = 0.0
-        for t in range(length):
-            x = states[s, t]
-            _hidden(x, w1t[s], b1[s], h)
-            value = _output(h, w2[s], b2[s], 0)
-            values[s, t] = value
+        total, scale = 0.0, np.float32(2.0) / np.float32(lengths[s])
+        for t in range(lengths[s]):
+            _hidden(states[s, t], w1t[s], b1[s], h)
+            values[s, t] = value = _output(h, w2[s], b2[s], 0)
             diff = value - targets[s, t]
             total += float(diff) * float(diff)
             dout[0] = scale * diff
-            _backward(x, h, dout, w2[s], gw1t[s], gb1[s], gw2[s], gb2[s], gh)
-        losses[s] = total / length
+            _backward(states[s, t], h, dout, w2[s], gw1t[s], gb1[s], gw2[s], gb2[s], gh)
+        losses[s] = total / lengths[s]
     return losses, values, gw1t, gb1, gw2, gb2
 
 

@@ -43,17 +43,30 @@ def table1(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
         row, cell = _table1_row(g, spec)
         rows.append(row)
         cells.append(cell)
-    caption = (
-        f"REINFORCE on {env}: test return of the selected model, mean over "
-        "seeds (one score per seed: its mean over the test episodes), sample std across seeds, "
-        "95% percentile-bootstrap CI of the mean over seeds, interquartile mean (IQM) over "
-        "seeds; beside it the mean return of each seed's last 100 training episodes (what "
-        "rl-zoo and CleanRL report; mean over seeds [95% CI]), and training time. Report: the "
-        "lab report's Table 1 (one unseeded run)."
+    differs = any(r["report_budget_differs"] for r in rows)
+    frame = pd.DataFrame(rows, columns=_T1)
+    table = Table("table1", _table1_caption(env), list(_T1_HEADER), cells, frame, "lrrrrrcrcrr")
+    return _with_budget_note(table, differs, spec)
+
+
+def _table1_caption(env: str) -> str:
+    return (
+        f"REINFORCE on {env}: test return of the selected model, mean over seeds (one score per "
+        f"seed: its mean over the test episodes), sample std across seeds, {_CI}, interquartile "
+        f"mean (IQM) over seeds; beside it {_LAST_100} (what rl-zoo and CleanRL report; mean "
+        "over seeds [95% CI]), and training time. Report: the lab report's Table 1 (one "
+        "unseeded run)."
     )
-    header = list(_T1_HEADER)
-    table = Table("table1", caption, header, cells, pd.DataFrame(rows, columns=_T1), "lrrrrrcrcrr")
-    if any(r["report_budget_differs"] for r in rows):
+
+
+# Words two captions share.
+_CI = "95% percentile-bootstrap CI of the mean over seeds"
+_LAST_100 = "the mean return of each seed's last 100 training episodes"
+
+
+def _with_budget_note(table: Table, differs: bool, spec: dict[str, Any]) -> Table:
+    """``table``, noting where the report's budget differs from ours."""
+    if differs:
         table.notes.append(budget_note(spec))
     return table
 
@@ -124,6 +137,16 @@ _T1_HEADER = (
     "Train time [s]",
     "Report",
 )
+# The columns of the scores over seeds, in Tables 1 and 2 alike.
+_SCORE_COLUMNS = [
+    "return_std_across_seeds",
+    "ci95_low",
+    "ci95_high",
+    "iqm",
+    "last100_train_mean",
+    "last100_train_ci95_low",
+    "last100_train_ci95_high",
+]
 _T1 = [
     "method",
     "algo",
@@ -133,13 +156,7 @@ _T1 = [
     "seeds",
     "seed_list",
     "return_mean",
-    "return_std_across_seeds",
-    "ci95_low",
-    "ci95_high",
-    "iqm",
-    "last100_train_mean",
-    "last100_train_ci95_low",
-    "last100_train_ci95_high",
+    *_SCORE_COLUMNS,
     "train_time_mean_s",
     "train_time_std_s",
     "report_return_mean",
@@ -172,19 +189,20 @@ def table2(groups: list[Group], reference: Mapping[str, Any], env: str = STUDY_E
             cells.append(cell)
     names = list(dict.fromkeys(g.algo.upper() for g in others)) or ["PPO", "SAC"]
     algos = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
-    caption = (
-        f"{algos} on {env}: test return mean over seeds, the lab's std "
-        "(over one run's test episodes, averaged over seeds), the std across seeds, the 95% "
-        "percentile-bootstrap CI of the mean over seeds, the mean return of each seed's last "
-        "100 training episodes (mean over seeds [95% CI]), training timesteps and training time "
-        "(mean ± std over seeds), each followed by the lab report's Table 2 row (one unseeded "
-        "run)."
+    frame = pd.DataFrame(rows, columns=_T2)
+    table = Table(
+        "table2", _table2_caption(algos, env), list(_T2_HEADER), cells, frame, "lrrrrccrr"
     )
-    header = list(_T2_HEADER)
-    table = Table("table2", caption, header, cells, pd.DataFrame(rows, columns=_T2), "lrrrrccrr")
-    if daggers:
-        table.notes.append(budget_note(spec))
-    return table
+    return _with_budget_note(table, bool(daggers), spec)
+
+
+def _table2_caption(algos: str, env: str) -> str:
+    return (
+        f"{algos} on {env}: test return mean over seeds, the lab's std (over one run's test "
+        f"episodes, averaged over seeds), the std across seeds, the {_CI}, {_LAST_100} (mean "
+        "over seeds [95% CI]), training timesteps and training time (mean ± std over seeds), "
+        "each followed by the lab report's Table 2 row (one unseeded run)."
+    )
 
 
 def _table2_row(g: Group) -> tuple[dict[str, Any], list[str]]:
@@ -270,13 +288,7 @@ _T2 = [
     "eval_episodes",
     "return_mean",
     "return_std_within_run_mean",
-    "return_std_across_seeds",
-    "ci95_low",
-    "ci95_high",
-    "iqm",
-    "last100_train_mean",
-    "last100_train_ci95_low",
-    "last100_train_ci95_high",
+    *_SCORE_COLUMNS,
     "total_timesteps",
     "train_timesteps_mean",
     "train_time_mean_s",
