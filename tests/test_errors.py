@@ -11,6 +11,7 @@ import dataclasses
 import errno
 import json
 import os
+import re
 import shlex
 import signal
 import subprocess
@@ -29,6 +30,7 @@ from rllab3.config import BASELINES, MAX_TEST_EPISODES, ConfigError, RunConfig, 
 from rllab3.evaluate import main as evaluate_main
 from rllab3.launch.compose import SWEPT_KEYS_ENV, conf_dir
 from rllab3.launch.preflight import prevalidate
+from rllab3.messages import shorten
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.report.__main__ import main as report_main
 
@@ -536,7 +538,9 @@ def symlink_loop(tmp_path):
 def test_a_run_dir_through_a_bad_symlink_is_refused_before_hydra(symlink_loop, args, key, problem):
     with pytest.raises(ConfigError) as err:
         prevalidate([a.format(symlink_loop) for a in args])
-    assert err.value.key == key and str(err.value) == f"{key}: {problem.format(symlink_loop)}"
+    # each path as the message quotes it: cut past 80 characters (a long tmp path is)
+    paths = re.sub(r"\{0?\}((?:/\w+)*)", lambda m: shorten(f"{symlink_loop}{m[1]}"), problem)
+    assert err.value.key == key and str(err.value) == f"{key}: {paths}"
 
 
 def test_a_symlink_loop_as_run_dir_is_one_line_exit_2(symlink_loop):

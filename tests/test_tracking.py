@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from rllab3 import config as config_module
+from rllab3 import validation
 from rllab3.config import ConfigError
 from rllab3.registry import validate
 from rllab3.validation import check_logger
@@ -128,9 +128,9 @@ def test_an_old_logger_section_gets_the_timeouts_at_their_defaults(compose_cfg):
 
 def test_a_missing_tracker_package_names_the_extra(compose_cfg, monkeypatch):
     run = validate(compose_cfg(["logger=many"]))
-    real = config_module.importlib.util.find_spec
+    real = validation.importlib.util.find_spec
     monkeypatch.setattr(
-        config_module.importlib.util,
+        validation.importlib.util,
         "find_spec",
         lambda name, *a: None if name == "wandb" else real(name, *a),
     )

@@ -419,6 +419,8 @@ def _ships_code(run: Path, marker: Path) -> str:
     config = (run / "config.yaml").read_text()
     assert "  id: ContinuousCartPole-v0\n" in config
     (run / "config.yaml").write_text(config.replace("id: ContinuousCartPole-v0", f"id: {env_id}"))
+    summary = json.loads((run / "summary.json").read_text())  # as consistent as a forgery is
+    (run / "summary.json").write_text(json.dumps({**summary, "env_id": env_id}))
     return env_id
 
 

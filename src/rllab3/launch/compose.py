@@ -12,7 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rllab3.config import ConfigError
 from rllab3.extras import PLUGIN_OPTIONS, needs_extra
-from rllab3.messages import shorten_words, shown
+from rllab3.messages import shorten, shorten_words, shown
 from rllab3.registry import validate
 
 # Hydra flags after which argv is not a list of overrides (or that only print something).
@@ -188,7 +188,8 @@ def check_env_choice(cfg: DictConfig, overrides: list[str]) -> None:
         raise ConfigError(
             "env.id",
             f"got {env_id}, but env={chosen} is the preset of {preset} (its time limit, rewards "
-            f"and kwargs); choose an env by its id with env=gymnasium env.id={cfg.env.id}",
+            f"and kwargs); choose an env by its id with env=gymnasium "
+            f"env.id={shorten(str(cfg.env.id))}",
         )
 
 
