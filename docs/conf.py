@@ -1,9 +1,9 @@
 """The rllab3 documentation site: ``make docs`` builds it into docs/_build/html (Sphinx, MyST).
 
 The pages are the Markdown files a reader also finds in the repository: docs/**/*.md, and the
-README, experiments/README.md, benchmarks/results.md and CHANGELOG.md included as they are. Links between
-them are written for the repository; :func:`site_links` points the included files' links at
-the site's pages instead.
+README, experiments/README.md, benchmarks/results.md and CHANGELOG.md included as they are.
+Links between them are written for the repository; :func:`site_links` points the included
+files' links at the site's pages instead.
 """
 
 import re
