@@ -34,7 +34,7 @@ $(UV): tools/uv.txt
 
 # setup is exact (removes what the lock and EXTRAS do not name); run and test only add what
 # they need (--inexact), so that alternating them does not reinstall anything.
-setup: $(UV)  ## .venv exactly as uv.lock has it: the core, plus EXTRAS="tracking tune jax cluster tensorboard all"
+setup: $(UV)  ## .venv exactly as uv.lock has it: the core, plus EXTRAS="tracking tune zoo mujoco ..." (docs/guides/install.md)
 	$(SYNC) $(WITH)
 
 setup-core: $(UV)
