@@ -68,13 +68,13 @@ run: setup-core  ## train the default experiment (REINFORCE, constant baseline b
 # The suite runs on every core (pytest-xdist): each test works in its own tmp_path, and most
 # of its time is single-threaded CLI subprocesses (measured: 310 s with -n 2 vs 517 s serial).
 test: setup-test  ## the test suite without the slow tests, on every core
-	$(PY) -m pytest -m "not slow and not slurm" -q -n auto $(ARGS)
+	$(PY) -m pytest -m "not slow and not slurm" -q -n auto --dist loadgroup $(ARGS)
 
 test-slow: setup-test  ## only the slow tests (submitit signals, sweep resume, the quick study), one at a time
 	$(PY) -m pytest -m "slow and not slurm" -q $(ARGS)
 
 test-all: setup-test  ## every test, slow ones included (not the SLURM ones: make test-slurm)
-	$(PY) -m pytest -m "not slurm" -q -n auto $(ARGS)
+	$(PY) -m pytest -m "not slurm" -q -n auto --dist loadgroup $(ARGS)
 
 # ----------------------------------------------------------------------------- SLURM
 # A one-node SLURM cluster on this machine (scripts/slurm-local.sh, docs/guides/slurm.md): Debian's

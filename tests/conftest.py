@@ -15,7 +15,7 @@ from rllab3.launch.compose import conf_dir
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def compose_cfg():
     """``compose_cfg(overrides) -> DictConfig`` of ``conf/config.yaml``."""
 
@@ -58,6 +58,12 @@ def cli(tmp_path):
 # `make test-slow` runs them, and CI runs both.
 LONG_FILES = {"tests/test_sbx.py"}  # the JAX backend: its module fixture alone trains 65 s
 LONG_TESTS = {
+    "tests/test_tracking.py::test_reinforce_with_mlflow_and_wandb_and_its_video",
+    "tests/test_tracking.py::test_ppo_logs_the_same_keys_through_the_same_path",
+    "tests/test_reliability.py::test_sigterm_in_the_test_phase_stops_and_resume_tests_again",
+    "tests/test_overrides.py::test_sbx_overrides_reach_the_model",
+    "tests/test_envs_any.py::test_reinforce_trains_and_tests_on_the_env[pendulum]",
+    "tests/test_envs_any.py::test_reinforce_trains_and_tests_on_the_env[module_id]",
     "tests/test_algorithms.py::test_tiny_cli_run_of_every_new_algorithm",
     "tests/test_algorithms.py::test_report_has_a_hyperparameter_table_per_other_algorithm",
     "tests/test_reliability.py::test_sigkill_three_times_then_resume_is_identical_to_uninterrupted",
@@ -89,9 +95,21 @@ LONG_TESTS = {
 }
 
 
+def _uses_a_module_fixture(item: pytest.Item) -> bool:
+    defs = getattr(item, "_fixtureinfo", None)
+    if defs is None:
+        return False
+    return any(d.scope == "module" for ds in defs.name2fixturedefs.values() for d in ds)
+
+
 @pytest.hookimpl(tryfirst=True)  # before `-m "not slow"` deselects
 def pytest_collection_modifyitems(config, items):
     for item in items:
         name = item.nodeid.split("[")[0]
-        if name in LONG_TESTS or name.split("::")[0] in LONG_FILES:
+        if {item.nodeid, name} & LONG_TESTS or name.split("::")[0] in LONG_FILES:
             item.add_marker(pytest.mark.slow)
+        # `make test` distributes with --dist loadgroup: the tests that share a module
+        # fixture (a few CLI runs each) go to one worker, which runs the fixture once; with
+        # plain load balancing each worker ran it again (test_sb3's tiny runs: 36 s twice).
+        if _uses_a_module_fixture(item):
+            item.add_marker(pytest.mark.xdist_group(name.split("::")[0]))

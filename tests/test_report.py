@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -152,9 +153,16 @@ def write_run(
 
 
 @pytest.fixture
-def study(tmp_path, compose_cfg):
-    """A sweep directory with Table 1's REINFORCE cells and Table 2's PPO/SAC cells."""
-    root = tmp_path / "runs"
+def study(study_runs, tmp_path):
+    """A sweep directory with Table 1's REINFORCE cells and Table 2's PPO/SAC cells: each test
+    its own copy (some add runs to it), of runs written once per module (~6 s of writing)."""
+    shutil.copytree(study_runs, tmp_path / "runs")
+    return tmp_path / "runs"
+
+
+@pytest.fixture(scope="module")
+def study_runs(tmp_path_factory, compose_cfg):
+    root = tmp_path_factory.mktemp("study") / "runs"
     for baseline, per_seed in TEST_RETURNS.items():
         for seed, returns in enumerate(per_seed):
             write_run(
@@ -727,7 +735,6 @@ def test_an_oversize_csv_skips_its_run_unread_and_the_good_runs_are_reported(tmp
 
 
 def test_sigterm_while_reading_runs_is_one_line_and_writes_no_report(tmp_path, compose_cfg):
-    import shutil
     import signal
 
     config = reinforce_config(compose_cfg, "none", 0, "algo.episodes=20", "eval.episodes=5")
