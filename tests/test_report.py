@@ -33,8 +33,15 @@ TEST_RETURNS = {
 TRAIN_TIME = {"none": [10.0, 12.0, 14.0, 16.0, 18.0], "constant": [20.0, 22.0, 30.0]}
 
 
+# The lab's study (rllab3.report.scope): runs of its experiments get its tables and wording.
+STUDY = "experiment_name=study"
+
+
 def reinforce_config(compose_cfg, baseline: str, seed: int, *overrides: str) -> dict:
-    cfg = to_container(validate(compose_cfg([f"baseline={baseline}", f"seed={seed}", *overrides])))
+    """A REINFORCE config.yaml of the lab's study (``experiment_name=null`` among the
+    ``overrides``: a run outside it)."""
+    overrides = (STUDY, f"baseline={baseline}", f"seed={seed}", *overrides)
+    cfg = to_container(validate(compose_cfg(list(overrides))))
     cfg.pop("resume", None)
     return cfg
 
@@ -77,7 +84,7 @@ def sb3_config(algo: str, seed: int, nested: bool, **hyper) -> dict:
         "threads": 1,
         "eval": {"episodes": 5, "model": "best", "seed": 1000000},
         "progress": "off",
-        "experiment_name": None,
+        "experiment_name": "study",
     }
 
 
@@ -474,8 +481,8 @@ def test_empty_root_still_builds(tmp_path):
     (tmp_path / "runs").mkdir()
     report = build_report([tmp_path / "runs"], tmp_path / "out", progress=False)
     assert not report.runs and not report.figures
-    assert "No completed runs" in report.report_md.read_text()
-    assert (tmp_path / "out" / "table1.tex").exists()
+    assert "_No completed runs: no tables or figures._" in report.report_md.read_text()
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.md"]  # no empty tables
 
 
 def _fake_group(n_seeds: int, episodes: int, baseline: str, rng) -> Group:

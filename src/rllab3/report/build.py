@@ -1,12 +1,13 @@
-"""Build the whole report: read runs, write Tables 1-4, Figures 1-5 and ``report.md``.
+"""Build the whole report: read runs, write their tables, figures and ``report.md``.
 
-Runs of several envs make one section per env (its own tables and figures, file names ending
-in the env's label); runs of different envs are never in one table or figure panel.
+The runs of the lab's study (:mod:`rllab3.report.scope`) get the study's Tables 1-4, Figures
+1-5, the lab report's numbers and "What drives the lab's numbers"; every other run a section per
+env and algorithm (:mod:`rllab3.report.experiment`). Runs of different envs are never in one
+table or figure panel, and a table or figure is written only when it has runs to show.
 """
 
 from __future__ import annotations
 
-import re
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -14,12 +15,14 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from rllab3.envs import ENV_ID, LAB_IDS
+from rllab3.envs import ENV_ID
 from rllab3.report.ablations import Cell, ablation_table, match_cells
+from rllab3.report.experiment import EnvPart, env_parts, part_markdown, slug
 from rllab3.report.findings import findings_section
-from rllab3.report.format import Table, fmt_value
+from rllab3.report.format import Table, fmt_value, table_section
 from rllab3.report.reference import load_reference
 from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs, split_by_env
+from rllab3.report.scope import split_study
 from rllab3.report.tables import build_tables
 from rllab3.report.tuning import tuning_tables
 
@@ -60,6 +63,7 @@ class EnvSection:
     suffix: str = ""
     tables: list[Table] = field(default_factory=list)
     figures: dict[str, list[Path]] = field(default_factory=dict)
+    not_drawn: dict[str, str] = field(default_factory=dict)  # figure name -> why not
 
 
 @dataclass
@@ -69,7 +73,8 @@ class Report:
     runs: list[Run]
     groups: list[Group]
     skipped: list[Skipped]
-    sections: list[EnvSection] = field(default_factory=list)
+    sections: list[EnvSection] = field(default_factory=list)  # the lab's study, per env
+    experiment: list[EnvPart] = field(default_factory=list)  # every other run, per env
     notes: list[str] = field(default_factory=list)
     no_figures: bool = False
     ablation_roots: list[Path] = field(default_factory=list)
@@ -83,12 +88,22 @@ class Report:
         return self.out / "report.md"
 
     @property
+    def lab_groups(self) -> list[Group]:
+        return [g for section in self.sections for g in section.groups]
+
+    @property
     def tables(self) -> list[Table]:
-        return [t for section in self.sections for t in section.tables]
+        lab = [t for section in self.sections for t in section.tables]
+        return lab + [t for part in self.experiment for t in part.all_tables]
 
     @property
     def figures(self) -> dict[str, list[Path]]:
-        return {k: v for section in self.sections for k, v in section.figures.items()}
+        found = {k: v for section in self.sections for k, v in section.figures.items()}
+        for part in self.experiment:
+            found |= part.figures
+            for algo in part.algos:
+                found |= algo.figures
+        return found
 
 
 def order_groups(groups: list[Group], reference: Mapping[str, Any]) -> list[Group]:
@@ -129,28 +144,23 @@ def build_report(
     reference = load_reference()
     check = stop.check if stop is not None else lambda: None
     runs, skipped = load_runs(roots, progress=progress, stop=stop)
-    groups, duplicates = group_runs(runs)
-    skipped += duplicates
-    used = {id(r) for g in groups for r in g.runs}
+    parts = []
+    for members in split_study(runs, reference):  # the lab's study, then the others
+        groups, duplicates = group_runs(members)
+        skipped += duplicates
+        parts.append(order_groups(groups, reference))
+    lab, others = parts
+    used = {id(r) for g in lab + others for r in g.runs}
     runs = [r for r in runs if id(r) in used]
-    groups = order_groups(groups, reference)
-    report = Report(out, roots, runs, groups, sorted(skipped, key=lambda s: str(s.path)))
+    report = Report(out, roots, runs, lab + others, sorted(skipped, key=lambda s: str(s.path)))
     report.no_figures = not figures
     report.notes += consistency_notes(runs)
-
-    report.sections = env_sections(groups)
+    report.sections = env_sections(lab)
     for section in report.sections:
-        section.tables = build_tables(section.groups, reference, section.env, section.suffix)
-        for table in section.tables:
-            check()
-            table.write(out)
-        if figures:
-            check()
-            from rllab3.report.figures import build_figures  # matplotlib only when drawing
-
-            section.figures = build_figures(
-                section.groups, out, report.notes, section.suffix, section.env
-            )
+        write_lab_section(report, section, reference, check)
+    report.experiment = env_parts(others, reference)
+    for part in report.experiment:
+        write_part(report, part, check)
     report.ablation_roots = [Path(r) for r in ablations]
     if report.ablation_roots:
         add_ablations(report, progress)
@@ -158,12 +168,46 @@ def build_report(
     for table in report.tuning:
         check()
         table.write(out)
-    lab = [sec for sec in report.sections if sec.env in LAB_IDS]
-    if lab and lab[0].groups:
-        report.findings = findings_section(lab[0].groups, report.cells, reference)
+    if report.sections and report.sections[0].groups:
+        report.findings = findings_section(report.sections[0].groups, report.cells, reference)
     check()
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
+
+
+def write_lab_section(
+    report: Report, section: EnvSection, reference: Mapping[str, Any], check: Any
+) -> None:
+    """The study's tables of one env that have runs, and its figures."""
+    tables = build_tables(section.groups, reference, section.env, section.suffix)
+    section.tables = [t for t in tables if not t.empty]
+    for table in section.tables:
+        check()
+        table.write(report.out)
+    if not report.no_figures:
+        check()
+        from rllab3.report.figures import build_figures  # matplotlib only when drawing
+
+        section.figures = build_figures(
+            section.groups,
+            report.out,
+            report.notes,
+            section.suffix,
+            section.env,
+            not_drawn=section.not_drawn,
+        )
+
+
+def write_part(report: Report, part: EnvPart, check: Any) -> None:
+    """The tables and figures of one env's runs outside the lab's study."""
+    for table in part.all_tables:
+        check()
+        table.write(report.out)
+    if not report.no_figures:
+        check()
+        from rllab3.report.experiment_figures import env_figures  # matplotlib: when drawing
+
+        env_figures(part, report.out, report.notes)
 
 
 def add_ablations(report: Report, progress: bool | None) -> None:
@@ -171,22 +215,18 @@ def add_ablations(report: Report, progress: bool | None) -> None:
     runs, skipped = load_runs(report.ablation_roots, progress=progress)
     groups, duplicates = group_runs(runs)
     report.skipped = sorted([*report.skipped, *skipped, *duplicates], key=lambda s: str(s.path))
-    report.cells, notes = match_cells(report.groups, groups)
+    report.cells, notes = match_cells(report.lab_groups, groups)
     report.notes += notes
     report.ablations = ablation_table(report.cells)
     report.ablations.write(report.out)
 
 
 def env_sections(groups: list[Group]) -> list[EnvSection]:
-    """One section per env; an empty report is one section of no runs (empty tables)."""
-    parts = split_by_env(groups) or [(ENV_ID, [])]
+    """One section per env of the lab's study (none without its runs)."""
+    parts = split_by_env(groups)
     if len(parts) == 1:
         return [EnvSection(parts[0][0], parts[0][1])]
-    return [EnvSection(env, members, "_" + _slug(env)) for env, members in parts]
-
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9.+-]+", "_", text).strip("_")
+    return [EnvSection(env, members, "_" + slug(env)) for env, members in parts]
 
 
 def consistency_notes(runs: list[Run]) -> list[str]:
@@ -254,8 +294,8 @@ def setup_section(report: Report) -> list[str]:
         + (" (listed at the end)." if report.skipped else ".")
     )
     lines.append("")
-    env_of = {id(g): section.env for section in report.sections for g in section.groups}
-    several = len(report.sections) > 1  # then a method's label is its env section's
+    env_of = {id(g): s.env for s in [*report.sections, *report.experiment] for g in s.groups}
+    several = len(set(env_of.values())) > 1 or bool(report.experiment)
     if groups:
         lines += [
             "| Setting | " + ("Env | " if several else "") + "Seeds | Budget | Test episodes"
@@ -334,41 +374,50 @@ def _algorithms(report: Report) -> str:
 
 
 def render_markdown(report: Report) -> str:
-    envs = [section.env for section in report.sections]
-    on = "the continuous CartPole" if envs == [ENV_ID] else ", ".join(envs)
+    envs = [part.env for part in [*report.sections, *report.experiment]]
+    on = "the continuous CartPole" if envs == [ENV_ID] else ", ".join(envs) or "no env"
+    beside = (
+        "; the lab report's numbers (`rllab3/report/reference.yaml`) are shown beside ours"
+        if report.sections
+        else ""
+    )
     lines = [
         f"# rllab3 report: {_algorithms(report)} on {on}",
         "",
         "Generated by `python -m rllab3.report "
         + " ".join(str(r) for r in [*report.roots, *_ablations_option(report)])
-        + f" --out {report.out}` from the run directories alone; the lab report's numbers "
-        "(`rllab3/report/reference.yaml`) are shown beside ours.",
+        + f" --out {report.out}` from the run directories alone{beside}.",
         "",
     ]
     lines += setup_section(report)
     lines.append("")
-    several = len(report.sections) > 1
-    for section in report.sections:
-        if several:
-            lines += [f"## {section.env}", ""]
-        lines += section_markdown(report, section, "###" if several else "##")
-    lines += report.findings
-    if report.ablations is not None:
-        lines += table_markdown(report.ablations, "##")
+    if not report.groups:
+        lines += ["_No completed runs: no tables or figures._", ""]
+    lines += lab_markdown(report)
+    for part in report.experiment:
+        lines += part_markdown(part, report.no_figures)
     for table in report.tuning:
-        lines += table_markdown(table, "##")
+        lines += table_section(table, "##")
     return "\n".join(lines + skipped_section(report)).rstrip() + "\n"
 
 
-def table_markdown(table: Table, level: str) -> list[str]:
-    lines = [f"{level} {table.title}", "", f"{table.caption}", ""]
-    lines.append(table.to_markdown() if not table.empty else "_No completed runs._")
-    lines += [*table.notes, ""]
-    lines.append(
-        f"Files: [{table.name}.md]({table.name}.md), [{table.name}.csv]({table.name}.csv), "
-        f"[{table.name}.tex]({table.name}.tex)"
-    )
-    return [*lines, ""]
+def lab_markdown(report: Report) -> list[str]:
+    """The lab's study: its sections, findings and ablations (under a heading of their own
+    when other runs share the report)."""
+    lines = []
+    level = "##"
+    if report.sections and report.experiment:
+        lines += ["## The lab's study", ""]
+        level = "###"
+    several = len(report.sections) > 1
+    for section in report.sections:
+        if several:
+            lines += [f"{level} {section.env}", ""]
+        lines += section_markdown(report, section, level + "#" if several else level)
+    lines += report.findings
+    if report.ablations is not None:
+        lines += table_section(report.ablations, "##")
+    return lines
 
 
 def _ablations_option(report: Report) -> list[str]:
@@ -379,18 +428,20 @@ def section_markdown(report: Report, section: EnvSection, level: str) -> list[st
     """One env's tables and figures (``level``: their headings' Markdown level)."""
     lines: list[str] = []
     for table in section.tables:
-        lines += table_markdown(table, level)
+        lines += table_section(table, level)
     for name, caption in FIGURE_CAPTIONS.items():
         number = name.removeprefix("figure")
         title = f"Figure {number}" + (f" ({section.env})" if section.suffix else "")
-        lines += [f"{level} {title}", ""]
         paths = section.figures.get(name + section.suffix)
-        if not paths:
-            why = "not drawn (--no-figures)" if report.no_figures else "no completed runs to draw"
-            lines += [f"_{why.capitalize()}._", ""]
+        why = "--no-figures" if report.no_figures else section.not_drawn.get(name)
+        if not paths and why:
+            lines += [f"{level} {title}", "", f"_Not drawn: {why}._", ""]
+        if not paths:  # nothing to draw: no runs of the figure's kind
             continue
         png, pdf = paths
         lines += [
+            f"{level} {title}",
+            "",
             f"![{title}]({png.name})",
             "",
             f"**{title}.** {caption} ([PDF]({pdf.name}))",

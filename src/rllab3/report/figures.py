@@ -208,7 +208,9 @@ def _finish_grid(
         ax.set_xlabel(labels[0])
     for ax in axes[:, 0]:
         ax.set_ylabel(labels[1])
-    handles = [*lines, Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds")]
+    handles = list(lines)
+    if any(len(g.runs) > 1 for g in groups):  # a band to explain (one seed: none is drawn)
+        handles.append(Patch(color="0.2", alpha=0.25, lw=0, label="± 1 std across seeds"))
     if reference is not None:
         handles.append(reference)
     _legend(fig, handles, groups)
@@ -251,8 +253,9 @@ def figure2(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
     )
 
 
-def figure3(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
-    """PPO / SAC learning curves against environment timesteps, one panel per method."""
+def figure3(groups: Sequence[Group], colors: dict[str, str], evaluations: bool = False) -> Figure:
+    """PPO / SAC learning curves against environment timesteps, one panel per method
+    (``evaluations``: with each panel's evaluation curve, :func:`evaluation_curve`)."""
     fig, axes = _grid(len(groups))
     reference = None
     for ax, g in zip(axes.flat, groups, strict=False):
@@ -269,16 +272,51 @@ def figure3(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
         if low is not None:
             ax.fill_between(grid, low, high, color=color, alpha=0.25, lw=0)
         ax.plot(grid, mean, color=color, lw=1.0)
+        drawn = evaluations and evaluation_curve(ax, g, _darker(color))
         reference = _return_axis(ax, [g]) or reference
         ax.set_title(f"{g.short_label} ({_seeds_text(g)})")
-        ax.set_xlim(0, max(float(x[-1]) for x in xs))
+        ax.set_xlim(0, max(float(x[-1]) for x in [*xs, *_evaluation_steps(g, drawn)]))
         ax.xaxis.set_major_formatter(FuncFormatter(_thousands))
     lines = [
         Line2D([], [], color="0.35", alpha=0.5, lw=0.6, label="one seed"),
         Line2D([], [], color="0.2", lw=1.0, label=f"mean over seeds ({WINDOW}-ep. avg.)"),
     ]
+    if evaluations:  # two curves per panel: say which is which
+        lines[1].set_label(f"training return, mean over seeds ({WINDOW}-ep. avg.)")
+    if evaluations and any(_evaluation_steps(g, True) for g in groups):
+        lines.append(EVALUATION_LINE)
     labels = ("Environment timesteps", _return_label(groups, "Episode return"))
     return _finish_grid(fig, axes, groups, labels, lines, reference)
+
+
+EVALUATION_LINE = Line2D(
+    [], [], color="0.2", lw=0.9, ls="--", marker="o", ms=2, label="evaluation during training"
+)
+
+
+def _evaluation_steps(group: Group, drawn: bool) -> list[np.ndarray]:
+    """The timesteps of each run's evaluations (none unless ``drawn``)."""
+    runs = [r for r in group.runs if r.evaluations is not None] if drawn else []
+    return [r.evaluations["timesteps"].to_numpy(dtype=float) for r in runs]
+
+
+def evaluation_curve(ax: plt.Axes, group: Group, color: Any) -> bool:
+    """The group's evaluations during training (``evaluations.csv``: the mean return of the
+    current model over deterministic episodes) on ``ax``: each seed's points faint, their mean
+    over seeds dashed; False if no run of the group has any."""
+    xs = _evaluation_steps(group, True)
+    if not xs:
+        return False
+    runs = [r for r in group.runs if r.evaluations is not None]
+    ys = [r.evaluations["return_mean"].to_numpy(dtype=float) for r in runs]
+    for x, y in zip(xs, ys, strict=True):
+        ax.plot(x, y, color=color, alpha=0.35, lw=0, marker="o", ms=1.5)
+    if len(xs) == 1:
+        ax.plot(xs[0], ys[0], color=color, lw=0.9, ls="--", marker="o", ms=2)
+        return True
+    grid, curves = stats.on_common_grid(xs, ys, points=min(300, max(len(x) for x in xs)))
+    ax.plot(grid, curves.mean(axis=0), color=color, lw=0.9, ls="--", marker="o", ms=2)
+    return True
 
 
 def figure4(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
@@ -332,6 +370,8 @@ def figure5(groups: Sequence[Group], colors: dict[str, str]) -> Figure:
     refs = [r for r in (_reference_line(g) for g in groups) if r is not None]
     top = max([max(refs)[0]] if refs else [float(max(x.max() for x in scores))])
     bottom = min(0.0, float(min(x.min() for x in scores)))
+    if top <= bottom:  # every score equal, none above 0 and no known return: a range around it
+        bottom, top = bottom - max(1.0, abs(bottom) * 0.05), top + max(1.0, abs(top) * 0.05)
     taus = np.linspace(bottom, top, 401)
     fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 2.4))
     handles = []
@@ -357,8 +397,10 @@ def build_figures(
     notes: list[str] | None = None,
     suffix: str = "",
     env: str | None = None,
+    not_drawn: dict[str, str] | None = None,
 ) -> dict[str, list[Path]]:
-    """Write every figure that has runs to draw; returns {figure name: [png, pdf]}.
+    """Write every figure that has runs to draw; returns {figure name: [png, pdf]}
+    (``not_drawn``: filled with the figures left out though they had runs, and why).
 
     ``groups`` are of one env (the report splits runs of several envs, one ``suffix`` each:
     ``figure1_Pendulum-v1``, ``fig1_reward_history_Pendulum-v1.png``; ``env``: the section's
@@ -367,20 +409,41 @@ def build_figures(
     are still written.
     """
     colors = colors_for(list(groups))  # before filtering: one colour per method everywhere
-
-    def has_rows(g: Group, frame: str) -> bool:
-        return all(getattr(r, frame) is not None and len(getattr(r, frame)) > 0 for r in g.runs)
-
     reinforce = [g for g in groups if g.algo == "reinforce" and has_rows(g, "rewards")]
-    losses = [g for g in reinforce if has_rows(g, "losses") and _has_loss(g)]
+    losses = [g for g in reinforce if has_rows(g, "losses") and has_loss(g)]
     others = [g for g in groups if g.algo != "reinforce" and has_rows(g, "rewards")]
     plan = (
         ("figure1", "fig1_reward_history", figure1, reinforce),
         ("figure2", "fig2_loss_history", figure2, losses),
         ("figure3", "fig3_learning_curves", figure3, others),
         ("figure4", "fig4_test_returns", figure4, list(groups)),
-        ("figure5", "fig5_performance_profiles", figure5, list(groups)),
+        ("figure5", "fig5_performance_profiles", figure5, profiled(groups, not_drawn, "figure5")),
     )
+    return draw_figures(
+        [(n + suffix, s + suffix, d, m) for n, s, d, m in plan], colors, out, notes, env
+    )
+
+
+def profiled(groups: Sequence[Group], not_drawn: dict[str, str] | None, name: str) -> list[Group]:
+    """The groups a performance profile is drawn for: all of them if a method has 2 seeds or
+    more (with one seed each it is a step per method, with no band: the test-return figure
+    says the same), else none (and why, in ``not_drawn``)."""
+    if any(len(g.runs) > 1 for g in groups):
+        return list(groups)
+    if groups and not_drawn is not None:
+        not_drawn[name] = "a performance profile needs a method with 2 seeds or more (here: 1)"
+    return []
+
+
+def draw_figures(
+    plan: Sequence[tuple[str, str, Any, Sequence[Group]]],
+    colors: dict[str, str],
+    out: Path,
+    notes: list[str] | None,
+    env: str | None,
+) -> dict[str, list[Path]]:
+    """Draw and save each (name, file stem, function, groups) with groups to draw; a figure
+    that fails is a line in ``notes`` (None: raise), the others are still written."""
     written: dict[str, list[Path]] = {}
     with paper_style():
         for name, stem, draw, members in plan:
@@ -390,14 +453,19 @@ def build_figures(
                 fig = draw(members, colors)
                 if env and fig.legends:
                     fig.legends[0].set_title(env)
-                written[name + suffix] = save(fig, out, stem + suffix)
+                written[name] = save(fig, out, stem)
             except Exception as err:  # one broken figure must not cost the whole report
                 plt.close("all")
                 if notes is None:
                     raise
-                notes.append(f"{name}{suffix} could not be drawn: {type(err).__name__}: {err}")
+                notes.append(f"{name} could not be drawn: {type(err).__name__}: {err}")
     return written
 
 
-def _has_loss(g: Group) -> bool:
+def has_rows(g: Group, frame: str) -> bool:
+    """Every run of the group has rows in ``frame`` (``rewards``, ``losses``)."""
+    return all(getattr(r, frame) is not None and len(getattr(r, frame)) > 0 for r in g.runs)
+
+
+def has_loss(g: Group) -> bool:
     return all(r.losses is not None and "loss" in r.losses.columns for r in g.runs)

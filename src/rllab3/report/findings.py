@@ -20,7 +20,7 @@ import numpy as np
 from rllab3.report import stats
 from rllab3.report.ablations import FACTORS, Cell
 from rllab3.report.format import fmt_ci, fmt_num, p_text
-from rllab3.report.runs import Group, matches
+from rllab3.report.runs import Group, matches, method_label
 from rllab3.report.scores import reference_for, run_scores
 
 TYPICAL = (10.0, 90.0)  # percentiles between which a single run's number counts as typical
@@ -78,7 +78,9 @@ def claims_lines(groups: Sequence[Group], reference: Mapping[str, Any]) -> list[
             for wanted_x, wanted_y in claim.get(kind, []):
                 x, y = find(groups, wanted_x, reference), find(groups, wanted_y, reference)
                 if x is None or y is None:
-                    lines.append(f"  - {wanted_x} vs {wanted_y}: no runs of both here.")
+                    missing = [w for w, g in ((wanted_x, x), (wanted_y, y)) if g is None]
+                    names = " and ".join(method_label(w, reference["labels"]) for w in missing)
+                    lines.append(f"  - not checked here: no runs of {names}.")
                     continue
                 lines.append(_pair_line(x, y, kind))
     lines += [

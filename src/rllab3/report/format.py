@@ -28,7 +28,7 @@ class Table:
     @property
     def title(self) -> str:
         number = self.name.removeprefix("table").split("_", 1)[0]
-        head = f"Table {number}" if number.isdigit() else (self.heading or "Best and final models")
+        head = f"Table {number}" if number.isdigit() else (self.heading or self.name)
         return head + (f" ({self.env})" if self.env else "")
 
     @property
@@ -52,6 +52,19 @@ class Table:
         self.data.to_csv(paths[1], index=False, float_format="%.10g")
         paths[2].write_text(self.to_latex(), encoding="utf-8")
         return paths
+
+
+def table_section(table: Table, level: str, heading: str | None = None) -> list[str]:
+    """report.md's lines of ``table``: a heading (its title, or ``heading``) at ``level``
+    (``"##"``), the caption, the table, its notes and links to its files."""
+    lines = [f"{level} {heading or table.title}", "", f"{table.caption}", ""]
+    lines.append(table.to_markdown() if not table.empty else "_No completed runs._")
+    lines += [*table.notes, ""]
+    lines.append(
+        f"Files: [{table.name}.md]({table.name}.md), [{table.name}.csv]({table.name}.csv), "
+        f"[{table.name}.tex]({table.name}.tex)"
+    )
+    return [*lines, ""]
 
 
 # ----------------------------------------------------------------------------- formatting

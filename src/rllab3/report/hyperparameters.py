@@ -53,7 +53,8 @@ def hyperparameter_table(
 
     multi = len(algo_groups) > 1
     header = ["Hyperparameter"] + [
-        (g.label if multi else "rllab3") + f" ({len(g.runs)} runs)" for g in algo_groups
+        (g.label if multi else "rllab3") + f" ({len(g.runs)} run{'s' * (len(g.runs) != 1)})"
+        for g in algo_groups
     ]
     if has_report:
         header.append("Report")

@@ -8,6 +8,14 @@
 
 source: "Lab 3 report (single unseeded runs)"
 
+# The lab's study: the runs of these experiments (their config.yaml's experiment_name, set by
+# conf/experiment/<name>.yaml) on the lab's continuous CartPole. Only they get the lab's Tables
+# 1-4, Figures 1-5, the numbers below and "What drives the lab's numbers"; every other run (a
+# single run, an ad-hoc sweep, `envs`, a tuning study) gets a section per env x algorithm.
+study:
+  experiments: [study, study_sb3, quick, table1, table2, ablation_std, ablation_truncation,
+                ablation_model, ablation_force]
+
 labels:
   algos:
     reinforce: REINFORCE

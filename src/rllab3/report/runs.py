@@ -37,6 +37,8 @@ class Run:
     rewards: pd.DataFrame
     losses: pd.DataFrame | None
     eval: pd.DataFrame
+    # SB3's model-selection evaluations during training (None: the run has none, REINFORCE)
+    evaluations: pd.DataFrame | None = None
 
     @property
     def path(self) -> Path:
@@ -192,12 +194,27 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
     problem = _contradiction(config, summary, rewards, evals, frames[rd.LOSSES])
     if problem:
         return Skipped(path, problem)
-    losses = frames[rd.LOSSES]
+    try:
+        evaluations = read_evaluations(rundir, csv_size_cap(config, summary, rd.EVALUATIONS))
+    except (OSError, ValueError) as err:
+        drop = str(rundir.file(rd.EVALUATIONS))
+        return Skipped(path, f"{rd.EVALUATIONS} unreadable ({_short(err, drop=drop)})")
     try:
         meta = rundir.read_meta()
     except (OSError, ValueError):
         meta = None  # only used for the setup section; a run without it still counts
-    return Run(rundir, config, summary, meta, rewards, losses, evals)
+    return Run(rundir, config, summary, meta, rewards, frames[rd.LOSSES], evals, evaluations)
+
+
+EVALUATION_COLUMNS = ("timesteps", "return_mean")  # what the evaluation curves draw
+
+
+def read_evaluations(rundir: rd.RunDir, max_bytes: int) -> pd.DataFrame | None:
+    """``evaluations.csv`` (None: the run wrote none, or only its header)."""
+    if not rundir.file(rd.EVALUATIONS).exists():
+        return None
+    frame = rd.read_csv_frame(rundir.file(rd.EVALUATIONS), EVALUATION_COLUMNS, max_bytes)
+    return frame if len(frame) else None
 
 
 # A run directory is untrusted input: a CSV is read only up to what its rows can take (the
@@ -205,7 +222,11 @@ def load_run(rundir: rd.RunDir) -> Run | Skipped:
 # past MAX_CSV_BYTES, so one forged or corrupt file cannot take the report's memory.
 MAX_ROW_BYTES = 1024
 MAX_CSV_BYTES = 256 * 2**20
-_ROWS_COUNTED_BY = {rd.REWARDS: "train_episodes", rd.EVAL: "eval_episodes"}
+_ROWS_COUNTED_BY = {
+    rd.REWARDS: "train_episodes",
+    rd.EVAL: "eval_episodes",
+    rd.EVALUATIONS: "selection_evaluations",
+}
 
 
 def csv_size_cap(config: Mapping[str, Any], summary: Mapping[str, Any], name: str) -> int:

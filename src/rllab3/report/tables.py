@@ -1,6 +1,6 @@
-"""The report's tables of one env: Table 1 (REINFORCE per baseline), Table 2 (the other
-algorithms), both models against rl-zoo's numbers (envs beyond the study), the probability of
-improvement of every pair; :func:`build_tables` makes them with the hyperparameter tables."""
+"""The lab's study's tables of one env: Table 1 (REINFORCE per baseline), Table 2 (the other
+algorithms), the probability of improvement of every pair; :func:`build_tables` makes them with
+the hyperparameter tables. (Runs outside the study: :mod:`rllab3.report.experiment`.)"""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pandas as pd
 from rllab3.report import stats
 from rllab3.report.format import NA, Table, fmt_ci, fmt_count, fmt_num, fmt_p, fmt_pm
 from rllab3.report.hyperparameters import hyperparameter_table, other_algorithms
-from rllab3.report.runs import Group, matches
+from rllab3.report.runs import Group
 from rllab3.report.scores import (
     DAGGER,
     budget_differs,
@@ -21,7 +21,6 @@ from rllab3.report.scores import (
     finite,
     in_order,
     last_training_scores,
-    model_scores,
     reference_for,
     run_scores,
     run_within_std,
@@ -305,77 +304,6 @@ def _reference_row(groups: list[Group], algo: str, spec: Mapping[str, Any]) -> A
     return None
 
 
-# ----------------------------------------------------------------------------- both models
-def _ci_cell(values: np.ndarray) -> tuple[str, stats.SeedStats]:
-    s = stats.seed_stats(values[np.isfinite(values)])
-    return f"{fmt_num(s.mean)} {fmt_ci(s.ci_low, s.ci_high)}", s
-
-
-def _budget_text(g: Group) -> str:
-    episodes = g.get("algo.episodes")
-    if episodes is not None:
-        return f"{fmt_count(episodes)} episodes"
-    return f"{fmt_count(timestep_budget(g))} steps"
-
-
-def models_table(groups: list[Group], reference: Mapping[str, Any], env: str) -> Table:
-    """Every method on one env: the test return of the best model (the lab's rule) and of the
-    final model, and the mean of the last 100 training episodes, each the mean over seeds with
-    its 95% bootstrap CI; the published rl-zoo number (one agent, its final model) beside it."""
-    spec = reference.get("published", {})
-    order = list(reference["labels"]["algos"])
-    rows, cells = [], []
-    for g in in_order(groups, "algo.name", order):
-        best, s_best = _ci_cell(model_scores(g, "best"))
-        final, s_final = _ci_cell(model_scores(g, "final"))
-        train, s_train = _ci_cell(last_training_scores(g))
-        ref = next((r for r in spec.get("rows", []) if matches(g.setting, r["match"])), None)
-        published = (
-            f"{fmt_pm(ref['return_mean'], ref['return_std'])} ({fmt_count(ref['timesteps'])})"
-            if ref
-            else NA
-        )
-        cells.append([g.label, str(s_best.n), best, final, train, published])
-        rows.append(
-            {
-                "method": g.label,
-                "algo": g.algo,
-                "seeds": s_best.n,
-                "seed_list": seed_list(g),
-                "budget": _budget_text(g),
-                "best_mean": s_best.mean,
-                "best_ci95_low": s_best.ci_low,
-                "best_ci95_high": s_best.ci_high,
-                "final_mean": s_final.mean,
-                "final_ci95_low": s_final.ci_low,
-                "final_ci95_high": s_final.ci_high,
-                "last100_train_mean": s_train.mean,
-                "last100_train_ci95_low": s_train.ci_low,
-                "last100_train_ci95_high": s_train.ci_high,
-                "published_mean": ref["return_mean"] if ref else np.nan,
-                "published_std_episodes": ref["return_std"] if ref else np.nan,
-                "published_timesteps": ref["timesteps"] if ref else np.nan,
-            }
-        )
-    caption = (
-        f"Every method on {env}: test return (deterministic actions) of the best model (the "
-        "lab's selection rule) and of the final model, and the mean return of the last 100 "
-        "training episodes; each the mean over seeds of the per-seed score with its 95% "
-        "percentile-bootstrap CI. Published: "
-        f"{spec.get('source', 'none')}, mean ± std over that one agent's evaluation episodes "
-        "(its training timesteps): compare it with the final model's column."
-    )
-    header = [
-        "Method",
-        "Seeds",
-        "Best model [95% CI]",
-        "Final model [95% CI]",
-        "Last 100 training episodes [95% CI]",
-        "Published (rl-zoo)",
-    ]
-    return Table("models", caption, header, cells, pd.DataFrame(rows), "lrcccc")
-
-
 # ----------------------------------------------------------------------------- comparisons
 def comparisons_table(groups: list[Group], env: str) -> Table:
     """Probability of improvement for every pair of methods on one env (rliable's definition:
@@ -469,8 +397,6 @@ def build_tables(
         name = reference["labels"]["algos"].get(algo, algo.upper())
         spec = {"algo": algo, "title": f"{name} hyperparameters"}
         tables.append(hyperparameter_table(f"table{number}", groups, reference, spec=spec))
-    if in_env != STUDY_ENV:  # the envs beyond the study: both models and rl-zoo's numbers
-        tables.append(models_table(groups, reference, in_env))
     if len(groups) > 1:
         tables.append(comparisons_table(groups, in_env))
     for table in tables[4:]:
