@@ -59,7 +59,7 @@ def cli(tmp_path):
 LONG_FILES = {"tests/test_sbx.py"}  # the JAX backend: its module fixture alone trains 65 s
 LONG_TESTS = {
     "tests/test_algorithms.py::test_tiny_cli_run_of_every_new_algorithm",
-    "tests/test_algorithms.py::test_report_has_a_hyperparameter_table_per_other_algorithm",
+    "tests/test_algorithms.py::test_report_has_a_section_per_env_and_algorithm",
     "tests/test_reliability.py::test_sigkill_three_times_then_resume_is_identical_to_uninterrupted",
     "tests/test_reliability.py::test_completed_run_is_not_overwritten_unless_asked",
     "tests/test_reliability.py::test_sigterm_stops_cleanly_and_resumes",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 
 import numpy as np
@@ -258,39 +259,41 @@ def test_validating_reinforce_does_not_import_sb3():
     assert res.stdout.strip() == "False"
 
 
-def test_report_has_a_hyperparameter_table_per_other_algorithm(runs, tmp_path):
+def test_report_has_a_section_per_env_and_algorithm(runs, tmp_path):
     from rllab3.report.build import build_report
 
     out = tmp_path / "report"
     report = build_report([runs], out, progress=False, figures=False)
-    names = [t.name for t in report.tables]
-    # One section per env (runs of different envs never share a table): Tables 1-4 the
-    # study's, then one per other algorithm on that env.
-    discrete, continuous = "_CartPole-v1", "_ContinuousCartPole-v0"
-    assert names == [f"table{i}{discrete}" for i in range(1, 7)] + [
-        f"models{discrete}",  # both models and rl-zoo's numbers, for the envs beyond the study
-        f"comparisons{discrete}",  # P(X > Y) of every pair of methods on the env
-    ] + [f"table{i}{continuous}" for i in range(1, 8)] + [f"comparisons{continuous}"]
+    names = {t.name for t in report.tables}
+    # Runs outside the lab's study: per env (never sharing a table), a test-return table and a
+    # hyperparameter table per algorithm, then every method of the env compared.
+    discrete, continuous = "CartPole-v1", "ContinuousCartPole-v0"
+    want = {("a2c", discrete), ("dqn", discrete), ("a2c", continuous), ("ddpg", continuous)}
+    want |= {("td3", continuous)}
+    assert names == {f"{kind}_{env}_{algo}" for algo, env in want for kind in _KINDS} | {
+        f"comparisons_{env}" for env in (discrete, continuous)
+    }
+    assert not any(n.startswith("table") for n in names)  # none of the lab's tables
     by_name = {t.name: t for t in report.tables}
-    captions = [by_name[f"table{i}{discrete}"].caption.split(",")[0] for i in (5, 6)]
-    assert captions == [f"{a} hyperparameters" for a in ("A2C", "DQN")]
-    captions = [by_name[f"table{i}{continuous}"].caption.split(",")[0] for i in (5, 6, 7)]
-    assert captions == [f"{a} hyperparameters" for a in ("A2C", "DDPG", "TD3")]
-    assert by_name[f"table3{continuous}"].empty and by_name[f"table4{continuous}"].empty
-    a2c = pd.read_csv(out / f"table5{discrete}.csv", dtype=str, keep_default_na=False)
+    a2c = pd.read_csv(out / f"hyperparameters_{discrete}_a2c.csv", dtype=str, keep_default_na=False)
     a2c = a2c.set_index("key")
     assert len([c for c in a2c.columns if c.startswith("A2C")]) == 1
     assert a2c.loc["use_rms_prop", "hyperparameter"] == "RMSprop"
-    td3 = pd.read_csv(out / f"table7{continuous}.csv", dtype=str, keep_default_na=False)
-    td3 = td3.set_index("key")
-    assert "report" not in td3.columns and "Report" not in by_name[f"table7{continuous}"].header
-    assert td3.loc["action_noise.kind", "TD3"] == "normal"
-    assert td3.loc["action_noise.sigma", "TD3"] == "0.1"
-    assert td3.loc["policy_delay", "TD3"] == "2"
-    table2 = pd.read_csv(out / f"table2{continuous}.csv")
-    assert set(table2["algo"]) == {"a2c", "ddpg", "td3"}
-    assert set(pd.read_csv(out / f"table2{discrete}.csv")["algo"]) == {"a2c", "dqn"}
-    assert "$\\sigma$" in (out / f"table7{continuous}.tex").read_text()
+    td3 = f"hyperparameters_{continuous}_td3"
+    frame = pd.read_csv(out / f"{td3}.csv", dtype=str, keep_default_na=False).set_index("key")
+    assert "report" not in frame.columns and "Report" not in by_name[td3].header
+    assert frame.loc["action_noise.kind", "TD3"] == "normal"
+    assert frame.loc["action_noise.sigma", "TD3"] == "0.1"
+    assert frame.loc["policy_delay", "TD3"] == "2"
+    assert "$\\sigma$" in (out / f"{td3}.tex").read_text()
+    results = pd.read_csv(out / f"results_{continuous}_td3.csv")
+    assert results["algo"].tolist() == ["td3"] and results["seeds"].tolist() == [1]
+    md = report.report_md.read_text()
+    assert "### TD3 on ContinuousCartPole-v0" in md
+    assert re.search(r"\blab\b", md, re.IGNORECASE) is None  # none of the lab's wording
+
+
+_KINDS = ("results", "hyperparameters")
 
 
 @pytest.mark.parametrize("algo", ["a2c", "ddpg", "dqn", "td3"])

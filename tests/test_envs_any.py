@@ -358,7 +358,7 @@ def test_report_figures_show_negative_returns(tmp_path):
     report = build_report([tmp_path / "runs"], tmp_path / "out", progress=False)
     md = report.report_md.read_text()
     assert "on Pendulum-v1" in md and "(steps)" not in md
-    assert "figure1" in report.figures
+    assert "rewards_Pendulum-v1_reinforce" in report.figures
 
 
 def test_runs_of_several_envs_get_one_table_each(tmp_path):
@@ -368,14 +368,14 @@ def test_runs_of_several_envs_get_one_table_each(tmp_path):
     train_run(["env=cartpole", *TINY], tmp_path / "runs" / "cartpole")
     report = build_report([tmp_path / "runs"], tmp_path / "out", progress=False, figures=False)
     names = {t.name for t in report.tables}
-    assert {"table1_Pendulum-v1", "table1_CartPole-v1"} <= names
+    assert {"results_Pendulum-v1_reinforce", "results_CartPole-v1_reinforce"} <= names
     for env in ("Pendulum-v1", "CartPole-v1"):
-        t1 = pd.read_csv(tmp_path / "out" / f"table1_{env}.csv")
-        assert t1["seeds"].tolist() == [1]  # never averaged with the other env's run
-    assert "Table 1 (Pendulum-v1)" in report.report_md.read_text()
+        results = pd.read_csv(tmp_path / "out" / f"results_{env}_reinforce.csv")
+        assert results["seeds"].tolist() == [1]  # never averaged with the other env's run
+    assert "### REINFORCE on Pendulum-v1" in report.report_md.read_text()
 
 
-def test_models_table_puts_both_models_and_rl_zoos_number_beside_ours(tmp_path):
+def test_results_tables_put_both_models_and_rl_zoos_number_beside_ours(tmp_path):
     from rllab3.report.build import build_report
 
     for seed in (0, 1):
@@ -383,8 +383,9 @@ def test_models_table_puts_both_models_and_rl_zoos_number_beside_ours(tmp_path):
     ppo = ["algo=ppo", "env=pendulum", "algo.total_timesteps=256", "algo.n_steps=128"]
     train_run([*ppo, "algo.batch_size=64", "eval.episodes=2"], tmp_path / "runs" / "ppo")
     report = build_report([tmp_path / "runs"], tmp_path / "out", progress=False, figures=False)
-    table = pd.read_csv(tmp_path / "out" / "models.csv").set_index("algo")
-    rf, ppo_row = table.loc["reinforce"], table.loc["ppo"]
+    out = tmp_path / "out"
+    rf = pd.read_csv(out / "results_Pendulum-v1_reinforce.csv").set_index("algo").loc["reinforce"]
+    ppo_row = pd.read_csv(out / "results_Pendulum-v1_ppo.csv").set_index("algo").loc["ppo"]
     runs = [json.loads((tmp_path / "runs" / f"rf{s}" / "summary.json").read_text()) for s in (0, 1)]
     for which in ("best", "final"):
         want = np.mean([r["eval_by_model"][which]["return_mean"] for r in runs])
@@ -400,4 +401,5 @@ def test_models_table_puts_both_models_and_rl_zoos_number_beside_ours(tmp_path):
     assert ppo_row["published_timesteps"] == 100000
     md = report.report_md.read_text()
     assert "-172.22 ± 104.16" in md and "rl-baselines3-zoo" in md
-    assert "## Best and final models" in md
+    reinforce = md.split("### REINFORCE on Pendulum-v1", 1)[1].split("\n### ", 1)[0]
+    assert "Published (rl-zoo)" not in reinforce  # a column no row has a value for is left out

@@ -8,8 +8,9 @@
 With the defaults (the run's selected model, its ``eval.episodes`` and test seed) the returns
 are those of the run's ``eval.csv``. The GIF's frames are the env's own ``env.render()``
 (rgb_array, no display needed): the lab's CartPole draws itself with PIL, gymnasium's
-classic-control envs need pygame (``pip install "gymnasium[classic_control]"``); an env that
-cannot render is refused in one line before the test runs. The mp4 (``--video``, H.264) is
+classic-control envs with pygame (in the core), offscreen through SDL's dummy drivers
+(``rllab3.envs.render.headless``); an env that cannot render is refused in one line before the
+test runs. The mp4 (``--video``, H.264) is
 written by imageio-ffmpeg's bundled ffmpeg (``pip install 'rllab3[tracking]'``), headless too.
 """
 
@@ -133,7 +134,7 @@ def _check_renders(run: RunConfig, flag: str) -> None:
     """The env can draw itself (before the test, which may take a while)."""
     try:
         check_renders(run.env)
-    except Exception as err:  # e.g. gymnasium's DependencyNotInstalled (no pygame)
+    except Exception as err:  # e.g. gymnasium's DependencyNotInstalled (no pygame, no mujoco)
         detail = " ".join(str(err).split())[:200]
         raise _Refused(
             f"{flag}: env={run.env.name} ({run.env.id}) cannot render rgb_array frames "

@@ -1,12 +1,17 @@
 """Rollouts as frames and GIFs, for any env: frames come from ``env.render()`` (rgb_array).
 
 The lab's CartPole draws itself headless (``rllab3.envs.cartpole.render_cartpole``, PIL);
-gymnasium's classic-control envs draw with pygame (``pip install "gymnasium[classic_control]"``).
+gymnasium's classic-control envs draw with pygame (pygame-ce, in the core through
+``gymnasium[classic-control]``), MuJoCo's with OpenGL, both offscreen: :func:`headless`
+points SDL at its dummy drivers (and MuJoCo at EGL, without a display) while an env renders,
+so no display, sound device or ``XDG_RUNTIME_DIR`` is needed and SDL prints nothing.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import os
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -19,36 +24,63 @@ from rllab3.evaluation import action_converter
 from rllab3.extras import needs_extra
 
 Actor = Callable[[np.ndarray], np.ndarray]
+# SDL's drivers for drawing offscreen: rgb_array frames need no window and no sound, and SDL's
+# default probing (Wayland, PulseAudio) prints "error: XDG_RUNTIME_DIR is invalid or not set"
+# on a machine without a desktop session.
+HEADLESS_SDL = {"SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+# MuJoCo's default OpenGL (GLFW) needs a display; without one, EGL renders offscreen.
+HEADLESS_MUJOCO = {"MUJOCO_GL": "egl"}
+
+
+@contextlib.contextmanager
+def headless() -> Iterator[None]:
+    """Offscreen rendering while the block runs: :data:`HEADLESS_SDL` (pygame), and without a
+    display :data:`HEADLESS_MUJOCO`, for each variable the user has not set (a setting of their
+    own is kept); the environment as it was afterwards."""
+    wanted = dict(HEADLESS_SDL)
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        wanted |= HEADLESS_MUJOCO
+    added = {k: v for k, v in wanted.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        yield
+    finally:
+        for key in added:
+            os.environ.pop(key, None)
 
 
 def check_renders(env_cfg: Any) -> None:
     """Render one frame of the env (raises what its ``render()`` raises, e.g. no pygame)."""
-    env = make_env(env_cfg, render_mode="rgb_array")
-    try:
-        env.reset(seed=0)
-        if env.render() is None:
-            raise ValueError(f"{env_cfg.id} renders no rgb_array frames")
-    finally:
-        env.close()
+    with headless():
+        env = make_env(env_cfg, render_mode="rgb_array")
+        try:
+            env.reset(seed=0)
+            if env.render() is None:
+                raise ValueError(f"{env_cfg.id} renders no rgb_array frames")
+        finally:
+            env.close()
 
 
 def rollout_frames(
     act: Actor, env_cfg: Any, seed: int, max_frames: int = 500
 ) -> tuple[list[np.ndarray], float]:
     """Frames (RGB arrays, ``env.render()``) of one deterministic episode, and its return."""
-    env = make_env(env_cfg, render_mode="rgb_array")
-    to_env = action_converter(env.action_space)
-    obs, _ = env.reset(seed=seed)
-    frames = [env.render()]
-    total, done = 0.0, False
-    while not done:
-        action = np.asarray(act(obs[None]))[0]
-        obs, reward, terminated, truncated, _ = env.step(to_env(action))
-        total += float(reward)
-        done = terminated or truncated
-        if len(frames) < max_frames:
-            frames.append(env.render())
-    env.close()
+    with headless():
+        env = make_env(env_cfg, render_mode="rgb_array")
+        try:
+            to_env = action_converter(env.action_space)
+            obs, _ = env.reset(seed=seed)
+            frames = [env.render()]
+            total, done = 0.0, False
+            while not done:
+                action = np.asarray(act(obs[None]))[0]
+                obs, reward, terminated, truncated, _ = env.step(to_env(action))
+                total += float(reward)
+                done = terminated or truncated
+                if len(frames) < max_frames:
+                    frames.append(env.render())
+        finally:
+            env.close()
     return frames, total
 
 
@@ -98,4 +130,11 @@ def save_video(frames: list[np.ndarray], path: Path, fps: int = 50) -> None:
         writer.close()
 
 
-__all__ = ["check_renders", "render_cartpole", "rollout_frames", "save_gif", "save_video"]
+__all__ = [
+    "check_renders",
+    "headless",
+    "render_cartpole",
+    "rollout_frames",
+    "save_gif",
+    "save_video",
+]

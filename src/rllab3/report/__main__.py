@@ -12,15 +12,17 @@ from rllab3 import rundir as rd
 from rllab3.messages import shorten_words
 
 DEFAULT_ROOT = Path("outputs")
-DEFAULT_OUT = Path("outputs/report")
+DEFAULT_OUT = "outputs/report/<experiment>"  # rllab3.report.scope.default_out
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="python -m rllab3.report",
         description=(
-            "Tables 1-4, Figures 1-5 and report.md from rllab3 run directories (single runs and "
-            "multirun sweeps alike). Incomplete, failed or corrupt runs are listed as skipped."
+            "Tables, figures and report.md from rllab3 run directories (single runs and "
+            "multirun sweeps alike): the lab's study gets its Tables 1-4 and Figures 1-5, any "
+            "other experiment a section per env and algorithm. Incomplete, failed or corrupt "
+            "runs are listed as skipped."
         ),
     )
     parser.add_argument(
@@ -31,7 +33,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help=f"directories searched for runs (default: {DEFAULT_ROOT}/)",
     )
     parser.add_argument(
-        "--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default: {DEFAULT_OUT}/)"
+        "--out",
+        type=Path,
+        default=None,
+        help=(
+            f"output directory (default: {DEFAULT_OUT}/, the experiment_name the runs share: "
+            "adhoc for runs of none, all for runs of several)"
+        ),
     )
     parser.add_argument(
         "--ablations",
@@ -69,9 +77,10 @@ def main(argv: list[str] | None = None) -> int:
             + " (train first, e.g. `make reproduce QUICK=1`, or name the run directories)"
         )
     try:  # before reading every run: an output place that cannot be written is a typo
-        rd.probe_writable(args.out)
+        rd.probe_writable(args.out or Path(DEFAULT_OUT).parent)
     except OSError as err:
-        return _error(f"--out {args.out}: cannot write the report there ({err.strerror or err})")
+        where = f"--out {args.out}" if args.out else f"{DEFAULT_OUT}/"
+        return _error(f"{where}: cannot write the report there ({err.strerror or err})")
     from rllab3.report.build import build_report
     from rllab3.runner import StopFlag, Stopped
 
@@ -88,12 +97,12 @@ def main(argv: list[str] | None = None) -> int:
             )
     except Stopped as stopped:  # between two files: each file written is whole
         return _error(
-            f"interrupted by {stopped}: stopped before {args.out / 'report.md'} was written "
-            "(the files written are whole); run the report again",
+            f"interrupted by {stopped}: stopped before {args.out or DEFAULT_OUT}/report.md was "
+            "written (the files written are whole); run the report again",
             status=128 + stopped.signum,
         )
     except OSError as err:  # e.g. the disk filled up while writing
-        name = err.filename or args.out
+        name = err.filename or args.out or DEFAULT_OUT
         return _error(f"cannot write {name}: {err.strerror or err}", status=1)
     if not report.runs:
         print(

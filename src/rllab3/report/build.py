@@ -22,7 +22,7 @@ from rllab3.report.findings import findings_section
 from rllab3.report.format import Table, fmt_value, table_section
 from rllab3.report.reference import load_reference
 from rllab3.report.runs import Group, Run, Skipped, group_runs, load_runs, split_by_env
-from rllab3.report.scope import split_study
+from rllab3.report.scope import default_out, split_study
 from rllab3.report.tables import build_tables
 from rllab3.report.tuning import tuning_tables
 
@@ -121,7 +121,7 @@ def order_groups(groups: list[Group], reference: Mapping[str, Any]) -> list[Grou
 
 def build_report(
     roots: Iterable[Path | str],
-    out: Path | str,
+    out: Path | str | None = None,
     progress: bool | None = None,
     figures: bool = True,
     ablations: Iterable[Path | str] = (),
@@ -133,17 +133,19 @@ def build_report(
     written: a stop request raises ``Stopped`` there, every file written so far whole and
     ``report.md`` (written last) not written.
 
-    ``progress``: a bar over the runs (None: only on a terminal). ``figures=False`` writes the
-    tables and report.md only (much faster: drawing is most of the time). ``ablations``: roots
-    of ablation runs (``make ablations``), each compared with the study setting it differs from
-    in one factor (``ablations.{md,csv,tex}``); they never enter the study's tables.
+    ``out``: None writes into ``outputs/report/<experiment>/``, the experiment the runs share
+    (:func:`rllab3.report.scope.default_out`). ``progress``: a bar over the runs (None: only
+    on a terminal). ``figures=False`` writes the tables and report.md only (much faster:
+    drawing is most of the time). ``ablations``: roots of ablation runs (``make ablations``),
+    each compared with the study setting it differs from in one factor
+    (``ablations.{md,csv,tex}``); they never enter the study's tables.
     """
     roots = [Path(r) for r in roots]
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     reference = load_reference()
     check = stop.check if stop is not None else lambda: None
     runs, skipped = load_runs(roots, progress=progress, stop=stop)
+    out = default_out(runs) if out is None else Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     parts = []
     for members in split_study(runs, reference):  # the lab's study, then the others
         groups, duplicates = group_runs(members)

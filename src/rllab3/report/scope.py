@@ -1,4 +1,4 @@
-"""What a report is reporting: the lab's study, or any other experiment.
+"""What a report is reporting: the lab's study, or any other experiment, and so where it goes.
 
 A run belongs to the lab's study when its ``experiment_name`` (``conf/experiment/``) is one of
 the study's experiments (``reference.yaml``'s ``study.experiments``) and it ran on the lab's
@@ -9,6 +9,7 @@ Every other run is reported per env and algorithm, with nothing of the lab's in 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from rllab3.envs import LAB_IDS
@@ -32,3 +33,18 @@ def split_study(runs: list[Run], reference: Mapping[str, Any]) -> tuple[list[Run
     experiments = study_experiments(reference)
     lab = [r for r in runs if in_lab_study(r, experiments)]
     return lab, [r for r in runs if not in_lab_study(r, experiments)]
+
+
+REPORTS = Path("outputs/report")  # the default --out: outputs/report/<experiment>/
+
+
+def experiment_of(runs: list[Run]) -> str:
+    """The experiment the runs share, as its sweeps' directories name it
+    (``outputs/multirun/<experiment>/``: ``adhoc`` for runs of none); ``all`` for several."""
+    names = {str(r.config.get("experiment_name") or "adhoc") for r in runs}
+    return names.pop() if len(names) == 1 else "all"
+
+
+def default_out(runs: list[Run]) -> Path:
+    """``outputs/report/<experiment>/`` of the runs (:func:`experiment_of`)."""
+    return REPORTS / experiment_of(runs)
