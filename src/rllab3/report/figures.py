@@ -310,7 +310,7 @@ def evaluation_curve(ax: plt.Axes, group: Group, color: Any) -> bool:
     runs = [r for r in group.runs if r.evaluations is not None]
     ys = [r.evaluations["return_mean"].to_numpy(dtype=float) for r in runs]
     for x, y in zip(xs, ys, strict=True):
-        ax.plot(x, y, color=color, alpha=0.35, lw=0, marker="o", ms=1.5)
+        ax.plot(x, y, color=color, alpha=0.35, ls="none", marker="o", ms=1.5)
     if len(xs) == 1:
         ax.plot(xs[0], ys[0], color=color, lw=0.9, ls="--", marker="o", ms=2)
         return True
