@@ -15,7 +15,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from rllab3.envs import ENV_ID
+from rllab3.envs import ENV_ID, LAB_IDS
 from rllab3.report.ablations import Cell, ablation_table, match_cells
 from rllab3.report.experiment import EnvPart, env_parts, part_markdown, slug
 from rllab3.report.findings import findings_section
@@ -170,8 +170,9 @@ def build_report(
     for table in report.tuning:
         check()
         table.write(out)
-    if report.sections and report.sections[0].groups:
-        report.findings = findings_section(report.sections[0].groups, report.cells, reference)
+    lab = [section for section in report.sections if section.env in LAB_IDS]  # its own env
+    if lab:
+        report.findings = findings_section(lab[0].groups, report.cells, reference)
     check()
     report.report_md.write_text(render_markdown(report), encoding="utf-8")
     return report
