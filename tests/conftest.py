@@ -65,7 +65,7 @@ LONG_TESTS = {
     "tests/test_envs_any.py::test_reinforce_trains_and_tests_on_the_env[pendulum]",
     "tests/test_envs_any.py::test_reinforce_trains_and_tests_on_the_env[module_id]",
     "tests/test_algorithms.py::test_tiny_cli_run_of_every_new_algorithm",
-    "tests/test_algorithms.py::test_report_has_a_hyperparameter_table_per_other_algorithm",
+    "tests/test_algorithms.py::test_report_has_a_section_per_env_and_algorithm",
     "tests/test_reliability.py::test_sigkill_three_times_then_resume_is_identical_to_uninterrupted",
     "tests/test_reliability.py::test_completed_run_is_not_overwritten_unless_asked",
     "tests/test_reliability.py::test_sigterm_stops_cleanly_and_resumes",
