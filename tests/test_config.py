@@ -39,6 +39,8 @@ def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
             overrides.append("baseline=none")
         if group == "env" and option == "gymnasium":  # the generic option: any id
             overrides.append("env.id=Acrobot-v1")
+        if group == "env" and option == "atari":  # a CnnPolicy on 4 stacked frames: SB3's
+            overrides += ["algo=ppo", "baseline=none"]
         if group == "algo" and not ALGORITHMS[option].continuous_actions:
             overrides.append("env=cartpole")  # DQN: discrete actions only
         run = validate(compose_cfg(overrides))

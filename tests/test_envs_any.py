@@ -49,7 +49,7 @@ PRESETS = {  # preset -> (gymnasium id, action space class)
 # ----------------------------------------------------------------------------- composition
 def test_every_env_option_has_a_test_here():
     options = {p.stem for p in (conf_dir() / "env").glob("*.yaml")}
-    assert options == {*PRESETS, "gymnasium"}
+    assert options == {*PRESETS, "gymnasium", "atari"}  # atari: tests/test_wrappers.py
 
 
 def test_an_env_id_on_a_preset_is_refused_naming_the_generic_env(tmp_path):

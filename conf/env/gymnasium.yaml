@@ -6,3 +6,9 @@ id: ???                     # required: a registered id, e.g. Acrobot-v1 or my_p
 kwargs: null                # passed to the env's constructor (gymnasium.make(id, **kwargs))
 max_episode_steps: null     # null: the id's registered limit
 time_limit_terminal: false  # true: the limit is a true terminal (terminated=True)
+# Wrappers (docs/guides/wrappers.md): gymnasium's, in order, e.g.
+# 'env.wrappers=[{name: TimeAwareObservation}]'; SB3 only: VecNormalize (env.normalize.obs=true)
+# and VecFrameStack (env.frame_stack=4; 1: off).
+wrappers: []
+normalize: {obs: false, reward: false, clip_obs: 10.0, clip_reward: 10.0, epsilon: 1.0e-8}
+frame_stack: 1

@@ -14,6 +14,7 @@ line and exits with status 2 before a run directory exists.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import enum
 import typing
@@ -92,8 +93,29 @@ BASELINES: dict[str, type] = {
 
 # ----------------------------------------------------------------------------- env group
 @dataclass
+class WrapperConfig:
+    """One of ``env.wrappers``: a gymnasium wrapper class by dotted name (allow-listed modules
+    only: :mod:`rllab3.envs.wrappers`) and its constructor's keyword arguments."""
+
+    name: str = field(default="", metadata=check(lambda v: bool(v.strip()), "a wrapper class"))
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class NormalizeConfig:
+    """``env.normalize``: SB3's ``VecNormalize`` of observations and/or rewards (SB3 only)."""
+
+    obs: bool = False
+    reward: bool = False
+    clip_obs: float = field(default=10.0, metadata=positive())
+    clip_reward: float = field(default=10.0, metadata=positive())
+    epsilon: float = field(default=1e-8, metadata=positive())
+
+
+@dataclass
 class EnvConfig:
-    """An ``env`` option: a gymnasium id and its kwargs (``name`` labels the preset)."""
+    """An ``env`` option: a gymnasium id and its kwargs (``name`` labels the preset), the
+    gymnasium wrappers around it, and SB3's VecEnv wrappers (``normalize``, ``frame_stack``)."""
 
     name: str = "continuous_cartpole"
     id: str = "ContinuousCartPole-v0"
@@ -102,6 +124,17 @@ class EnvConfig:
         default=None, metadata=check(lambda v: v > 0, "a positive integer, or null (the spec's)")
     )
     time_limit_terminal: bool = False
+    wrappers: list[WrapperConfig] = field(default_factory=list)
+    normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
+    frame_stack: int = field(default=1, metadata=check(lambda v: v > 0, "an integer >= 1 (1: off)"))
+
+
+# What an env config written before the wrapper keys ran with: none of them.
+ADDED_ENV_KEYS = {
+    "wrappers": [],
+    "normalize": dataclasses.asdict(NormalizeConfig()),
+    "frame_stack": 1,
+}
 
 
 # Keys added to ``env`` after runs were written: an old config.yaml names the preset only.
@@ -121,8 +154,9 @@ ADDED_ALGO_KEYS = {
 
 def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     """A run's config.yaml with the keys added since it was written filled in as it ran
-    (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off and its
-    timeouts at their defaults, :data:`ADDED_ALGO_KEYS`); a copy, the input is unchanged."""
+    (``env.id`` from the preset name, ``env.kwargs`` empty, :data:`ADDED_ENV_KEYS`,
+    ``logger``'s trackers off and its timeouts at their defaults, :data:`ADDED_ALGO_KEYS`); a
+    copy, the input is unchanged."""
     logger = config.get("logger")
     if isinstance(logger, dict):  # before the logger group, or before its timeouts
         config = {**config, "logger": _with_added_logger_keys(logger)}
@@ -132,12 +166,14 @@ def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
         if not added.keys() <= algo.keys():
             config = {**config, "algo": {**added, **algo}}
     env = config.get("env")
-    if not isinstance(env, dict) or ("id" in env and "kwargs" in env):
+    if not isinstance(env, dict) or {"id", "kwargs", *ADDED_ENV_KEYS} <= env.keys():
         return config
     env = dict(env)
     if "id" not in env and env.get("name") in PRESET_IDS:
         env["id"] = PRESET_IDS[env["name"]]
     env.setdefault("kwargs", {})
+    for key, value in ADDED_ENV_KEYS.items():
+        env.setdefault(key, copy.deepcopy(value))
     return {**config, "env": env}
 
 

@@ -28,9 +28,8 @@ import numpy as np
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_TEST_EPISODES, ConfigError, RunConfig
-from rllab3.envs import make_env
 from rllab3.envs.render import check_renders, rollout_frames, save_gif, save_video
-from rllab3.evaluation import evaluate_policy
+from rllab3.evaluation import evaluate_policy, first_observation
 from rllab3.extras import needs_extra
 from rllab3.messages import shorten_words, shown
 
@@ -114,16 +113,14 @@ def _load(run_dir: Path, trust: bool) -> RunConfig:
 
 def _check_fits(act: Actor, run: RunConfig, which: str, run_dir: Path) -> None:
     """The model takes the run's env's observations (a model from another env does not)."""
-    env = make_env(run.env)
-    obs, _ = env.reset(seed=0)
-    env.close()
+    obs = first_observation(act, run.env)
     try:
-        action = np.asarray(act(obs[None]))
+        action = np.asarray(act(obs))
     except (ValueError, RuntimeError) as err:
         detail = " ".join(str(err).split())[:200]
         raise _Refused(
             f"{run_dir}: the {which} model does not take env={run.env.name}'s observations of "
-            f"shape {obs.shape} ({detail})"
+            f"shape {obs.shape[1:]} ({detail})"
         ) from None
     if action.shape[:1] != (1,):
         raise _Refused(f"{run_dir}: the {which} model gives actions of shape {action.shape}")

@@ -10,21 +10,63 @@ other env; a test checks the two agree). Actions go to an env as its action spac
 an int for ``Discrete``, a float32 array of the space's shape for ``Box``. ``stopping`` (the
 Runner's stop flag) is asked before every episode (and every batched step): a stop request
 ends the test with :class:`TestStopped`.
+
+A config with wrappers (``env.wrappers``, and SB3's ``env.normalize``, ``env.frame_stack``,
+which a :class:`VecObserved` policy brings) is tested on SB3's vector env of one
+(:func:`evaluate_vec`): its returns are the env's own rewards over whole episodes, recorded
+beneath the wrappers, as SB3's ``Monitor`` records training's.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from rllab3.envs import is_lab_cartpole, make_env
+from rllab3.envs import is_bare_lab_cartpole, is_wrapped, make_env
 from rllab3.envs.cartpole import MAX_FORCE, RESET_BOUND, cartpole_dynamics, is_failure
 
 Actor = Callable[[np.ndarray], np.ndarray]
+EPISODE_KEY = "rllab3_episode"  # the info key of EpisodeRecorder's (return, length)
+
+
+@dataclass(frozen=True)
+class VecObserved:
+    """A policy whose observations come through SB3's VecEnv wrappers (``env.normalize``,
+    ``env.frame_stack``): ``wrap(venv)`` puts them around the test's vector env of one."""
+
+    act: Actor
+    wrap: Callable[[Any], Any]
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.act(obs)
+
+
+class EpisodeRecorder(gym.Wrapper):
+    """Beneath ``env.wrappers`` in the test: the env's own return and length of each whole
+    episode, in ``info[EPISODE_KEY]`` at its end, whatever the wrappers above make of rewards
+    and episode ends (Atari's clipped rewards, its life lost as a training episode's end)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.total, self.steps = 0.0, 0
+
+    def reset(self, **kwargs: Any) -> Any:
+        self.total, self.steps = 0.0, 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> Any:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.total += float(reward)
+        self.steps += 1
+        if terminated or truncated:
+            info = {**info, EPISODE_KEY: (self.total, self.steps)}
+        return obs, reward, terminated, truncated, info
 
 
 class TestStopped(Exception):
@@ -98,12 +140,63 @@ def evaluate_batched_cartpole(
     return lengths.astype(np.float64), lengths  # +1 per step: return = length
 
 
+def make_test_vec_env(act: Actor, env_cfg: Any, render_mode: str | None = None) -> Any:
+    """The env a wrapped config's test runs on: SB3's ``DummyVecEnv`` of one env, with
+    :class:`EpisodeRecorder` beneath ``env.wrappers``, inside a :class:`VecObserved` policy's
+    VecEnv wrappers."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    venv = DummyVecEnv([lambda: make_env(env_cfg, render_mode, beneath=EpisodeRecorder)])
+    return act.wrap(venv) if isinstance(act, VecObserved) else venv
+
+
+def first_observation(act: Actor, env_cfg: Any) -> np.ndarray:
+    """A batch of one first observation, as the test gives it to ``act``."""
+    if not (is_wrapped(env_cfg) or isinstance(act, VecObserved)):
+        env = make_env(env_cfg)
+        obs, _ = env.reset(seed=0)
+        env.close()
+        return obs[None]
+    venv = make_test_vec_env(act, env_cfg)
+    venv.seed(0)
+    obs = venv.reset()
+    venv.close()
+    return obs
+
+
+def evaluate_vec(
+    act: Actor, env_cfg: Any, episodes: int, seed: int, stopping: Callable[[], bool] = _never
+) -> tuple[np.ndarray, np.ndarray]:
+    """A wrapped config's test: :func:`make_test_vec_env`, seeded with ``seed`` at its first reset
+    (as :func:`evaluate_sequential`), episodes and returns as :class:`EpisodeRecorder` counts
+    them (the env's own)."""
+    venv = make_test_vec_env(act, env_cfg)
+    to_env = action_converter(venv.action_space)
+    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
+    venv.seed(seed)
+    obs, done = venv.reset(), 0
+    try:
+        while done < episodes:
+            if stopping():
+                raise TestStopped
+            action = np.asarray(act(obs))[0]
+            obs, _, _, infos = venv.step([to_env(action)])
+            if EPISODE_KEY in infos[0]:
+                returns[done], lengths[done] = infos[0][EPISODE_KEY]
+                done += 1
+    finally:
+        venv.close()
+    return returns, lengths
+
+
 def evaluate_policy(
     act: Actor, env_cfg: Any, episodes: int, seed: int, stopping: Callable[[], bool] = _never
 ) -> tuple[np.ndarray, np.ndarray]:
     """Returns and lengths of ``episodes`` deterministic test episodes (raises
     :class:`TestStopped` if ``stopping()`` says so first)."""
-    if is_lab_cartpole(env_cfg) and not env_cfg.kwargs:
+    if is_wrapped(env_cfg) or isinstance(act, VecObserved):
+        return evaluate_vec(act, env_cfg, episodes, seed, stopping)
+    if is_bare_lab_cartpole(env_cfg) and not env_cfg.kwargs:
         steps = env_cfg.max_episode_steps
         return evaluate_batched_cartpole(act, int(steps or 500), episodes, seed, stopping)
     return evaluate_sequential(act, env_cfg, episodes, seed, stopping)

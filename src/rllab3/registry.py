@@ -33,7 +33,7 @@ from rllab3.config import (
 )
 from rllab3.fields import positive_above_one
 from rllab3.messages import shown
-from rllab3.validation import check_actions, check_env, validate_run
+from rllab3.validation import check_actions, check_env, check_one_env, validate_run
 
 
 def _target(name: str) -> str:
@@ -56,6 +56,8 @@ class Algorithm:
     # "module:Class": Class(learners).learn(ctxs, fail) trains runs that differ only in their
     # seed together in one process (hydra/launcher=vectorized); None: one run per process
     group_learner: str | None = None
+    # trains on SB3's VecEnv: takes env.normalize (VecNormalize) and env.frame_stack
+    vec_env: bool = False
 
     @property
     def schema(self) -> type:
@@ -124,6 +126,7 @@ def sb3_algorithm(
         continuous_actions=continuous_actions,
         check="rllab3.algorithms.sb3:check_config",
         build_check="rllab3.algorithms.sb3:check_build",
+        vec_env=True,
     )
 
 
@@ -169,6 +172,8 @@ def validate(cfg: DictConfig) -> RunConfig:
     entry = ALGORITHMS.get(name)
     if entry is None and isinstance(algo_cfg, DictConfig):
         raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")
+    if entry is not None and not entry.vec_env:  # before the schema: env=atari sets algo.policy
+        check_one_env(name, cfg.get("env"))
     run = validate_run(cfg, entry.schema if entry else ReinforceConfig)
     algo, baseline, env = run.algo, run.baseline, run.env
     action_space = check_env(env)

@@ -269,7 +269,7 @@ class Runner:
             for name in (rd.REWARDS, rd.LOSSES, rd.EVALUATIONS):
                 rd.truncate_csv(rundir.file(name), 0)
             for path in (
-                rundir.model_path(w, s) for w in ("best", "final") for s in (".pt", ".zip")
+                rundir.model_path(w, s) for w in ("best", "final") for s in rd.MODEL_SUFFIXES
             ):
                 path.unlink(missing_ok=True)
             rundir.clear_tensorboard()

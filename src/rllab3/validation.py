@@ -8,10 +8,11 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
+import types
 import typing
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, ValidationError
 
 from rllab3.config import (
@@ -29,23 +30,33 @@ from rllab3.messages import first_line, shorten, shorten_words, shown
 
 def _section_type(tp: Any) -> type | None:
     """The dataclass of a section's annotation (``X`` or an optional ``X | None``), else None."""
-    optional = [a for a in typing.get_args(tp) if a is not type(None)]
-    if len(optional) == 1 and dataclasses.is_dataclass(optional[0]):
-        return optional[0]  # an optional section (algo.action_noise)
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        optional = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(optional) == 1 and dataclasses.is_dataclass(optional[0]):
+            return optional[0]  # an optional section (algo.action_noise)
     return tp if isinstance(tp, type) and dataclasses.is_dataclass(tp) else None
+
+
+def _list_item_type(tp: Any) -> type | None:
+    """The dataclass of a list of sections' items (``list[X]``: env.wrappers), else None."""
+    args = typing.get_args(tp)
+    if typing.get_origin(tp) is list and len(args) == 1 and dataclasses.is_dataclass(args[0]):
+        return args[0]
+    return None
 
 
 def _field_type(schema: type, dotted: str) -> Any:
     """The annotated type of ``dotted`` (e.g. ``policy.std``) inside ``schema``."""
     tp: Any = schema
     for part in dotted.split("."):
+        name, _, index = part.partition("[")  # wrappers[0]: an item of a list of sections
         tp = _section_type(tp)
         if tp is None:
             return None
         hints = typing.get_type_hints(tp)
-        if part not in hints:
+        if name not in hints:
             return None
-        tp = hints[part]
+        tp = hints[name] if not index else _list_item_type(hints[name])
     return tp
 
 
@@ -101,7 +112,9 @@ def _check_raw(schema: type, node: Any, prefix: str) -> None:
         value, tp = node[f.name], hints[f.name]
         key = f"{prefix}.{f.name}".strip(".")
         section = _section_type(tp)
-        if section is not None and not (value is None and section is not tp):
+        if _list_item_type(tp) is not None:
+            _check_raw_list(_list_item_type(tp), value, key)
+        elif section is not None and not (value is None and section is not tp):
             if not isinstance(value, DictConfig | dict):
                 names = [g.name for g in dataclasses.fields(section)]
                 raise ConfigError(
@@ -116,6 +129,22 @@ def _check_raw(schema: type, node: Any, prefix: str) -> None:
             _check_raw(section, value, key)
         elif tp is bool and not isinstance(value, bool):
             raise ConfigError(key, f"got {shown(value)}, expected true or false")
+        elif typing.get_origin(tp) is dict and not isinstance(value, DictConfig | dict | None):
+            raise ConfigError(key, f"got {shown(value)}, expected a mapping (or null)")
+
+
+def _check_raw_list(item: type, value: Any, key: str) -> None:
+    """A list of sections (``env.wrappers``): a list, each item a mapping of its keys."""
+    names = ", ".join(g.name for g in dataclasses.fields(item))
+    if not isinstance(value, ListConfig | list):
+        raise ConfigError(key, f"got {shown(value)}, expected a list of mappings of {names}")
+    for i, entry in enumerate(value):
+        if not isinstance(entry, DictConfig | dict):
+            raise ConfigError(f"{key}[{i}]", f"got {shown(entry)}, expected a mapping of {names}")
+        unknown = [str(k) for k in entry if k not in {g.name for g in dataclasses.fields(item)}]
+        if unknown:
+            raise ConfigError(f"{key}[{i}].{unknown[0]}", f"unknown key; {key}[{i}] takes: {names}")
+        _check_raw(item, entry, f"{key}[{i}]")
 
 
 def _non_finite(value: Any, key: str) -> tuple[str, float] | None:
@@ -140,6 +169,10 @@ def _check_ranges(obj: Any, prefix: str) -> None:
         key = f"{prefix}.{f.name}".strip(".")
         if dataclasses.is_dataclass(value):
             _check_ranges(value, key)
+            continue
+        if isinstance(value, list) and value and dataclasses.is_dataclass(value[0]):
+            for i, item in enumerate(value):  # a list of sections (env.wrappers)
+                _check_ranges(item, f"{key}[{i}]")
             continue
         _, allowed = f.metadata.get("check", (None, ""))
         found = _non_finite(value, key) if f.metadata.get("finite", True) else None
@@ -175,6 +208,9 @@ def _env_node(node: DictConfig) -> DictConfig:
     plain = OmegaConf.to_container(node, resolve=True)
     if isinstance(plain, dict) and plain.get("kwargs", {}) is None:
         plain["kwargs"] = {}  # the presets' null (so that env.kwargs={a: 1} can replace it)
+    for wrapper in plain.get("wrappers") or [] if isinstance(plain, dict) else []:
+        if isinstance(wrapper, dict) and wrapper.get("kwargs", {}) is None:
+            wrapper["kwargs"] = {}  # a wrapper without arguments
     plain = with_added_keys({"env": plain})["env"]
     if isinstance(plain, dict) and "id" not in plain:  # never the schema's default silently
         raise ConfigError(
@@ -198,11 +234,15 @@ def check_env(env: EnvConfig) -> Any:
     import gymnasium as gym
 
     from rllab3 import envs
+    from rllab3.envs.wrappers import WrapperFailed, check_wrappers
 
+    check_wrappers(env.wrappers)
     spec = None
     if not envs.is_lab_cartpole(env):
         try:
             spec = envs.find_spec(env.id)
+        except gym.error.DependencyNotInstalled as err:  # an ALE id without ale-py
+            raise ConfigError("env.id", _first_line(err)) from None
         except ModuleNotFoundError as err:
             raise ConfigError(
                 "env.id",
@@ -222,6 +262,13 @@ def check_env(env: EnvConfig) -> Any:
         )
     try:
         obs_space, action_space = envs.env_spaces(env)
+    except WrapperFailed as failed:
+        wrapper = env.wrappers[failed.index]
+        raise ConfigError(
+            f"env.wrappers[{failed.index}]",
+            f"{shorten(wrapper.name)} refused {shorten(f'kwargs={wrapper.kwargs}')} on "
+            f"{shorten(env.id)} ({type(failed.error).__name__}: {_first_line(failed.error)})",
+        ) from None
     except gym.error.DependencyNotInstalled as err:
         raise ConfigError("env.id", f"{env.id} needs a package: {_first_line(err)}") from None
     except Exception as err:  # whatever the env's constructor raises for what it was given
@@ -257,6 +304,28 @@ def check_actions(algo: str, registry: dict[str, Any], env: EnvConfig, space: An
         f"algo={algo} needs {kind} action space; {where} (use algo={' or algo='.join(able)}, "
         "or an env whose action space it takes)",
     )
+
+
+def check_one_env(algo: str, env: Any) -> None:
+    """An algorithm that trains on one gymnasium env (REINFORCE) refuses SB3's VecEnv wrappers,
+    ``env.frame_stack`` > 1 and ``env.normalize`` on; read from the composed ``env`` node (its
+    types are checked after, with the schema)."""
+    if not isinstance(env, DictConfig):
+        return
+    instead = "use an SB3 algorithm, e.g. algo=ppo"
+    stack, normalize = env.get("frame_stack", 1), env.get("normalize")
+    if isinstance(stack, int) and not isinstance(stack, bool) and stack != 1:
+        raise ConfigError(
+            "env.frame_stack",
+            f"got {stack}, expected 1: algo={algo} trains on one gymnasium env, not on SB3's "
+            f"VecFrameStack (stack frames with env.wrappers' FrameStackObservation, or {instead})",
+        )
+    if isinstance(normalize, DictConfig) and True in (normalize.get(k) for k in ("obs", "reward")):
+        raise ConfigError(
+            "env.normalize",
+            f"expected obs and reward false: algo={algo} trains on one gymnasium env, not on "
+            f"SB3's VecNormalize ({instead})",
+        )
 
 
 def validate_run(cfg: DictConfig, algo_schema: type) -> RunConfig:

@@ -46,7 +46,7 @@ from rllab3.algorithms import reinforce_checkpoint as ckpt
 from rllab3.algorithms.reinforce_config import ReinforceUpdate
 from rllab3.baselines import ValueBaseline, baseline_weights
 from rllab3.checkpoint import CheckpointError, safe_torch_load
-from rllab3.envs import is_discrete, is_lab_cartpole, make_env
+from rllab3.envs import is_bare_lab_cartpole, is_discrete, make_env
 from rllab3.numerics import guard_finite, guard_finite_params
 from rllab3.optim import adam_step
 from rllab3.run_context import Counters, RunContext
@@ -387,7 +387,7 @@ class Reinforce:
         """One episode with the current policy, acting without autograd: its states, actions
         and rewards (the env's, failing step too)."""
         # The lab's CartPole takes plain float actions (the fast path)
-        act = self.policy.actor(self.rng, scalar=is_lab_cartpole(self.run.env))
+        act = self.policy.actor(self.rng, scalar=is_bare_lab_cartpole(self.run.env))
         states: list[np.ndarray] = []
         actions: list[float | int | np.ndarray] = []
         rewards: list[float] = []

@@ -43,7 +43,7 @@ from rllab3.algorithms.reinforce_kernels import (
     normal_policy_grads,
 )
 from rllab3.baselines import baseline_weights
-from rllab3.envs import is_lab_cartpole
+from rllab3.envs import is_bare_lab_cartpole
 from rllab3.envs.cartpole import RESET_BOUND
 from rllab3.numerics import NumericalError
 from rllab3.optim import adam_step
@@ -280,7 +280,7 @@ class Lockstep:
         progress: Progress | None = None,
     ) -> None:
         self.run, self.fail, self.progress = run, fail, progress
-        self.lab = is_lab_cartpole(run.env)
+        self.lab = is_bare_lab_cartpole(run.env)
         self._live: list[Any] = []
         self.policies: SharedAdam | None = None
         self.critics: SharedAdam | None = None

@@ -24,10 +24,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CallbackList
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import Logger
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.preprocessing import is_image_space
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
@@ -47,9 +45,21 @@ from rllab3.algorithms.sb3_config import (
     make_action_noise,
     sb3_kwargs,
 )
+from rllab3.algorithms.sb3_envs import (
+    DEFAULT_GAMMA,
+    VecObservation,
+    copy_model,
+    frozen_observation,
+    make_train_env,
+    restore_normalization,
+    save_normalization,
+    saved_observation,
+    stats_path,
+)
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import MAX_SEED, ConfigError
-from rllab3.envs import make_env
+from rllab3.envs import env_spaces
+from rllab3.evaluation import VecObserved
 from rllab3.messages import first_line
 from rllab3.run_context import Counters, RunContext
 from rllab3.threads import confine_to_cpus
@@ -59,13 +69,11 @@ CHECKPOINT_FORMAT = "rllab3-sb3-checkpoint/1"
 
 
 # ----------------------------------------------------------------------------- the model
-def make_train_env(env_cfg: Any, n_envs: int = 1) -> Monitor | DummyVecEnv:
-    """The training env as the lab had it: the env wrapped in SB3's ``Monitor``; with
-    ``algo.n_envs`` > 1, SB3's ``make_vec_env``: a ``DummyVecEnv`` of ``n_envs`` Monitor-wrapped
-    envs, which the model's seed seeds as SB3 does (env ``i`` with ``seed + i``)."""
-    if n_envs == 1:
-        return Monitor(make_env(env_cfg))
-    return make_vec_env(lambda: make_env(env_cfg), n_envs=n_envs, vec_env_cls=DummyVecEnv)
+def train_env(run: Any) -> Any:
+    """The training env of the run (:func:`.sb3_envs.make_train_env`): ``algo.n_envs`` envs
+    (the model's seed seeds env ``i`` with ``seed + i``, as SB3 does), VecNormalize with the
+    algorithm's ``gamma``, VecFrameStack."""
+    return make_train_env(run.env, run.algo.n_envs, getattr(run.algo, "gamma", DEFAULT_GAMMA))
 
 
 def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
@@ -79,15 +87,17 @@ def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
     return cls(algo.policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
 
 
-def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
-    """``act(obs_batch)`` for ``rllab3.evaluation``: SB3's deterministic ``predict``."""
+def deterministic_actor(
+    model: BaseAlgorithm, observation: VecObservation | None = None
+) -> Callable[[np.ndarray], np.ndarray]:
+    """``act(obs_batch)`` for ``rllab3.evaluation``: SB3's deterministic ``predict``, its
+    observations through ``observation``'s VecEnv wrappers (normalised, stacked) if any."""
 
     def act(obs: np.ndarray) -> np.ndarray:
         return model.predict(obs, deterministic=True)[0]
 
-    if type(model).__module__.split(".")[0] == "sbx":
-        return fixed_batch_shapes(act)
-    return act
+    actor = fixed_batch_shapes(act) if type(model).__module__.split(".")[0] == "sbx" else act
+    return actor if observation is None else VecObserved(actor, observation.wrap)
 
 
 def fixed_batch_shapes(act: Callable[[np.ndarray], np.ndarray]) -> Callable:
@@ -115,7 +125,7 @@ def fixed_batch_shapes(act: Callable[[np.ndarray], np.ndarray]) -> Callable:
 def reference_model(run: Any) -> BaseAlgorithm:
     """A model built from the validated config on a spare env: what a loaded zip's
     config-dependent entries are rebuilt from (``sb3_io``), instead of unpickling them."""
-    env = make_train_env(run.env, run.algo.n_envs)
+    env = train_env(run)
     try:
         return build_model(run, env, seed=None)
     finally:
@@ -140,19 +150,32 @@ def load_model(
 def load_actor(
     run: Any, rundir: rd.RunDir, which: str, trust: bool = False
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """The deterministic policy of a run's ``best`` / ``final`` model zip."""
+    """The deterministic policy of a run's ``best`` / ``final`` model zip (with the VecNormalize
+    statistics saved beside it)."""
     path = rundir.model_path(which, ".zip")
     # The command's --trust, never the trust_pickles of the run's own config.yaml.
-    return deterministic_actor(load_model(dataclasses.replace(run, trust_pickles=trust), path))
+    model = load_model(dataclasses.replace(run, trust_pickles=trust), path)
+    return deterministic_actor(model, saved_observation(run.env, path, obs_shape(run)))
+
+
+def obs_shape(run: Any) -> tuple[int, ...]:
+    """The shape of one env's observations (``env.wrappers`` applied, not stacked yet)."""
+    return tuple(env_spaces(run.env)[0].shape)
 
 
 def check_config(run: Any) -> None:
     """The registry's check for SB3 algorithms (``sb3_config``'s docstring, steps 1-3): the
     class (sbx: installed? JAX pinned before its first import), the argument and class names
-    with the precise key in the message. What SB3's constructor itself refuses is found where
-    the model is built: :func:`build_checked`."""
+    with the precise key in the message; VecNormalize of image observations. What SB3's
+    constructor itself refuses is found where the model is built: :func:`build_checked`."""
     algo_class(run.algo, run.threads)
     sb3_kwargs(run.algo)
+    if run.env.normalize.obs and is_image_space(env_spaces(run.env)[0]):
+        raise ConfigError(
+            "env.normalize.obs",
+            f"got true, expected false: {run.env.id} observes images, which SB3's CNN "
+            "policies scale themselves (VecNormalize is for vector observations)",
+        )
 
 
 def build_checked(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
@@ -174,7 +197,7 @@ def build_checked(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
 def check_build(run: Any) -> None:
     """Pre-flight of a sweep's setting (its jobs build their own models elsewhere): the model
     built as training builds it, on a spare env."""
-    env = make_train_env(run.env, run.algo.n_envs)
+    env = train_env(run)
     try:
         build_checked(run, env, seed=None)
     finally:
@@ -200,12 +223,12 @@ def save_checkpoint(
     folder.mkdir(parents=True, exist_ok=True)
     with rd.atomic_path(folder / "model.zip") as tmp:
         sb3_io.save_model(model, tmp)
+    save_normalization(model, folder / "model.zip")
     if getattr(model, "replay_buffer", None) is not None:
         sb3_io.save_replay_buffer(model.replay_buffer, folder)
     best = rundir.model_path("best", ".zip")
     if best.exists():
-        with rd.atomic_path(folder / best.name) as tmp:
-            shutil.copyfile(best, tmp)
+        copy_model(best, folder / best.name)
     state.pending_train_values = {
         k: float(v) for k, v in model.logger.name_to_value.items() if k.startswith("train/")
     }
@@ -242,6 +265,7 @@ def load_checkpoint(
         state = SB3State(**saved)
         folder = rundir.checkpoint_dir / data["folder"]
         model = load_model(run, folder / "model.zip", env=env)
+        restore_normalization(model, folder / "model.zip", obs_shape(run))
         if getattr(model, "replay_buffer", None) is not None:
             sb3_io.load_replay_buffer(model, folder, trust=run.trust_pickles)
         best = folder / rundir.model_path("best", ".zip").name
@@ -259,10 +283,10 @@ def restore_best_model(rundir: rd.RunDir, folder: Path) -> None:
     to the lost part of the run)."""
     best = rundir.model_path("best", ".zip")
     if (folder / best.name).exists():
-        with rd.atomic_path(best) as tmp:
-            shutil.copyfile(folder / best.name, tmp)
+        copy_model(folder / best.name, best)
     else:
         best.unlink(missing_ok=True)
+        stats_path(best).unlink(missing_ok=True)
 
 
 # ----------------------------------------------------------------------------- the learner
@@ -283,7 +307,7 @@ class SB3Learner:
         self.model: BaseAlgorithm | None = None
         if backend_of(run.algo) is Backend.sbx:  # JAX's thread pool on the job's cores
             confine_to_cpus(run.threads)
-        self.env = make_train_env(run.env, run.algo.n_envs)
+        self.env = train_env(run)
 
     def construct(self) -> None:
         """Build the model that trains (:func:`build_checked`: a ``ConfigError`` for what SB3
@@ -332,7 +356,7 @@ class SB3Learner:
             [
                 TrainTimesteps(losses),
                 EpisodeLog(ctx),
-                ModelSelection(ctx, state, deterministic_actor),
+                ModelSelection(ctx, state, self.selection_actor),
                 Checkpointer(ctx),
                 stop,
             ]
@@ -356,20 +380,26 @@ class SB3Learner:
             model.logger.close()
             self.env.close()
 
+    def selection_actor(self, model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
+        """Model selection's policy: the training env's statistics frozen at the evaluation."""
+        return deterministic_actor(model, frozen_observation(model, self.run.env))
+
     def save_models(self, ctx: RunContext) -> None:
         final_path = ctx.rundir.model_path("final", ".zip")
         best_path = ctx.rundir.model_path("best", ".zip")
         with rd.atomic_path(final_path) as tmp:
             sb3_io.save_model(self.model, tmp)
+        save_normalization(self.model, final_path)
         if not best_path.exists():  # no selection evaluation ran (budget < eval_freq)
-            with rd.atomic_path(best_path) as tmp:
-                shutil.copyfile(final_path, tmp)
+            copy_model(final_path, best_path)
 
     def test_actor(self, ctx: RunContext, which: str) -> Callable[[np.ndarray], np.ndarray]:
         if which == "final":
-            return deterministic_actor(self.model)
+            return self.selection_actor(self.model)
         best = ctx.rundir.model_path("best", ".zip")
-        return deterministic_actor(load_model(self.run, best, reference=self.model))
+        model = load_model(self.run, best, reference=self.model)
+        observation = saved_observation(self.run.env, best, obs_shape(self.run))
+        return deterministic_actor(model, observation)
 
     def summary(self, ctx: RunContext) -> dict[str, Any]:
         state = self.state

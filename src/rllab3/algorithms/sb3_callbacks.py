@@ -15,6 +15,7 @@ from stable_baselines3.common.logger import KVWriter
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
+from rllab3.algorithms.sb3_envs import save_normalization
 from rllab3.evaluation import evaluate_policy
 from rllab3.run_context import RunContext
 
@@ -146,8 +147,10 @@ class ModelSelection(BaseCallback):
             best = mean > self.state.best_return
             if best:
                 self.state.best_return, self.state.best_timesteps = mean, self.num_timesteps
-                with rd.atomic_path(self.ctx.rundir.model_path("best", ".zip")) as tmp:
+                best_path = self.ctx.rundir.model_path("best", ".zip")
+                with rd.atomic_path(best_path) as tmp:
                     sb3_io.save_model(self.model, tmp)
+                save_normalization(self.model, best_path)  # the statistics it was selected with
             self.ctx.evaluation(self.num_timesteps, returns, lengths, best)
         return True
 

@@ -2,20 +2,24 @@
 
 An ``env`` config (``conf/env/*.yaml``) names a gymnasium id, its constructor's ``kwargs``, the
 time limit (``max_episode_steps``; null: the id's registered limit) and how the limit ends an
-episode (``time_limit_terminal``). Everything else (discrete or continuous, the shapes, the
-return threshold) is read from the env's own spaces and spec, never from its preset name.
+episode (``time_limit_terminal``), the gymnasium wrappers around it (``wrappers``:
+:mod:`rllab3.envs.wrappers`) and SB3's VecEnv wrappers (``normalize``, ``frame_stack``: built by
+:mod:`rllab3.algorithms.sb3`). Everything else (discrete or continuous, the shapes, the return
+threshold) is read from the env's own spaces and spec, never from its preset name.
 """
 
 from __future__ import annotations
 
 import importlib
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
 
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
+from rllab3.envs.wrappers import apply_wrappers
+from rllab3.extras import needs_extra
 
 ENV_ID = "ContinuousCartPole-v0"
 LAB_IDS = (ENV_ID, f"rllab3:{ENV_ID}")
@@ -25,6 +29,7 @@ CARTPOLE_IDS = (*LAB_IDS, "CartPole-v1", "CartPole-v0")
 # gymnasium's compatibility envs (shimmy): they make another library's env by its name,
 # ``env.kwargs.env_id``, which may be ``module:EnvId`` too.
 MAKES_BY_NAME = ("GymV21Environment-v0", "GymV26Environment-v0")
+ALE_PREFIX = "ALE/"  # ale-py's Atari games (the atari extra), registered when one is used
 
 
 def register_envs() -> None:
@@ -60,7 +65,7 @@ class TimeLimitTerminal(gym.Wrapper):
 
 
 def is_lab_cartpole(env_cfg: Any) -> bool:
-    """The lab's ContinuousCartPole-v0 (built directly, tested batched)."""
+    """The lab's ContinuousCartPole-v0 (built directly; without wrappers, tested batched)."""
     return str(env_cfg.id) in LAB_IDS
 
 
@@ -87,22 +92,77 @@ def registered_spec(env_id: str) -> gym.envs.registration.EnvSpec | None:
     return gym.registry.get(str(env_id).rpartition(":")[2])
 
 
+def register_family(env_id: str) -> None:
+    """An ``ALE/<Game>-v5`` id: ale-py's envs registered with gymnasium, only when one is used
+    (``DependencyNotInstalled`` naming the atari extra if ale-py is not installed)."""
+    if not str(env_id).startswith(ALE_PREFIX) or env_id in gym.registry:
+        return
+    try:
+        import ale_py
+    except ImportError:
+        raise gym.error.DependencyNotInstalled(
+            needs_extra(f"{env_id} (ale-py, the Atari games)", "atari")
+        ) from None
+    gym.register_envs(ale_py)
+    ale_py.ALEInterface.setLoggerMode(ale_py.LoggerMode.Error)  # no banner on every start
+
+
 def find_spec(env_id: str) -> gym.envs.registration.EnvSpec:
     """The registered spec of ``env_id``, importing ``module`` first for ``"module:EnvId"``
     (as ``gymnasium.make`` does). Raises gymnasium's errors or ModuleNotFoundError."""
     module, _, name = env_id.rpartition(":")
     if module:
         importlib.import_module(module)
+    register_family(name)
     return gym.spec(name)
 
 
-def make_env(env_cfg: Any, render_mode: str | None = None) -> gym.Env:
+def gym_wrappers(env_cfg: Any) -> list[Any]:
+    """The config's ``env.wrappers`` (gymnasium wrappers around every env it makes)."""
+    return list(getattr(env_cfg, "wrappers", None) or [])
+
+
+def vec_wrapped(env_cfg: Any) -> bool:
+    """Whether the config asks for SB3's VecEnv wrappers: ``env.normalize`` (observations or
+    rewards) or ``env.frame_stack`` > 1."""
+    normalize = getattr(env_cfg, "normalize", None)
+    on = normalize is not None and (normalize.obs or normalize.reward)
+    return bool(on) or getattr(env_cfg, "frame_stack", 1) > 1
+
+
+def is_wrapped(env_cfg: Any) -> bool:
+    """Any wrapper of the config's: the env is not the bare one its id makes."""
+    return bool(gym_wrappers(env_cfg)) or vec_wrapped(env_cfg)
+
+
+def is_bare_lab_cartpole(env_cfg: Any) -> bool:
+    """The lab's CartPole without wrappers: its fast paths (float actions, the batched test,
+    the compiled backend's batched episodes) step its dynamics directly."""
+    return is_lab_cartpole(env_cfg) and not is_wrapped(env_cfg)
+
+
+def make_env(
+    env_cfg: Any,
+    render_mode: str | None = None,
+    beneath: Callable[[gym.Env], gym.Env] | None = None,
+) -> gym.Env:
     """Build the env an ``env`` config describes (``conf/env/*.yaml``).
 
     ``ContinuousCartPole-v0`` is constructed directly (no gymnasium wrappers, so the trainer's
     hot loop pays for nothing it does not use); any other id is ``gymnasium.make(id, **kwargs)``
-    with the config's limit, and :class:`TimeLimitTerminal` if the limit is terminal.
+    with the config's limit, and :class:`TimeLimitTerminal` if the limit is terminal. Then
+    ``beneath`` (SB3's ``Monitor``, the test's episode recorder: they see the env's own rewards
+    and episodes) and ``env.wrappers`` around it, in order (:mod:`rllab3.envs.wrappers`).
     """
+    env = make_bare_env(env_cfg, render_mode)
+    if beneath is not None:
+        env = beneath(env)
+    wrappers = gym_wrappers(env_cfg)
+    return apply_wrappers(env, wrappers) if wrappers else env
+
+
+def make_bare_env(env_cfg: Any, render_mode: str | None = None) -> gym.Env:
+    """The env of the id, its kwargs and its time limit, without ``env.wrappers``."""
     kwargs = dict(env_cfg.kwargs or {})
     steps = env_cfg.max_episode_steps
     if is_lab_cartpole(env_cfg):
@@ -112,6 +172,7 @@ def make_env(env_cfg: Any, render_mode: str | None = None) -> gym.Env:
             render_mode=render_mode,
             **kwargs,
         )
+    register_family(str(env_cfg.id))
     env = gym.make(
         str(env_cfg.id),
         max_episode_steps=int(steps) if steps is not None else None,
@@ -162,10 +223,16 @@ __all__ = [
     "code_names",
     "env_spaces",
     "find_spec",
+    "gym_wrappers",
+    "is_bare_lab_cartpole",
     "is_discrete",
     "is_lab_cartpole",
+    "is_wrapped",
+    "make_bare_env",
     "make_env",
     "register_envs",
+    "register_family",
     "registered_spec",
     "return_reference",
+    "vec_wrapped",
 ]

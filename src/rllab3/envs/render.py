@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 
 from rllab3 import rundir as rd
-from rllab3.envs import make_env
+from rllab3.envs import is_wrapped, make_env
 from rllab3.envs.cartpole import render_cartpole
-from rllab3.evaluation import action_converter
+from rllab3.evaluation import EPISODE_KEY, VecObserved, action_converter, make_test_vec_env
 from rllab3.extras import needs_extra
 
 Actor = Callable[[np.ndarray], np.ndarray]
@@ -36,6 +36,8 @@ def rollout_frames(
     act: Actor, env_cfg: Any, seed: int, max_frames: int = 500
 ) -> tuple[list[np.ndarray], float]:
     """Frames (RGB arrays, ``env.render()``) of one deterministic episode, and its return."""
+    if is_wrapped(env_cfg) or isinstance(act, VecObserved):
+        return _rollout_vec(act, env_cfg, seed, max_frames)
     env = make_env(env_cfg, render_mode="rgb_array")
     to_env = action_converter(env.action_space)
     obs, _ = env.reset(seed=seed)
@@ -50,6 +52,26 @@ def rollout_frames(
             frames.append(env.render())
     env.close()
     return frames, total
+
+
+def _rollout_vec(
+    act: Actor, env_cfg: Any, seed: int, max_frames: int
+) -> tuple[list[np.ndarray], float]:
+    """:func:`rollout_frames` of a wrapped config: its first whole episode in the test's env."""
+    venv = make_test_vec_env(act, env_cfg, render_mode="rgb_array")
+    to_env = action_converter(venv.action_space)
+    venv.seed(seed)
+    obs = venv.reset()
+    frames = venv.get_images()[:1]
+    try:
+        while True:
+            obs, _, _, infos = venv.step([to_env(np.asarray(act(obs))[0])])
+            if EPISODE_KEY in infos[0]:
+                return frames, infos[0][EPISODE_KEY][0]
+            if len(frames) < max_frames:
+                frames += venv.get_images()[:1]
+    finally:
+        venv.close()
 
 
 def save_gif(frames: list[np.ndarray], path: Path, fps: int = 50, every: int = 2) -> None:

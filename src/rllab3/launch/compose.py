@@ -174,13 +174,17 @@ def _tuning_jobs(controller: DictConfig, lines: list[str]) -> list[list[str]]:
     return probe_jobs(space, settings["seeds"][0])
 
 
+# Env options made for a family of ids rather than one: any id (gymnasium), any Atari game.
+ANY_ID_PRESETS = ("gymnasium", "atari")
+
+
 def check_env_choice(cfg: DictConfig, overrides: list[str]) -> None:
-    """``env.id=X`` on a preset (``env=<name>`` other than ``gymnasium``) would run X with the
-    preset's time limit, rewards and kwargs, and record the preset's name: refused, naming the
-    way to choose an env by its id. Naming the preset's own id is allowed."""
+    """``env.id=X`` on a preset (``env=<name>`` not of :data:`ANY_ID_PRESETS`) would run X with
+    the preset's time limit, rewards and kwargs, and record the preset's name: refused, naming
+    the way to choose an env by its id. Naming the preset's own id is allowed."""
     chosen = OmegaConf.select(cfg, "hydra.runtime.choices.env", default=None)
     given = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") == "env.id"]
-    if not given or chosen in (None, "gymnasium"):
+    if not given or chosen in (None, *ANY_ID_PRESETS):
         return
     preset = compose_job([o for o in overrides if o not in given]).env.id
     if str(cfg.env.id) != str(preset):

@@ -15,7 +15,8 @@ Layout (every algorithm)::
       evaluations.csv  PPO/SAC: one row per model-selection evaluation during training
       summary.json     status ("completed", "failed", "interrupted", "pruned"), results, timings
       best_model.*     the lab's best model (.pt for REINFORCE, SB3 .zip for PPO/SAC)
-      final_model.*    the weights at the end of training
+      final_model.*    the weights at the end of training (SB3 with env.normalize: and
+                       VecNormalize's statistics, *_model.vecnormalize.json)
       checkpoints/     what resume=true continues from
       tensorboard/     TensorBoard events (logger=tensorboard or many)
       tracking.json    the tracker runs (MLflow/W&B ids) and the rows each has (rllab3.tracking)
@@ -68,7 +69,10 @@ LOCK = ".rllab3.lock"
 CHECKPOINTS = "checkpoints"
 TENSORBOARD = "tensorboard"
 HYDRA_OWN = (".hydra", "rllab3.log")  # what Hydra writes before rllab3 runs (job name rllab3)
-MODELS = tuple(f"{w}_model{s}" for w in ("best", "final") for s in (".pt", ".zip"))
+# SB3's VecNormalize statistics beside a model zip (best_model.vecnormalize.json)
+NORMALIZATION_SUFFIX = ".vecnormalize.json"
+MODEL_SUFFIXES = (".pt", ".zip", NORMALIZATION_SUFFIX)
+MODELS = tuple(f"{w}_model{s}" for w in ("best", "final") for s in MODEL_SUFFIXES)
 # Every top-level name a run directory holds; anything else is someone else's.
 _FILES = (
     *(CONFIG, COMMAND, META, REWARDS, LOSSES, EVAL, EVALUATIONS, SUMMARY, ERROR_LOG, LOCK),
