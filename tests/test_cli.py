@@ -159,7 +159,10 @@ def test_help_lists_the_groups(cli):
     res = cli("--help")
     assert res.returncode == 0
     assert "baseline: constant, none, normalized, value" in res.stdout
-    envs = "acrobot, cartpole, continuous_cartpole, gymnasium, mountain_car_continuous, pendulum"
+    envs = (
+        "acrobot, atari, cartpole, continuous_cartpole, gymnasium, mountain_car_continuous, "
+        "pendulum"
+    )
     assert f"env: {envs}" in res.stdout
     assert "resume=true" in res.stdout
 

@@ -2,10 +2,12 @@
 ``model.learn``, and callbacks that report to the Runner (:mod:`.sb3_callbacks`).
 
 Training is plain SB3: ``PPO("MlpPolicy", Monitor(env), seed=seed, device="cpu", **algo)``
-with the arguments of ``conf/algo/<name>.yaml`` (``algo.n_envs`` > 1: SB3's ``make_vec_env``),
-so the zips load with plain SB3. Selection evaluation ``k`` uses the initial states of
-``seed + SELECTION_SEED + k`` and the test ``seed + eval.seed``: selection never sees the test
-episodes. Resuming restores the model, the replay buffer, the best model and the counters and
+with the arguments of ``conf/algo/<name>.yaml`` (``algo.n_envs`` > 1: SB3's ``make_vec_env``;
+``env.normalize``, ``env.frame_stack``: its ``VecNormalize``, ``VecFrameStack``, whose
+statistics are saved beside each model: :mod:`.sb3_envs`), so the zips load with plain SB3.
+Selection evaluation ``k`` uses the initial states of ``seed + SELECTION_SEED + k`` and the
+test ``seed + eval.seed``: selection never sees the test episodes. Resuming restores the
+model, the replay buffer, VecNormalize's statistics, the best model and the counters and
 continues SB3's training, reseeded with ``seed + timesteps`` (not bit-identical: SB3 keeps no
 env or RNG state). Model zips and replay buffers are read without unpickling (:mod:`.sb3_io`)
 unless ``trust_pickles=true``. What ``losses.csv``'s ``loss`` is per algorithm, and the timing
@@ -155,12 +157,7 @@ def load_actor(
     path = rundir.model_path(which, ".zip")
     # The command's --trust, never the trust_pickles of the run's own config.yaml.
     model = load_model(dataclasses.replace(run, trust_pickles=trust), path)
-    return deterministic_actor(model, saved_observation(run.env, path, obs_shape(run)))
-
-
-def obs_shape(run: Any) -> tuple[int, ...]:
-    """The shape of one env's observations (``env.wrappers`` applied, not stacked yet)."""
-    return tuple(env_spaces(run.env)[0].shape)
+    return deterministic_actor(model, saved_observation(run.env, path))
 
 
 def check_config(run: Any) -> None:
@@ -265,7 +262,7 @@ def load_checkpoint(
         state = SB3State(**saved)
         folder = rundir.checkpoint_dir / data["folder"]
         model = load_model(run, folder / "model.zip", env=env)
-        restore_normalization(model, folder / "model.zip", obs_shape(run))
+        restore_normalization(model, folder / "model.zip", run.env)
         if getattr(model, "replay_buffer", None) is not None:
             sb3_io.load_replay_buffer(model, folder, trust=run.trust_pickles)
         best = folder / rundir.model_path("best", ".zip").name
@@ -398,8 +395,7 @@ class SB3Learner:
             return self.selection_actor(self.model)
         best = ctx.rundir.model_path("best", ".zip")
         model = load_model(self.run, best, reference=self.model)
-        observation = saved_observation(self.run.env, best, obs_shape(self.run))
-        return deterministic_actor(model, observation)
+        return deterministic_actor(model, saved_observation(self.run.env, best))
 
     def summary(self, ctx: RunContext) -> dict[str, Any]:
         state = self.state

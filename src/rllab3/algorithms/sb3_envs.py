@@ -32,7 +32,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack,
 
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
-from rllab3.envs import gym_wrappers, make_bare_env, make_env, vec_wrapped
+from rllab3.envs import env_spaces, gym_wrappers, make_bare_env, make_env, vec_wrapped
 from rllab3.envs.wrappers import apply_wrappers
 
 STATS_FORMAT = "rllab3-vecnormalize/1"
@@ -145,11 +145,16 @@ def set_normalization(vec_normalize: VecNormalize, stats: dict[str, Any]) -> Non
         rms.count = float(stats[name]["count"])
 
 
-def restore_normalization(model: Any, model_zip: Path, obs_shape: tuple[int, ...]) -> None:
+def obs_shape(env_cfg: Any) -> tuple[int, ...]:
+    """The shape of one env's observations (``env.wrappers`` applied, not stacked yet)."""
+    return tuple(env_spaces(env_cfg)[0].shape)
+
+
+def restore_normalization(model: Any, model_zip: Path, env_cfg: Any) -> None:
     """Resume: the training env's statistics as the checkpoint's model saw them."""
     vec_normalize = model.get_vec_normalize_env()
     if vec_normalize is not None:
-        set_normalization(vec_normalize, load_normalization(model_zip, obs_shape))
+        set_normalization(vec_normalize, load_normalization(model_zip, obs_shape(env_cfg)))
 
 
 # ----------------------------------------------------------------------------- the test's side
@@ -191,9 +196,9 @@ def frozen_observation(model: Any, env_cfg: Any) -> VecObservation | None:
     return VecObservation(stats, env_cfg.frame_stack)
 
 
-def saved_observation(env_cfg: Any, model_zip: Path, obs_shape: Any) -> VecObservation | None:
+def saved_observation(env_cfg: Any, model_zip: Path) -> VecObservation | None:
     """The VecEnv wrappers of a saved model's test, with the statistics saved beside it."""
     if not vec_wrapped(env_cfg):
         return None
-    stats = load_normalization(model_zip, tuple(obs_shape)) if normalizes(env_cfg) else None
+    stats = load_normalization(model_zip, obs_shape(env_cfg)) if normalizes(env_cfg) else None
     return VecObservation(stats, env_cfg.frame_stack)
