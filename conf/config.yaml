@@ -5,6 +5,7 @@ defaults:
   - baseline: constant    # before algo: conf/algo/{ppo,sac}.yaml override it to none
   - algo: reinforce
   - env: continuous_cartpole
+  - hyperparams: none     # none | zoo: rl-zoo3's tuned settings for (algo, env id) (docs/guides/presets.md)
   - logger: none          # none | tensorboard | mlflow | wandb | many (conf/logger/, docs/guides/tracking.md)
   - _self_
 

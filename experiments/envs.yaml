@@ -2,7 +2,7 @@
 # The new envs (issue #13, item 7): 5 seeds of each cell in conf/cell/envs/ (85 runs).
 #   python -m rllab3 -m +experiment=envs hydra/launcher=joblib      (or: make envs)
 # - PPO and SAC on Pendulum-v1, PPO on MountainCarContinuous-v0 and Acrobot-v1, DQN on
-#   CartPole-v1 with rl-zoo's tuned settings (docs/study/envs-reference.md);
+#   CartPole-v1 with rl-zoo3's tuned settings (hyperparams=zoo, docs/guides/presets.md);
 # - REINFORCE with each baseline (the lab's settings, 1000 episodes) on Pendulum-v1, the discrete
 #   CartPole-v1 and Acrobot-v1.
 # Every run tests both models on 100 episodes; rl-zoo's numbers are of its final model

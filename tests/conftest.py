@@ -86,6 +86,7 @@ LONG_TESTS = {
     "tests/test_tracking.py::test_a_sweeps_jobs_share_a_group",
     "tests/test_sb3.py::test_a_fresh_ppo_run_builds_one_model_and_validates_once",
     "tests/test_experiments.py::test_study_is_the_union_of_table1_and_table2",
+    "tests/test_hyperparams.py::test_dqn_on_acrobot_learns_with_zoos_settings",
 }
 
 

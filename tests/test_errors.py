@@ -26,6 +26,7 @@ from omegaconf import OmegaConf
 
 from conftest import run_cli
 from rllab3 import rundir as rd
+from rllab3.algorithms.sb3_schedules import SCHEDULE
 from rllab3.config import BASELINES, MAX_TEST_EPISODES, ConfigError, RunConfig, to_container
 from rllab3.evaluate import main as evaluate_main
 from rllab3.launch.compose import SWEPT_KEYS_ENV, conf_dir
@@ -90,7 +91,7 @@ def _schema_fields(schema: type, prefix: str, kind: type) -> list[tuple[str, dic
         key = f"{prefix}.{f.name}".strip(".")
         if dataclasses.is_dataclass(tp):
             out += _schema_fields(tp, key, kind)
-        elif tp is kind:
+        elif tp is kind or (kind is float and f.metadata.get(SCHEDULE)):  # a number or lin_<x>
             out.append((key, f.metadata))
     return out
 
@@ -117,6 +118,7 @@ BOOL_FIELDS = _every_field(bool)
 def test_the_field_lists_cover_the_schemas():
     keys = {k for _, k, _ in FLOAT_FIELDS}
     assert {"algo.lr", "algo.policy.std", "baseline.value", "algo.clip_range"} <= keys
+    assert "algo.learning_rate" in keys
     assert {"algo.tau", "algo.target_kl", "algo.max_grad_norm", "baseline.eps"} <= keys
     assert {"env.time_limit_terminal", "overwrite", "algo.use_sde"} <= {
         k for _, k, _ in BOOL_FIELDS

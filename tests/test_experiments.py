@@ -4,6 +4,7 @@ ablation differs from the study in exactly its factor."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -16,8 +17,9 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import MissingConfigException
 from omegaconf import OmegaConf
 
-from rllab3.launch.compose import SWEPT_KEYS_ENV, conf_dir, job_overrides
-from rllab3.registry import ALGORITHMS, validate
+from rllab3.config import ConfigError, EnvConfig
+from rllab3.launch.compose import SWEPT_KEYS_ENV, conf_dir, job_overrides, run_config
+from rllab3.registry import ALGORITHMS
 from rllab3.report import build_report
 from rllab3.rundir import find_runs
 
@@ -31,6 +33,11 @@ BASELINES = ("none", "constant", "normalized", "value")
 CELLS = [f"reinforce_{b}" for b in BASELINES] + ["ppo", "sac_sbx"]
 CELLS_SB3 = [*CELLS[:-1], "sac"]
 SB3 = ("ppo", "sac")
+# rl-zoo's presets of these envs cells normalise (env.normalize): refused, naming the key, on a
+# branch whose env schema does not have it yet (issue #30's wrappers), run where it does.
+HAS_NORMALIZE = "normalize" in {f.name for f in dataclasses.fields(EnvConfig)}
+NORMALIZED_CELLS = {("ppo", "Acrobot-v1"), ("ppo", "MountainCarContinuous-v0")}
+NOT_YET = "refused: env.normalize"
 needs_sb3 = pytest.mark.skipif(
     not all(a in ALGORITHMS for a in SB3), reason="PPO/SAC are not registered on this branch yet"
 )
@@ -50,7 +57,9 @@ def _composed(name: str, *extra: str) -> tuple:
 
 
 def _compose_all(jobs: list[list[str]]) -> list:
-    """Compose and validate every job; None for a job whose algo config is not on this branch."""
+    """Compose and validate every job (its hyperparams preset applied, as rllab3 runs it); None
+    for a job whose algo config is not on this branch, NOT_YET for one that needs env.normalize
+    where the schema lacks it."""
     out = []
     with initialize_config_dir(str(conf_dir()), version_base="1.3", job_name="test"):
         for overrides in jobs:
@@ -60,7 +69,12 @@ def _compose_all(jobs: list[list[str]]) -> list:
                 assert any(a in str(err) for a in SB3 if a not in ALGORITHMS), err
                 out.append(None)
                 continue
-            run = validate(_without_hydra(cfg))
+            try:
+                run = run_config(cfg)
+            except ConfigError as err:
+                assert not HAS_NORMALIZE and "sets env.normalize" in str(err), err
+                out.append(NOT_YET)
+                continue
             out.append((cfg, run))
     return out
 
@@ -93,8 +107,8 @@ def test_experiment_file_is_global_and_named(name):
 
 
 def test_envs_is_seventeen_cells_times_five_seeds_on_their_envs():
-    composed = _composed("envs")
-    assert len(composed) == 85
+    composed = [c for c in _composed("envs") if c != NOT_YET]
+    assert len(composed) == 85 - (0 if HAS_NORMALIZE else 10)
     got = {(r.algo.name, r.baseline.name, r.env.id) for _, r in composed}
     reinforce = {
         ("reinforce", b, e) for b in BASELINES for e in ("Pendulum-v1", "CartPole-v1", "Acrobot-v1")
@@ -106,11 +120,22 @@ def test_envs_is_seventeen_cells_times_five_seeds_on_their_envs():
         ("ppo", "none", "Acrobot-v1"),
         ("dqn", "none", "CartPole-v1"),
     }
+    if not HAS_NORMALIZE:
+        sb3 = {s for s in sb3 if s[::2] not in NORMALIZED_CELLS}
     assert got == reinforce | sb3
-    by_cell = {(r.algo.name, r.env.id): r.algo for _, r in composed}
-    sac = by_cell[("sac", "Pendulum-v1")]  # rl-zoo's: 20k steps, lr 1e-3, SB3's batch 256
+    by_cell = {(r.algo.name, r.env.id): r for _, r in composed}
+    sac = by_cell[("sac", "Pendulum-v1")].algo  # rl-zoo's: 20k steps, lr 1e-3, SB3's batch 256
     assert (sac.total_timesteps, sac.learning_rate, sac.batch_size) == (20000, 1e-3, 256)
-    assert by_cell[("ppo", "Pendulum-v1")].n_envs == 4  # rl-zoo's
+    assert (sac.gradient_steps, sac.backend.value) == (1, "sbx")  # SB3's; the cell's own
+    assert by_cell[("ppo", "Pendulum-v1")].algo.n_envs == 4  # rl-zoo's
+    dqn = by_cell[("dqn", "CartPole-v1")]
+    assert (dqn.algo.train_freq, dqn.algo.gradient_steps, dqn.algo.policy_kwargs) == (
+        256,
+        128,
+        {"net_arch": [256, 256]},
+    )
+    sources = [r.hyperparams.source for r in by_cell.values() if r.algo.name != "reinforce"]
+    assert all(s.startswith("rl-zoo3 ") for s in sources)  # every SB3 cell is rl-zoo3's preset
     assert {r.seed for _, r in composed} == SEEDS
 
 
@@ -201,6 +226,10 @@ def test_every_job_of_every_experiment_validates(name):
     # seeds of each of their cells compose for all ten
     composed = _composed(name, "seed=0,7") if name in ABLATIONS else _composed(name)
     assert all(item is not None for item in composed)
+    if name == "envs" and not HAS_NORMALIZE:  # only the two cells whose preset normalises
+        assert composed.count(NOT_YET) == 10
+    else:
+        assert NOT_YET not in composed
 
 
 @needs_sb3

@@ -108,6 +108,25 @@ class EnvConfig:
 PRESET_IDS = {"continuous_cartpole": "ContinuousCartPole-v0", "cartpole": "CartPole-v1"}
 
 
+# ----------------------------------------------------------------------------- hyperparams group
+class PresetChoice(enum.StrEnum):
+    none = "none"  # conf/algo/<name>.yaml as written (rllab3.hyperparams: the lab's values)
+    zoo = "zoo"  # rl-zoo3's tuned settings for (algo, env id), from the installed rl_zoo3
+
+
+@dataclass
+class HyperparamsConfig:
+    """The ``hyperparams`` group: where an algorithm's settings come from beyond its YAML
+    (``rllab3.hyperparams``; docs/guides/presets.md). ``source``, ``applied`` and
+    ``overridden`` are written by rllab3 as it applies a preset, never set by hand."""
+
+    name: PresetChoice = PresetChoice.none
+    env_id: str | None = None  # zoo: the rl-zoo entry to take (null: env.id's)
+    source: str | None = field(default=None, metadata={ROLE: RECORDING})
+    applied: dict[str, Any] = field(default_factory=dict, metadata={ROLE: RECORDING})
+    overridden: list[str] = field(default_factory=list, metadata={ROLE: RECORDING})
+
+
 # Keys added to an algorithm's section after runs were written, with what older runs ran.
 ADDED_ALGO_KEYS = {
     ("sac", "backend"): "sb3",
@@ -122,7 +141,11 @@ ADDED_ALGO_KEYS = {
 def with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
     """A run's config.yaml with the keys added since it was written filled in as it ran
     (``env.id`` from the preset name, ``env.kwargs`` empty, ``logger``'s trackers off and its
-    timeouts at their defaults, :data:`ADDED_ALGO_KEYS`); a copy, the input is unchanged."""
+    timeouts at their defaults, no ``hyperparams`` preset, :data:`ADDED_ALGO_KEYS`); a copy,
+    the input is unchanged."""
+    if isinstance(config.get("algo"), dict) and "hyperparams" not in config:
+        none = {**dataclasses.asdict(HyperparamsConfig()), "name": PresetChoice.none.value}
+        config = {**config, "hyperparams": none}
     logger = config.get("logger")
     if isinstance(logger, dict):  # before the logger group, or before its timeouts
         config = {**config, "logger": _with_added_logger_keys(logger)}
@@ -247,6 +270,8 @@ class RunConfig:
     # load SB3 zips / replay buffers with SB3's own unpickling
     trust_pickles: bool = field(default=False, metadata={ROLE: HOW_STARTED})
     experiment_name: str | None = field(default=None, metadata={ROLE: RECORDING})
+    # where the algorithm's settings came from: a preset (rllab3.hyperparams), none by default
+    hyperparams: HyperparamsConfig = field(default_factory=HyperparamsConfig)
 
 
 def role_keys(schema: type, role: str, prefix: str = "") -> list[str]:

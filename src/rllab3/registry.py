@@ -28,6 +28,8 @@ from rllab3.algorithms.sb3_config import SB3Spec, sb3_schema
 from rllab3.config import (
     TRUST_FLAGS,
     ConfigError,
+    HyperparamsConfig,
+    PresetChoice,
     RunConfig,
     with_added_keys,
 )
@@ -170,6 +172,7 @@ def validate(cfg: DictConfig) -> RunConfig:
     if entry is None and isinstance(algo_cfg, DictConfig):
         raise ConfigError("algo.name", f"expected one of {', '.join(ALGORITHMS)}")
     run = validate_run(cfg, entry.schema if entry else ReinforceConfig)
+    check_hyperparams(run.hyperparams)
     algo, baseline, env = run.algo, run.baseline, run.env
     action_space = check_env(env)
     if not entry.uses_baseline and baseline.name != "none":
@@ -181,6 +184,21 @@ def validate(cfg: DictConfig) -> RunConfig:
     check_actions(algo.name, ALGORITHMS, env, action_space)
     entry.extra_check(run)
     return run
+
+
+def check_hyperparams(section: HyperparamsConfig) -> None:
+    """``hyperparams=zoo`` was applied (:mod:`rllab3.launch.presets`, as rllab3 composes a
+    run): a config composed without it would run without the preset, silently."""
+    if section.name is PresetChoice.none and section.env_id is not None:
+        raise ConfigError(
+            "hyperparams.env_id", f"got {shown(section.env_id)}; it chooses hyperparams=zoo's entry"
+        )
+    if section.name is PresetChoice.zoo and section.source is None:
+        raise ConfigError(
+            "hyperparams",
+            "zoo is applied as rllab3 composes a run (python -m rllab3, or "
+            "rllab3.launch.compose.run_config); this config was composed without it",
+        )
 
 
 def load_run_config(path: Path, trust: bool = False) -> RunConfig:

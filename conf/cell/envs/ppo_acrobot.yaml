@@ -1,16 +1,8 @@
 # @package _global_
-# Experiment envs: PPO on Acrobot-v1 with rl-zoo's settings (hyperparams/ppo.yml,
-# docs/study/envs-reference.md).
+# Experiment envs: PPO on Acrobot-v1 with rl-zoo3's tuned settings (hyperparams=zoo: the
+# installed rl_zoo3's hyperparams/ppo.yml, normalize included; docs/guides/presets.md).
 defaults:
   - /cell/ppo
   - override /env: acrobot
+  - override /hyperparams: zoo
   - _self_
-
-algo:
-  n_envs: 16
-  total_timesteps: 1000000
-  n_steps: 256
-  gae_lambda: 0.94
-  gamma: 0.99
-  n_epochs: 4
-  ent_coef: 0.0

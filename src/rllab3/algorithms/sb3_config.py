@@ -23,6 +23,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any
 
+from rllab3.algorithms.sb3_schedules import SCHEDULE, schedule_metadata, takes_schedule, to_sb3
 from rllab3.extras import needs_extra
 from rllab3.fields import (
     ConfigError,
@@ -220,6 +221,8 @@ def sb3_schema(spec: SB3Spec) -> type:
         default = param.default
         if _scalar(tp) is float and isinstance(default, int) and not isinstance(default, bool):
             default = float(default)
+        if takes_schedule(param):  # a number or lin_<number> (sb3_schedules)
+            tp, metadata = Any, schedule_metadata(metadata)
         fields.append((name, tp, field(default=default, metadata=metadata)))
     schema = dataclasses.make_dataclass(
         f"{cls.__name__}Config",
@@ -468,6 +471,8 @@ def sb3_kwargs(algo: Any) -> dict[str, Any]:
                     f"{cls.__name__}; upgrade stable-baselines3 to set it",
                 )
             continue
+        if f.metadata.get(SCHEDULE):
+            value = to_sb3(value, f"algo.{name}", sbx)
         if name in fixed and value != fixed[name]:
             raise ConfigError(
                 f"algo.{name}",

@@ -62,6 +62,7 @@ FROM_CONFIG = (
     "observation_space",
     "action_space",
     "lr_schedule",
+    "learning_rate",  # a schedule (algo.learning_rate=lin_<x>); a number is plain JSON
     "clip_range",
     "clip_range_vf",
     "rollout_buffer_class",

@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rllab3.config import ConfigError
 from rllab3.extras import PLUGIN_OPTIONS, needs_extra
+from rllab3.launch import presets
 from rllab3.messages import shorten, shorten_words, shown
 from rllab3.registry import validate
 
@@ -118,7 +119,7 @@ def plan_jobs(argv: list[str]) -> tuple[list[list[str]], DictConfig | None]:
         return [overrides], None
     parser = OverridesParser.create()
     parsed = parser.parse_overrides(overrides)
-    base = compose_job([o.input_line for o in parsed if not o.is_sweep_override()])
+    base = compose_job([o.input_line for o in parsed if not o.is_sweep_override()], preset=False)
     params = OmegaConf.select(base, "hydra.sweeper.params") or {}
     # As Hydra's basic sweeper: the config's sweeper.params first, the command line after.
     from_config = [f"{k}={v}" for k, v in params.items()]
@@ -193,18 +194,21 @@ def check_env_choice(cfg: DictConfig, overrides: list[str]) -> None:
         )
 
 
-def compose_job(overrides: list[str]) -> DictConfig:
-    """Hydra's compose (inside an initialised Hydra), its errors as one :class:`ConfigError`."""
+def compose_job(overrides: list[str], preset: bool = True) -> DictConfig:
+    """Hydra's compose (inside an initialised Hydra), its errors as one :class:`ConfigError`;
+    with its ``hyperparams`` preset applied (:mod:`rllab3.launch.presets`) unless ``preset``
+    is false (a sweep's base config, whose jobs choose their own envs)."""
     from hydra import compose
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
     try:
-        return compose("config", overrides=overrides, return_hydra_config=True)
+        cfg = compose("config", overrides=overrides, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException, ValueError, OSError) as err:
         # ValueError: e.g. an integer of more digits than Python converts; OSError: a group
         # option whose name is too long for a file name
         raise composition_error(err, overrides) from None
+    return presets.apply(cfg, conf_dir()) if preset else cfg
 
 
 def composition_error(err: Exception, overrides: list[str]) -> ConfigError:
@@ -263,7 +267,8 @@ def _unknown_key_error(key: str, overrides: list[str]) -> ConfigError | None:
         return None
     added = [f"+{o}" if o is line else o for o in overrides]
     try:
-        validate(compose("config", overrides=added, return_hydra_config=True))
+        composed = compose("config", overrides=added, return_hydra_config=True)
+        validate(presets.apply(composed, conf_dir()))
     except ConfigError as err:
         return err
     except HydraException:
@@ -281,6 +286,13 @@ def one_line(err: Exception) -> str:
     return shorten_words(" ".join(prefix + sentences)) or type(err).__name__
 
 
+def job_config(cfg: DictConfig) -> DictConfig:
+    """A job's config as Hydra composed it (in a job: the task's), its preset applied once."""
+    return presets.apply(cfg, conf_dir())
+
+
 def run_config(cfg: DictConfig) -> Any:
-    """The validated :class:`~rllab3.config.RunConfig` of a composed job (Hydra's node aside)."""
+    """The validated :class:`~rllab3.config.RunConfig` of a composed job (Hydra's node aside),
+    its ``hyperparams`` preset applied (unless it was)."""
+    cfg = job_config(cfg)
     return validate(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]))

@@ -21,7 +21,7 @@ from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
 from rllab3.config import ConfigError, RunConfig, to_container
 from rllab3.launch import plan
-from rllab3.launch.compose import run_config
+from rllab3.launch.compose import job_config, run_config
 from rllab3.messages import EXIT_FAILED, error_exit, first_line
 from rllab3.registry import ALGORITHMS, load_run_config
 from rllab3.threads import pin_threads
@@ -32,8 +32,9 @@ def run_job(cfg: DictConfig, checked: Any = None) -> dict[str, Any]:
     take its directory's lock, prepare it, train, summarise."""
     out = Path(HydraConfig.get().runtime.output_dir)
     had_files = rd.RunDir(out).holds_data()
-    run_cfg, learner = checked.validated(cfg) if checked is not None else (None, None)
     try:
+        cfg = job_config(cfg)  # its preset, as pre-flight applied it
+        run_cfg, learner = checked.validated(cfg) if checked is not None else (None, None)
         run_cfg = run_cfg or run_config(cfg)
     except ConfigError as err:
         discard_hydra_files(out, had_files)

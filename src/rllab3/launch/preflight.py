@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rllab3 import rundir as rd
 from rllab3.config import ConfigError, RunConfig, to_container
-from rllab3.launch import compose, plan
+from rllab3.launch import compose, plan, presets
 from rllab3.launch.groups import SEED_KEY, seed_apart, seed_only, task_overrides
 from rllab3.registry import ALGORITHMS, validate
 from rllab3.threads import export_for_workers, pin_threads
@@ -181,6 +181,7 @@ def _validate_jobs(jobs: list[list[str]], out_key: str | None) -> list[Checked]:
     progress = _Progress(len(jobs), len({key for key, _ in apart}))
     checked: list[Checked] = []
     writable: set[str] = set()
+    noticed: set[str] = set()
     for n, (overrides, (key, seed)) in enumerate(zip(jobs, apart, strict=True)):
         progress.tick(n)
         first = settings.get(key)
@@ -194,6 +195,10 @@ def _validate_jobs(jobs: list[list[str]], out_key: str | None) -> list[Checked]:
         compose.check_env_choice(cfg, overrides)
         job = Checked(cfg, validate(cfg), tuple(str(o) for o in cfg.hydra.overrides.task))
         checked.append(job)
+        for line in presets.lab_notices(cfg, job.setting, compose.conf_dir()):
+            if line not in noticed:  # once per command
+                noticed.add(line)
+                print(f"rllab3: {line}", file=sys.stderr, flush=True)
         out = None
         if out_key is not None:  # a sweep's setting: what its jobs' constructors will say
             ALGORITHMS[job.setting.algo.name].check_build(job.setting)
