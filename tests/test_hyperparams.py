@@ -112,7 +112,7 @@ def test_normalize_wrappers_and_frame_stack_become_the_env_keys_agreed():
     assert hp.convert({"normalize": "dict(norm_obs=True, norm_reward=False)"}, "x")["env"] == {
         "normalize": {"obs": True, "reward": False}
     }
-    assert hp.zoo_preset("ppo", "ALE/Pong-v5", atari=True).values["env"]["frame_stack"] == 4
+    assert hp.zoo_preset("ppo", "ALE/Pong-v5", atari=lambda: True).values["env"]["frame_stack"] == 4
 
 
 @pytest.mark.parametrize(

@@ -21,6 +21,7 @@ import difflib
 import functools
 import importlib.metadata
 import importlib.util
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -101,9 +102,11 @@ def zoo_algos() -> list[str]:
     return sorted(p.stem for p in zoo_dir().glob("*.yml"))
 
 
-def zoo_preset(algo: str, env_id: str, entry: str | None = None, atari: bool = False) -> Preset:
+def zoo_preset(
+    algo: str, env_id: str, entry: str | None = None, atari: Callable[[], bool] = lambda: False
+) -> Preset:
     """rl-zoo3's settings for ``algo`` on ``env_id`` (``entry``: another entry of its file, e.g.
-    ``Hopper-v4`` or ``default``; ``atari``: the env is an ALE one, whose entry is ``atari``
+    ``Hopper-v4`` or ``default``; ``atari()``: the env is an ALE one, whose entry is ``atari``
     unless the file names it), converted; a missing file or entry is one ConfigError line."""
     name = ZOO_FILES.get(algo, algo)
     version = zoo_version()
@@ -115,7 +118,7 @@ def zoo_preset(algo: str, env_id: str, entry: str | None = None, atari: bool = F
         )
     table = zoo_file(name)
     wanted = entry or env_id
-    if wanted not in table and entry is None and atari and "atari" in table:
+    if wanted not in table and entry is None and "atari" in table and atari():
         wanted = "atari"
     if wanted not in table:
         raise ConfigError(KEY, _missing(algo, name, wanted, table, version))

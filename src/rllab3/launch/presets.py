@@ -42,8 +42,9 @@ def apply(cfg: DictConfig, conf: Path, hydra: Any = None) -> DictConfig:
         return cfg
     if section.get("source") is not None:
         return cfg  # applied already
+    env_id = str(cfg.env.id)
     preset = zoo_preset(
-        str(cfg.algo.name), str(cfg.env.id), section.get("env_id"), _is_atari(str(cfg.env.id))
+        str(cfg.algo.name), env_id, section.get("env_id"), lambda: _is_atari(env_id)
     )
     check_supported(preset, str(cfg.algo.name))
     return with_preset(cfg, preset, user_values(cfg, overrides, choices, conf))
