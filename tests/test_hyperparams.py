@@ -319,6 +319,10 @@ def test_sbx_refuses_a_schedule():
     ("overrides", "named"),
     [
         (["env=cartpole"], ["baseline.value=20.0 (the constant baseline b = 20)"]),
+        (  # a user's own env (the corridor): nothing learned with b = 20
+            ["env=gymnasium", "env.id=rllab3_test_envs:PlaneReach-v0"],
+            ["reinforce on rllab3_test_envs:PlaneReach-v0 ", "baseline.value=20.0"],
+        ),
         (["env=cartpole", "baseline.value=20"], []),  # said on the command line: the user's
         (["env=cartpole", "baseline.value=3"], []),
         ([], []),  # the lab's CartPole: the lab's values are the point
