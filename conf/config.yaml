@@ -31,6 +31,8 @@ trust_pickles: false    # true: load SB3 zips and replay buffers of the run dire
                         # its config.yaml's env.id names (module:EnvId) (only for files you trust)
 
 hydra:
+  searchpath:
+    - rllab3://  # each SB3 algorithm's constructor defaults (src/hydra_plugins/rllab3_sb3_defaults)
   job:
     name: rllab3
     chdir: false

@@ -86,6 +86,11 @@ LONG_TESTS = {
     "tests/test_tracking.py::test_a_sweeps_jobs_share_a_group",
     "tests/test_sb3.py::test_a_fresh_ppo_run_builds_one_model_and_validates_once",
     "tests/test_experiments.py::test_study_is_the_union_of_table1_and_table2",
+    # sb3-contrib: one module fixture trains and resumes each of the seven through the CLI
+    "tests/test_contrib.py::test_tiny_cli_run_of_each_algorithm",
+    "tests/test_contrib.py::test_evaluate_reproduces_the_runs_test",
+    "tests/test_contrib.py::test_resume_continues_from_the_checkpoint",
+    "tests/test_contrib.py::test_report_over_the_runs",
 }
 
 

@@ -9,7 +9,9 @@ returns equal the sequential ones (``evaluate_sequential``, kept as the referenc
 other env; a test checks the two agree). Actions go to an env as its action space takes them:
 an int for ``Discrete``, a float32 array of the space's shape for ``Box``. ``stopping`` (the
 Runner's stop flag) is asked before every episode (and every batched step): a stop request
-ends the test with :class:`TestStopped`.
+ends the test with :class:`TestStopped`. An actor with a ``begin_episode(env)`` method (an LSTM
+state to reset, action masks to read from the env: ``rllab3.algorithms.contrib``) is told each
+episode's start and env, and always runs sequentially.
 """
 
 from __future__ import annotations
@@ -48,6 +50,13 @@ def action_converter(space: spaces.Space) -> Callable[[Any], Any]:
     raise ValueError(f"rllab3 acts in Discrete and Box action spaces only, not {space}")
 
 
+def begin_episode(act: Actor, env: Any) -> None:
+    """Tell an actor that keeps state across an episode (``begin_episode``) that one starts."""
+    begin = getattr(act, "begin_episode", None)
+    if begin is not None:
+        begin(env)
+
+
 def evaluate_sequential(
     act: Actor, env_cfg: Any, episodes: int, seed: int, stopping: Callable[[], bool] = _never
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -62,6 +71,7 @@ def evaluate_sequential(
             raise TestStopped
         if i:
             obs, _ = env.reset()
+        begin_episode(act, env)
         done, total, n = False, 0.0, 0
         while not done:
             action = np.asarray(act(obs[None]))[0]
@@ -103,7 +113,7 @@ def evaluate_policy(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Returns and lengths of ``episodes`` deterministic test episodes (raises
     :class:`TestStopped` if ``stopping()`` says so first)."""
-    if is_lab_cartpole(env_cfg) and not env_cfg.kwargs:
+    if is_lab_cartpole(env_cfg) and not env_cfg.kwargs and not hasattr(act, "begin_episode"):
         steps = env_cfg.max_episode_steps
         return evaluate_batched_cartpole(act, int(steps or 500), episodes, seed, stopping)
     return evaluate_sequential(act, env_cfg, episodes, seed, stopping)

@@ -5,10 +5,11 @@ Each entry names the algorithm's config schema, its learner (a class behind
 Targets are ``"module:name"`` strings resolved with Hydra's ``get_class``/``get_method`` when
 used, so composing or validating a REINFORCE run never imports Stable-Baselines3.
 
-To add a Stable-Baselines3 algorithm: ``conf/algo/<name>.yaml`` (its constructor arguments
-written out) and one :func:`sb3_algorithm` line below; its schema comes from the SB3 class's
-signature. Any other algorithm: the YAML, its schema dataclass, a learner class (the protocol
-:class:`rllab3.runner.Learner`) with a ``load_actor`` function, and one entry here
+To add a Stable-Baselines3 (or sb3-contrib) algorithm: ``conf/algo/<name>.yaml`` (rllab3's
+keys and the arguments that differ from the class's defaults) and one :func:`sb3_algorithm`
+line below; its schema comes from the class's signature. Any other algorithm: the YAML, its
+schema dataclass, a learner class (the protocol :class:`rllab3.runner.Learner`) with a
+``load_actor`` function, and one entry here
 (docs/algorithms.md, "Adding an algorithm").
 """
 
@@ -31,7 +32,7 @@ from rllab3.config import (
     RunConfig,
     with_added_keys,
 )
-from rllab3.fields import positive_above_one
+from rllab3.fields import check, non_negative, positive, positive_above_one
 from rllab3.messages import shown
 from rllab3.validation import check_actions, check_env, validate_run
 
@@ -99,17 +100,19 @@ class Algorithm:
 def sb3_algorithm(
     sb3: str,
     sbx: str | None = None,
+    name: str | None = None,
     discrete_actions: bool = True,
     continuous_actions: bool = True,
     checks: Mapping[str, Any] | None = None,
     sbx_fixed: Mapping[str, Any] | None = None,
 ) -> Algorithm:
-    """An SB3 algorithm: ``sb3`` (and sbx's port ``sbx``) by dotted class name, named by the
-    class in lower case (``stable_baselines3.TD3``: ``algo=td3``, ``conf/algo/td3.yaml``); see
+    """An SB3 algorithm: ``sb3`` (and sbx's port ``sbx``) by dotted class name, named ``name``
+    or the class in lower case (``stable_baselines3.TD3``: ``algo=td3``, ``conf/algo/td3.yaml``);
+    see
     :class:`rllab3.algorithms.sb3_config.SB3Spec` for ``checks`` and ``sbx_fixed``. Its schema
     is derived from the class's constructor signature when the algorithm is chosen."""
     spec = SB3Spec(
-        sb3.rsplit(".", 1)[-1].lower(),
+        name or sb3.rsplit(".", 1)[-1].lower(),
         sb3,
         sbx,
         checks=tuple((checks or {}).items()),
@@ -158,6 +161,46 @@ ALGORITHMS: dict[str, Algorithm] = {
         sbx_fixed={"max_grad_norm": float("inf")},  # sbx's DQN does not clip gradients
     ),
     "td3": sb3_algorithm("stable_baselines3.TD3", sbx="sbx.TD3", discrete_actions=False),
+    # sb3-contrib: built, trained and loaded as the SB3 ones (sb3 backend only); what three of
+    # them need beyond that (action masks, an LSTM state, ARS's rollouts) is algorithms/contrib.py.
+    "ars": sb3_algorithm(
+        "sb3_contrib.ARS",
+        checks={
+            "n_delta": positive("integer"),
+            "n_top": check(lambda v: v > 0, "a positive integer (or null: n_delta)"),
+            "delta_std": positive(),
+            "n_eval_episodes": positive("integer"),
+        },
+    ),
+    "crossq": sb3_algorithm("sb3_contrib.CrossQ", discrete_actions=False),
+    "maskable_ppo": sb3_algorithm(
+        "sb3_contrib.MaskablePPO",
+        name="maskable_ppo",
+        continuous_actions=False,
+        checks={"batch_size": positive_above_one(), "n_steps": positive_above_one()},
+    ),
+    "qrdqn": sb3_algorithm("sb3_contrib.QRDQN", continuous_actions=False),
+    "recurrent_ppo": sb3_algorithm(
+        "sb3_contrib.RecurrentPPO",
+        name="recurrent_ppo",
+        checks={"batch_size": positive_above_one(), "n_steps": positive_above_one()},
+    ),
+    "tqc": sb3_algorithm(
+        "sb3_contrib.TQC",
+        discrete_actions=False,
+        checks={"top_quantiles_to_drop_per_net": non_negative()},
+    ),
+    "trpo": sb3_algorithm(
+        "sb3_contrib.TRPO",
+        checks={
+            "cg_max_steps": positive("integer"),
+            "cg_damping": non_negative("number"),
+            "line_search_shrinking_factor": check(lambda v: 0 < v < 1, "a number in (0, 1)"),
+            "line_search_max_iter": positive("integer"),
+            "n_critic_updates": positive("integer"),
+            "sub_sampling_factor": positive("integer"),
+        },
+    ),
 }
 
 

@@ -14,9 +14,11 @@ columns: docs/algorithms.md.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import shutil
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -31,14 +33,19 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
+from rllab3.algorithms.contrib import check_env as check_contrib_env
+from rllab3.algorithms.contrib import contrib_actor
 from rllab3.algorithms.sb3_callbacks import (
+    CandidateEpisodes,
     Checkpointer,
     EpisodeLog,
+    LearnStopped,
     LossesWriter,
     ModelSelection,
     SB3State,
     StopOnRequest,
     TrainTimesteps,
+    collects_rollouts,
 )
 from rllab3.algorithms.sb3_config import (
     Backend,
@@ -80,7 +87,11 @@ def build_model(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
 
 
 def deterministic_actor(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
-    """``act(obs_batch)`` for ``rllab3.evaluation``: SB3's deterministic ``predict``."""
+    """``act(obs_batch)`` for ``rllab3.evaluation``: SB3's deterministic ``predict`` (with
+    MaskablePPO's masks, RecurrentPPO's LSTM state: :mod:`.contrib`)."""
+    contrib_act = contrib_actor(model)
+    if contrib_act is not None:
+        return contrib_act
 
     def act(obs: np.ndarray) -> np.ndarray:
         return model.predict(obs, deterministic=True)[0]
@@ -149,10 +160,12 @@ def load_actor(
 def check_config(run: Any) -> None:
     """The registry's check for SB3 algorithms (``sb3_config``'s docstring, steps 1-3): the
     class (sbx: installed? JAX pinned before its first import), the argument and class names
-    with the precise key in the message. What SB3's constructor itself refuses is found where
-    the model is built: :func:`build_checked`."""
-    algo_class(run.algo, run.threads)
+    with the precise key in the message, and what an sb3-contrib class needs of the env
+    (MaskablePPO: action masks). What SB3's constructor itself refuses is found where the model
+    is built: :func:`build_checked`."""
+    cls = algo_class(run.algo, run.threads)
     sb3_kwargs(run.algo)
+    check_contrib_env(cls, run.env)
 
 
 def build_checked(run: Any, env: Any, seed: int | None) -> BaseAlgorithm:
@@ -305,6 +318,8 @@ class SB3Learner:
         # Wrapped into numpy's seed range (identical for every sum below 2**32).
         model.set_random_seed((self.run.seed + model.num_timesteps) % (MAX_SEED + 1))
         self.resume_slack = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout
+        if not collects_rollouts(model):  # ARS's last update: all its candidates' episodes
+            self.resume_slack = sys.maxsize
         self.model, self.state = model, state
         return counters
 
@@ -331,19 +346,20 @@ class SB3Learner:
         callbacks = CallbackList(
             [
                 TrainTimesteps(losses),
-                EpisodeLog(ctx),
+                EpisodeLog(ctx) if collects_rollouts(model) else CandidateEpisodes(ctx, losses),
                 ModelSelection(ctx, state, deterministic_actor),
                 Checkpointer(ctx),
                 stop,
             ]
         )
         try:
-            model.learn(
-                total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
-                callback=callbacks,
-                log_interval=algo.log_interval,
-                reset_num_timesteps=not ctx.resumed or start_timesteps == 0,
-            )
+            with contextlib.suppress(LearnStopped):  # ARS's way to stop (StopOnRequest)
+                model.learn(
+                    total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
+                    callback=callbacks,
+                    log_interval=algo.log_interval,
+                    reset_num_timesteps=not ctx.resumed or start_timesteps == 0,
+                )
             self._learn_time = ctx.clock.total()
             self._selection_time = ctx.clock.paused_s.get("selection", 0.0)
             if not stop.stopped:  # learn ended with a train(): the last update is at the last step

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 from rllab3 import rundir as rd
 from rllab3.algorithms import sb3_io
@@ -37,10 +39,14 @@ class SB3State:
 def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> float:
     """``losses.csv``'s ``loss``: what the algorithm minimises, from SB3's ``train/*`` values.
 
-    SB3's own ``loss`` where it logs one (PPO, DQN); ``actor_loss + critic_loss`` (SAC, TD3,
-    DDPG; nan in a TD3 row whose dump saw no delayed actor update); A2C's
-    ``policy_loss + ent_coef * entropy_loss + vf_coef * value_loss`` (its a2c.py's ``loss``,
-    with the config's coefficients, ``coefficient(name)``); nan for anything else.
+    SB3's own ``loss`` where it logs one (PPO, DQN, QR-DQN, MaskablePPO, RecurrentPPO);
+    ``actor_loss + critic_loss`` (SAC, TD3, DDPG, TQC, CrossQ; nan in a TD3 or CrossQ row whose
+    dump saw no delayed actor update); A2C's ``policy_loss + ent_coef * entropy_loss + vf_coef *
+    value_loss`` (its a2c.py's ``loss``, with the config's coefficients, ``coefficient(name)``);
+    TRPO's ``value_loss - policy_objective`` (the critic's MSE, and the surrogate objective its
+    constrained step maximises, negated); ARS's ``-candidate_return`` (no gradient: the mean
+    return of its candidates, which its update ascends; :class:`CandidateEpisodes`); nan for
+    anything else.
     """
     if "loss" in train:
         return float(train["loss"])
@@ -52,6 +58,10 @@ def total_loss(train: dict[str, Any], coefficient: Callable[[str], float]) -> fl
             + coefficient("ent_coef") * float(train["entropy_loss"])
             + coefficient("vf_coef") * float(train["value_loss"])
         )
+    if {"policy_objective", "value_loss"} <= set(train):
+        return float(train["value_loss"]) - float(train["policy_objective"])
+    if "candidate_return" in train:
+        return -float(train["candidate_return"])
     return math.nan
 
 
@@ -78,12 +88,13 @@ class LossesWriter(KVWriter):
 
     def write(self, key_values: dict[str, Any], key_excluded: Any, step: int = 0) -> None:
         train = {k[len("train/") :]: v for k, v in key_values.items() if k.startswith("train/")}
-        if not train or train.get("n_updates") == self.state.last_n_updates:
+        updates = train.get("n_updates", train.get("iterations"))  # ARS: iterations
+        if not train or updates == self.state.last_n_updates:
             return  # no update since the last row (e.g. PPO's first dump)
         loss = total_loss(train, self.coefficient)
         train.pop("loss", None)
         self.ctx.losses({"timesteps": self.train_timesteps, "loss": loss, **train})
-        self.state.last_n_updates = train.get("n_updates")
+        self.state.last_n_updates = updates
 
     def close(self) -> None:
         pass  # the Runner closes losses.csv
@@ -99,6 +110,43 @@ class TrainTimesteps(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         self.losses.train_timesteps = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def collects_rollouts(model: Any) -> bool:
+    """SB3's on- and off-policy algorithms step the env in ``collect_rollouts``, which gives the
+    callbacks each step's infos and ends ``learn`` when one returns False. ARS does neither: it
+    evaluates candidate policies in SB3's ``evaluate_policy`` (:class:`CandidateEpisodes`)."""
+    return isinstance(model, OnPolicyAlgorithm | OffPolicyAlgorithm)
+
+
+class CandidateEpisodes(BaseCallback):
+    """ARS's training episodes, its candidates' evaluations, to the Runner at each rollout's
+    end (from its episode buffer, which it empties as a rollout starts; each at the step count
+    of its last step with one env, counted one after another with several), and their mean
+    return (``alive_bonus_offset`` per step included: what ARS's update ascends) as
+    ``train/candidate_return``. ARS updates right after the rollout, at its step count."""
+
+    def __init__(self, ctx: RunContext, losses: LossesWriter):
+        super().__init__()
+        self.ctx, self.losses = ctx, losses
+        self.start = 0
+
+    def _on_rollout_start(self) -> None:
+        self.start = self.model.num_timesteps
+
+    def _on_rollout_end(self) -> None:
+        model, timesteps, returns = self.model, self.start, []
+        for episode in model.ep_info_buffer:
+            reward, length = float(episode["r"]), int(episode["l"])
+            timesteps += length
+            self.ctx.episode(reward, length, timesteps)
+            returns.append(reward + model.alive_bonus_offset * length)
+        if returns:
+            model.logger.record("train/candidate_return", float(np.mean(returns)))
+        self.losses.train_timesteps = model.num_timesteps
 
     def _on_step(self) -> bool:
         return True
@@ -166,6 +214,11 @@ class Checkpointer(BaseCallback):
         return True
 
 
+class LearnStopped(Exception):
+    """A stop request ending ARS's ``learn``, which ignores a callback's False (its weights stay
+    those of its last update: the candidates' evaluation it interrupts is dropped)."""
+
+
 class StopOnRequest(BaseCallback):
     """Ends ``learn`` at the next step once the Runner's stop flag is set."""
 
@@ -177,4 +230,6 @@ class StopOnRequest(BaseCallback):
     def _on_step(self) -> bool:
         if self.ctx.stopping:
             self.stopped = True
+            if not collects_rollouts(self.model):
+                raise LearnStopped
         return not self.stopped

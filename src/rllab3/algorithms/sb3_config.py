@@ -288,10 +288,9 @@ def algo_class(algo: Any, threads: int | None = None) -> type:
     spec = spec_of(algo)
     if backend_of(algo) is Backend.sbx:
         if spec.sbx is None:
-            raise ConfigError(
-                "algo.backend",
-                f"got 'sbx', but sbx has no {spec.name.upper()}; algo={spec.name} runs only sb3",
-            )
+            cls_name = spec.sb3.rsplit(".", 1)[-1]  # sb3-contrib's: sb3 only in rllab3
+            why = "" if spec.sb3.startswith("sb3_contrib.") else f"sbx has no {cls_name}; "
+            raise ConfigError("algo.backend", f"got 'sbx', but {why}algo={spec.name} runs only sb3")
         if not sbx_available():
             raise ConfigError("algo.backend", SBX_MISSING)
         pin_jax_threads(threads or int(os.environ.get("OMP_NUM_THREADS", "1")))

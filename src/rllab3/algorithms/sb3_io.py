@@ -10,7 +10,8 @@ is ever opened:
 * what the config determines (spaces, schedules, policy class and kwargs, buffer class,
   ``train_freq``, the action noise of ``algo.action_noise``, sbx's flax modules and target
   entropy) comes from a *reference* model that the caller builds from the run's validated
-  config on a fresh env;
+  config on a fresh env; ARS's ``weights`` (its policy's parameters as one vector) from the
+  loaded parameters;
 * what training changed lives in rllab3's own members of the zip (:func:`save_model` writes
   them next to SB3's, which ignores them): ``rllab3_state.json`` (episode-info buffers),
   ``rllab3_arrays.npz`` (last observations, ``allow_pickle=False``) and, for sbx, whose
@@ -69,6 +70,7 @@ FROM_CONFIG = (
     "train_freq",
     "target_entropy",
     "exploration_schedule",  # DQN
+    "delta_std_schedule",  # ARS
     "clip_range_schedule",  # sbx's PPO
     "actor",  # sbx: flax modules (structure only; their parameters are in the train states)
     "qf",
@@ -78,6 +80,9 @@ FROM_CONFIG = (
 # Rebuilt from the config only where the config sets one (a fresh noise process: what SB3's
 # own loading gives too once ``learn`` resets it); a pickled one with none configured is refused.
 FROM_CONFIG_IF_SET = ("action_noise",)
+# ARS's ``weights``: its policy's parameters as one vector (``load_from_vector`` keeps the two
+# equal), so it is read back from the loaded parameters (:func:`load_model`).
+FROM_PARAMETERS = ("weights",)
 LAST_OBS = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 EPISODE_BUFFERS = ("ep_info_buffer", "ep_success_buffer")
 JAX_STATE = ("policy", "ent_coef_state", "key")  # sbx: the trained parameters, PRNG keys
@@ -125,7 +130,12 @@ def load_model(
             warn_trusted(path)
             return cls.load(path, env=env, device="cpu")
         custom = custom_objects(path, build_reference())
-        return cls.load(path, env=env, device="cpu", custom_objects=custom)
+        model = cls.load(path, env=env, device="cpu", custom_objects=custom)
+        if set(custom) & set(FROM_PARAMETERS):
+            from torch.nn.utils import parameters_to_vector
+
+            model.weights = parameters_to_vector(model.policy.parameters()).detach()
+        return model
     except CheckpointError:
         raise
     except Exception as err:  # SB3 raises many types for a bad zip; name the file
@@ -158,7 +168,7 @@ def custom_objects(path: Path, reference: BaseAlgorithm) -> dict[str, Any]:
     custom: dict[str, Any] = {}
     for key in keys:
         if _from_config(key, reference):
-            custom[key] = getattr(reference, key)
+            custom[key] = getattr(reference, key)  # FROM_PARAMETERS: replaced after loading
         elif key in LAST_OBS:
             custom[key] = arrays.get(key)
         elif key in EPISODE_BUFFERS:
@@ -177,7 +187,7 @@ def custom_objects(path: Path, reference: BaseAlgorithm) -> dict[str, Any]:
 def _from_config(key: str, reference: BaseAlgorithm) -> bool:
     if key in FROM_CONFIG_IF_SET:
         return getattr(reference, key, None) is not None
-    return key in FROM_CONFIG and hasattr(reference, key)
+    return key in (*FROM_CONFIG, *FROM_PARAMETERS) and hasattr(reference, key)
 
 
 def _member(path: Path, name: str) -> bytes | None:

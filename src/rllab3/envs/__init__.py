@@ -15,6 +15,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from rllab3.envs import masked
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
 
 ENV_ID = "ContinuousCartPole-v0"
@@ -28,7 +29,9 @@ MAKES_BY_NAME = ("GymV21Environment-v0", "GymV26Environment-v0")
 
 
 def register_envs() -> None:
-    """Register ``ContinuousCartPole-v0`` (lab semantics: the 500-step limit is terminal)."""
+    """Register ``ContinuousCartPole-v0`` (lab semantics: the 500-step limit is terminal) and
+    ``MaskedChoice-v0`` (an env with action masks, for ``algo=maskable_ppo``)."""
+    masked.register()
     if ENV_ID not in gym.registry:
         gym.register(
             id=ENV_ID,

@@ -15,7 +15,7 @@ import numpy as np
 from rllab3 import rundir as rd
 from rllab3.envs import make_env
 from rllab3.envs.cartpole import render_cartpole
-from rllab3.evaluation import action_converter
+from rllab3.evaluation import action_converter, begin_episode
 from rllab3.extras import needs_extra
 
 Actor = Callable[[np.ndarray], np.ndarray]
@@ -40,6 +40,7 @@ def rollout_frames(
     to_env = action_converter(env.action_space)
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]
+    begin_episode(act, env)
     total, done = 0.0, False
     while not done:
         action = np.asarray(act(obs[None]))[0]

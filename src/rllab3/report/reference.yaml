@@ -18,6 +18,14 @@ labels:
     ddpg: DDPG
     dqn: DQN
     td3: TD3
+    # sb3-contrib
+    ars: ARS
+    crossq: CrossQ
+    maskable_ppo: MaskablePPO
+    qrdqn: QR-DQN
+    recurrent_ppo: RecurrentPPO
+    tqc: TQC
+    trpo: TRPO
   # str.format()ted with the run's baseline config node
   baselines:
     none: "no baseline"
