@@ -44,8 +44,9 @@ hydra:
   help:
     app_name: rllab3
     header: |-
-      rllab3: REINFORCE (4 baselines) and every Stable-Baselines3 algorithm (PPO, SAC, A2C, DDPG,
-      DQN, TD3) on any gymnasium env; by default the lab's study on a continuous CartPole.
+      rllab3: REINFORCE (4 baselines), every Stable-Baselines3 algorithm (PPO, SAC, A2C, DDPG,
+      DQN, TD3) and sb3-contrib's (ARS, CrossQ, MaskablePPO, QR-DQN, RecurrentPPO, TQC, TRPO) on
+      any gymnasium env; by default the lab's study on a continuous CartPole.
 
       Usage: python -m rllab3 [group=option ...] [key=value ...]          one run
              python -m rllab3 -m key=a,b seed=0,1,2 ...                    a sweep

@@ -227,7 +227,9 @@ def test_any_argument_of_the_new_algorithms_can_be_set(compose_cfg, algo, overri
 
 def test_every_sb3_algorithm_is_one_yaml_and_one_registry_line(compose_cfg):
     sb3 = [name for name, entry in ALGORITHMS.items() if entry.learner.endswith("sb3:SB3Learner")]
-    assert set(sb3) == {"ppo", "sac", "a2c", "ddpg", "dqn", "td3"}
+    contrib = {"ars", "crossq", "maskable_ppo", "qrdqn", "recurrent_ppo", "tqc", "trpo"}
+    assert set(sb3) - contrib == {"ppo", "sac", "a2c", "ddpg", "dqn", "td3"}  # + test_contrib.py
+    sb3 = [name for name in sb3 if name not in contrib]
     for name in sb3:
         env = [] if ALGORITHMS[name].continuous_actions else ["env=cartpole"]
         run = validate(compose_cfg([f"algo={name}", *env]))

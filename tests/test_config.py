@@ -40,7 +40,8 @@ def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
         if group == "env" and option == "gymnasium":  # the generic option: any id
             overrides.append("env.id=Acrobot-v1")
         if group == "algo" and not ALGORITHMS[option].continuous_actions:
-            overrides.append("env=cartpole")  # DQN: discrete actions only
+            # DQN: discrete actions only; MaskablePPO: and action masks
+            overrides.append("env=masked_choice" if option == "maskable_ppo" else "env=cartpole")
         run = validate(compose_cfg(overrides))
         assert getattr(run, group).name == option
 

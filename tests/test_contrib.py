@@ -36,7 +36,7 @@ from inprocess import one_thread, run_config, train_run
 from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, deterministic_actor, load_model, make_train_env
 from rllab3.algorithms.sb3_callbacks import total_loss
-from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG, algo_class
+from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG, RLLAB3_KEYS, algo_class
 from rllab3.config import ConfigError
 from rllab3.envs import make_env
 from rllab3.evaluate import main as evaluate_main
@@ -54,16 +54,8 @@ CLASSES = {
     "tqc": "TQC",
     "trpo": "TRPO",
 }
-# The keys every SB3 algorithm's YAML writes (rllab3's, not the class's).
-RLLAB3_WRITTEN = {
-    "name",
-    "total_timesteps",
-    "eval_freq",
-    "eval_episodes",
-    "log_interval",
-    "policy",
-    "n_envs",
-}
+# rllab3's keys, which every SB3 algorithm's YAML writes (the backend aside: sb3 only here).
+RLLAB3_WRITTEN = set(RLLAB3_KEYS) - {"backend"}
 # Tiny settings: small networks, a few hundred steps (MaskedChoice-v0: 20-step episodes).
 OFF_POLICY = ["algo.learning_starts=100", "algo.batch_size=16", "algo.buffer_size=1000"]
 ON_POLICY = ["algo.n_steps=64", "algo.batch_size=32"]

@@ -43,6 +43,7 @@ PRESETS = {  # preset -> (gymnasium id, action space class)
     "pendulum": ("Pendulum-v1", spaces.Box),
     "mountain_car_continuous": ("MountainCarContinuous-v0", spaces.Box),
     "acrobot": ("Acrobot-v1", spaces.Discrete),
+    "masked_choice": ("MaskedChoice-v0", spaces.Discrete),  # rllab3's, for algo=maskable_ppo
 }
 
 
