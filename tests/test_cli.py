@@ -159,8 +159,9 @@ def test_help_lists_the_groups(cli):
     res = cli("--help")
     assert res.returncode == 0
     assert "baseline: constant, none, normalized, value" in res.stdout
-    envs = "acrobot, cartpole, continuous_cartpole, gymnasium, mountain_car_continuous, pendulum"
-    assert f"env: {envs}" in res.stdout
+    envs = "acrobot, cartpole, continuous_cartpole, gymnasium, masked_choice"
+    assert f"env: {envs}, mountain_car_continuous, pendulum" in res.stdout
+    assert "sb3_defaults" not in res.stdout  # a source the algo YAMLs compose, not a choice
     assert "resume=true" in res.stdout
 
 

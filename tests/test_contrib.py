@@ -42,7 +42,7 @@ from rllab3.envs import make_env
 from rllab3.evaluate import main as evaluate_main
 from rllab3.evaluation import evaluate_policy
 from rllab3.launch.compose import conf_dir
-from rllab3.registry import ALGORITHMS, validate
+from rllab3.registry import ALGORITHMS, load_run_config, validate
 from test_untrusted import poison_zip
 
 CLASSES = {
@@ -283,6 +283,12 @@ def test_ars_stops_on_request_and_resumes(tmp_path):
 
 
 # ----------------------------------------------------------------------------- the CLI (slow)
+REFERENCE_EVALUATION = {
+    "maskable_ppo": maskable_evaluate_policy,
+    "recurrent_ppo": sb3_evaluate_policy,
+}
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Each algorithm through the CLI (two at a time), then a copy of each resumed from its
@@ -343,8 +349,16 @@ def test_evaluate_reproduces_the_runs_test(runs, name):
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         assert evaluate_main([str(run)]) == 0  # without --trust: the pickle-free load
-    mean = pd.read_csv(run / "eval.csv")["return"].mean()
-    assert f"return {mean:.2f} +- " in out.getvalue()
+    returns = pd.read_csv(run / "eval.csv")["return"]
+    assert f"return {returns.mean():.2f} +- " in out.getvalue()
+    if name in REFERENCE_EVALUATION:  # the test phase is sb3-contrib's / SB3's own evaluation
+        config = load_run_config(run)
+        model = _cls(name).load(run / "best_model.zip", device="cpu")  # the trusted loader
+        env = _vec_env(config.env, config.seed + config.eval.seed)
+        theirs, _ = REFERENCE_EVALUATION[name](
+            model, env, len(returns), deterministic=True, return_episode_rewards=True
+        )
+        assert list(returns) == theirs
 
 
 @pytest.mark.parametrize("name", CLASSES)

@@ -418,13 +418,15 @@ SB3_ALGOS = [name for name, entry in ALGORITHMS.items() if entry.check is not No
 
 @pytest.mark.parametrize("algo", SB3_ALGOS)
 def test_schema_covers_the_sb3_constructor(compose_cfg, algo):
-    env = ["env=cartpole"] if algo == "dqn" else []
+    discrete = "env=masked_choice" if algo == "maskable_ppo" else "env=cartpole"  # action masks
+    env = [] if ALGORITHMS[algo].continuous_actions else [discrete]
     cls = sb3_base_class(validate(compose_cfg([f"algo={algo}", *env])).algo)
     schema = ALGORITHMS[algo].schema
     fields = {f.name for f in dataclasses.fields(schema)} - set(RLLAB3_KEYS)
     params = set(inspect.signature(cls.__init__).parameters) - NOT_FROM_CONFIG
     assert fields == params, cls.__name__
-    # the YAML writes every argument out, with SB3's default where the lab's is not set
+    # the composed config has every argument, with SB3's default where the lab's is not set
+    # (the SB3 YAMLs write them out; sb3-contrib's compose them from /sb3_defaults)
     yaml_keys = set(compose_cfg([f"algo={algo}", *env]).algo)
     assert yaml_keys == {f.name for f in dataclasses.fields(schema)}, algo
 
