@@ -94,6 +94,11 @@ LONG_TESTS = {
     "tests/test_experiments.py::test_study_is_the_union_of_table1_and_table2",
     "tests/test_wrappers.py::test_ppo_with_a_cnn_policy_trains_on_pong_and_reevaluates",
     "tests/test_hyperparams.py::test_dqn_on_acrobot_learns_with_zoos_settings",
+    # sb3-contrib: one module fixture trains and resumes each of the seven through the CLI
+    "tests/test_contrib.py::test_tiny_cli_run_of_each_algorithm",
+    "tests/test_contrib.py::test_evaluate_reproduces_the_runs_test",
+    "tests/test_contrib.py::test_resume_continues_from_the_checkpoint",
+    "tests/test_contrib.py::test_report_over_the_runs",
 }
 
 

@@ -9,7 +9,9 @@ returns equal the sequential ones (``evaluate_sequential``, kept as the referenc
 other env; a test checks the two agree). Actions go to an env as its action space takes them:
 an int for ``Discrete``, a float32 array of the space's shape for ``Box``. ``stopping`` (the
 Runner's stop flag) is asked before every episode (and every batched step): a stop request
-ends the test with :class:`TestStopped`.
+ends the test with :class:`TestStopped`. An actor with a ``begin_episode(env)`` method (an LSTM
+state to reset, action masks to read from the env: ``rllab3.algorithms.contrib``) is told each
+episode's start and env, and always runs sequentially.
 
 A config with wrappers (``env.wrappers``, and SB3's ``env.normalize``, ``env.frame_stack``,
 which a :class:`VecObserved` policy brings) is tested on SB3's vector env of one
@@ -90,6 +92,13 @@ def action_converter(space: spaces.Space) -> Callable[[Any], Any]:
     raise ValueError(f"rllab3 acts in Discrete and Box action spaces only, not {space}")
 
 
+def begin_episode(act: Actor, env: Any) -> None:
+    """Tell an actor that keeps state across an episode (``begin_episode``) that one starts."""
+    begin = getattr(act, "begin_episode", None)
+    if begin is not None:
+        begin(env)
+
+
 def evaluate_sequential(
     act: Actor, env_cfg: Any, episodes: int, seed: int, stopping: Callable[[], bool] = _never
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -104,6 +113,7 @@ def evaluate_sequential(
             raise TestStopped
         if i:
             obs, _ = env.reset()
+        begin_episode(act, env)
         done, total, n = False, 0.0, 0
         while not done:
             action = np.asarray(act(obs[None]))[0]
@@ -196,7 +206,7 @@ def evaluate_policy(
     :class:`TestStopped` if ``stopping()`` says so first)."""
     if is_wrapped(env_cfg) or isinstance(act, VecObserved):
         return evaluate_vec(act, env_cfg, episodes, seed, stopping)
-    if is_bare_lab_cartpole(env_cfg) and not env_cfg.kwargs:
+    if is_bare_lab_cartpole(env_cfg) and not env_cfg.kwargs and not hasattr(act, "begin_episode"):
         steps = env_cfg.max_episode_steps
         return evaluate_batched_cartpole(act, int(steps or 500), episodes, seed, stopping)
     return evaluate_sequential(act, env_cfg, episodes, seed, stopping)

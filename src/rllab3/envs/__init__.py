@@ -17,6 +17,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from rllab3.envs import masked
 from rllab3.envs.cartpole import ContinuousCartPoleEnv
 from rllab3.envs.wrappers import apply_wrappers
 from rllab3.extras import needs_extra
@@ -33,7 +34,9 @@ ALE_PREFIX = "ALE/"  # ale-py's Atari games (the atari extra), registered when o
 
 
 def register_envs() -> None:
-    """Register ``ContinuousCartPole-v0`` (lab semantics: the 500-step limit is terminal)."""
+    """Register ``ContinuousCartPole-v0`` (lab semantics: the 500-step limit is terminal) and
+    ``MaskedChoice-v0`` (an env with action masks, for ``algo=maskable_ppo``)."""
+    masked.register()
     if ENV_ID not in gym.registry:
         gym.register(
             id=ENV_ID,
