@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 
 from rllab3.algorithms.reinforce_config import ReinforceConfig
-from rllab3.config import ConfigError, ConstantBaselineConfig
+from rllab3.config import ConfigError, ConstantBaselineConfig, EnvConfig
 from rllab3.launch.compose import conf_dir
 from rllab3.registry import ALGORITHMS, validate
 
@@ -46,6 +47,16 @@ def test_every_option_of_every_group_composes_and_validates(compose_cfg, group):
             overrides.append("env=masked_choice" if option == "maskable_ppo" else "env=cartpole")
         run = validate(compose_cfg(overrides))
         assert getattr(run, group).name == option
+
+
+def test_every_env_option_writes_every_env_key(compose_cfg):
+    # Hydra refuses an override of a key the option's YAML lacks ("use +env.normalize.obs"),
+    # so each env option writes every key of the env schema, the wrappers' among them.
+    fields = {f.name for f in dataclasses.fields(EnvConfig)}
+    for option in _options("env"):
+        extra = ["env.id=Pendulum-v1"] if option == "gymnasium" else []
+        composed = compose_cfg([f"env={option}", *extra, "algo=ppo"]).env
+        assert fields <= set(composed.keys()), (option, fields - set(composed.keys()))
 
 
 def test_report_text_std_is_one_override_away(compose_cfg):

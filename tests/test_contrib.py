@@ -159,6 +159,12 @@ def test_the_registry_has_every_sb3_contrib_algorithm():
         (["algo=trpo", "algo.line_search_shrinking_factor=1"], "", "(0, 1)"),
         (["algo=recurrent_ppo", "algo.policy=MlpPolicy"], "algo.policy", "MlpLstmPolicy"),
         (["algo=qrdqn", "env=cartpole", "+algo.n_quantiles=5"], "algo.n_quantiles", "takes:"),
+        (["algo=recurrent_ppo", "env.frame_stack=2"], "env", "runs on the env without wrappers"),
+        (
+            ["algo=maskable_ppo", "env=masked_choice", "env.normalize.obs=true"],
+            "env",
+            "algo=maskable_ppo runs on the env without wrappers",
+        ),
     ],
 )
 def test_what_an_sb3_contrib_algorithm_cannot_run_is_one_line(compose_cfg, overrides, key, message):
