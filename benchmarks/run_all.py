@@ -20,6 +20,9 @@ one after the other on the same machine (nothing here asserts a time):
    (TensorBoard, MLflow's SQLite store, W&B offline: every row sent) against ``logger=none``,
    runs alternating, the median of each; steps/s and the sender's CPU beside it. Target
    <= 1.05x time.
+7. Side by side with rl-zoo3 itself (``zoo.py``): rl-zoo3's ``train`` and rllab3 with
+   ``hyperparams=zoo`` on eight (algo, env) pairs, same seeds and budget: returns with CIs, a
+   Mann-Whitney p and the wall-time ratio per pair. Its own section; hours at full budget.
 
     python benchmarks/run_all.py [--ppo-steps 100000] [--sac-steps 10000] [--backend-steps 20000]
         [--quick]
@@ -355,6 +358,8 @@ def main() -> None:
     if not args.quick:  # a smoke run's numbers mean nothing; keep the real ones
         write_section("ratios", text)
     print(text)
+    zoo = [sys.executable, str(HERE / "zoo.py"), *(["--quick"] if args.quick else [])]
+    subprocess.run(zoo, check=True)
 
 
 if __name__ == "__main__":

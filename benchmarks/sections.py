@@ -20,6 +20,7 @@ ORDER = (
     "startup",
     "vectorized",
     "sac_backends",
+    "zoo",
     "study_time",
     "scaling",
     "earlier",
