@@ -66,7 +66,8 @@ run: setup-core  ## train the default experiment (REINFORCE, constant baseline b
 	$(PY) -m rllab3 $(ARGS)
 
 # The suite runs on every core (pytest-xdist): each test works in its own tmp_path, and most
-# of its time is single-threaded CLI subprocesses (measured: 310 s with -n 2 vs 517 s serial).
+# of its time is single-threaded CLI subprocesses. --dist loadgroup: tests sharing a module
+# fixture go to one worker (tests/conftest.py), which then runs the fixture once.
 test: setup-test  ## the test suite without the slow tests, on every core
 	$(PY) -m pytest -m "not slow and not slurm" -q -n auto --dist loadgroup $(ARGS)
 
