@@ -396,4 +396,7 @@ def test_report_over_the_runs(runs, tmp_path):
     for label in ("ARS", "CrossQ", "MaskablePPO", "QR-DQN", "RecurrentPPO", "TQC", "TRPO"):
         assert f"| {label} |" in text, label
     for env_id in ("MaskedChoice-v0", "CartPole-v1", "ContinuousCartPole-v0"):
-        assert set(pd.read_csv(tmp_path / f"table2_{env_id}.csv")["algo"]) <= set(CLASSES)
+        # the report of any experiment: a results table per env and algorithm
+        tables = list(tmp_path.glob(f"results_{env_id}_*.csv"))
+        algos = {a for t in tables for a in pd.read_csv(t)["algo"]}
+        assert tables and algos <= set(CLASSES), (env_id, algos)
