@@ -84,8 +84,11 @@ def _cpus() -> list[int]:
         return list(range(os.cpu_count() or 1))
 
 
-def _timed(cmd: list[str], cwd: Path, cpu: int | None) -> float:
-    """Run ``cmd`` (on one CPU where the OS allows it); its wall time in seconds."""
+def _timed(cmd: list[str], cwd: Path, cpu: int | None) -> tuple[float, float]:
+    """Run ``cmd`` (on one CPU where the OS allows it): its wall and CPU (user + sys) seconds.
+
+    CPU time is the load-robust number: on a shared machine wall time grows with the load,
+    the CPU a single-threaded process spends does not."""
     env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     start = time.perf_counter()
     proc = subprocess.Popen(
@@ -94,12 +97,15 @@ def _timed(cmd: list[str], cwd: Path, cpu: int | None) -> float:
     if cpu is not None and hasattr(os, "sched_setaffinity"):
         with contextlib.suppress(OSError):  # a CPU the process may not use: run anywhere
             os.sched_setaffinity(proc.pid, {cpu})
-    out, _ = proc.communicate()
+    out = proc.stdout.read()
+    _, status, usage = os.wait4(proc.pid, 0)  # this child's own rusage
     elapsed = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    proc.stdout.close()
     if proc.returncode != 0:
         tail = "\n".join(out.splitlines()[-15:])
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{tail}")
-    return elapsed
+    return elapsed, usage.ru_utime + usage.ru_stime
 
 
 def _zoo_conf(pair: Pair, work: Path) -> Path:
@@ -127,13 +133,14 @@ def zoo_run(pair: Pair, seed: int, budget: int, work: Path, cpu: int | None) -> 
     ]
     if pair.entry is not None:
         cmd += ["--conf-file", str(_zoo_conf(pair, work))]
-    wall = _timed(cmd, work, cpu)
+    wall, cpu_s = _timed(cmd, work, cpu)
     npz = next(logs.glob(f"{pair.algo}/{pair.env_id}_*/evaluations.npz"))
     data = np.load(npz, allow_pickle=False)  # numbers only; rl-zoo writes it with numpy
     return {
         "return": float(np.mean(data["results"][-1])),
         "steps": int(data["timesteps"][-1]),
         "wall_s": wall,
+        "cpu_s": cpu_s,
     }
 
 
@@ -150,12 +157,13 @@ def rllab3_run(pair: Pair, seed: int, budget: int, work: Path, cpu: int | None) 
         *("eval.episodes=1", "threads=1", "progress=off", "logger=none"),
         f"hydra.run.dir={run}",
     ]
-    wall = _timed(cmd, work, cpu)
+    wall, cpu_s = _timed(cmd, work, cpu)
     with open(run / "evaluations.csv", newline="") as fh:
         last = list(csv.DictReader(fh))[-1]
     summary = json.loads((run / "summary.json").read_text())
     assert summary["status"] == "completed", summary
-    return {"return": float(last["return_mean"]), "steps": int(last["timesteps"]), "wall_s": wall}
+    steps = int(last["timesteps"])
+    return {"return": float(last["return_mean"]), "steps": steps, "wall_s": wall, "cpu_s": cpu_s}
 
 
 def measure(pair: Pair, seeds: list[int], budget: int, work: Path) -> dict:
@@ -181,9 +189,9 @@ def compare(result: dict) -> dict:
     """Means, 95% CIs, Mann-Whitney p, the time ratio, and the two targets."""
     zoo = np.array([r["return"] for r in result["zoo"]])
     ours = np.array([r["return"] for r in result["rllab3"]])
-    ratios = np.array(
-        [o["wall_s"] / z["wall_s"] for o, z in zip(result["rllab3"], result["zoo"], strict=True)]
-    )
+    pairs = list(zip(result["rllab3"], result["zoo"], strict=True))
+    ratios = np.array([o["wall_s"] / z["wall_s"] for o, z in pairs])
+    cpu_ratios = np.array([o["cpu_s"] / z["cpu_s"] for o, z in pairs])
     if np.all(zoo == zoo[0]) and np.all(ours == zoo[0]):
         p = 1.0  # identical samples: nothing to tell apart (scipy returns nan)
     else:
@@ -195,6 +203,7 @@ def compare(result: dict) -> dict:
         "p": p,
         "ratio": float(np.median(ratios)),
         "ratio_range": (float(ratios.min()), float(ratios.max())),
+        "cpu_ratio": float(np.median(cpu_ratios)),
         "not_worse": not worse,
         "time_ok": float(np.median(ratios)) <= 1.05,
     }
@@ -216,19 +225,21 @@ def section(rows: list[tuple[Pair, int, dict]], seeds: list[int]) -> str:
         "side by side on one core each. Return: each side's last deterministic evaluation at the",
         f"end of training, mean over {EVAL_EPISODES} episodes, then mean and 95% bootstrap CI over "
         "seeds. p: two-sided Mann-Whitney U. Time: whole training process, rllab3 / rl-zoo3, "
-        "median over seeds (range). Targets: not significantly worse (p < 0.05 with a lower "
-        "mean) and time <= 1.05.",
+        "median over seeds (range); CPU: the same ratio of the processes' user + sys seconds, "
+        "which does not grow with the machine's load. Targets: not significantly worse "
+        "(p < 0.05 with a lower mean) and time <= 1.05.",
         "",
         "| algo | env | budget | rl-zoo3 return | rllab3 return | p | not worse | time ratio "
-        f"| <= 1.05 | published ({BENCHMARK_MD}) |",
-        "|---|---|--:|--:|--:|--:|---|--:|---|---|",
+        f"| CPU ratio | <= 1.05 | published ({BENCHMARK_MD}) |",
+        "|---|---|--:|--:|--:|--:|---|--:|--:|---|---|",
     ]
     for pair, budget, c in rows:
         low, high = c["ratio_range"]
         lines.append(
             f"| {pair.algo} | {pair.env_id} | {budget:,} | {_ci(c['zoo'])} | {_ci(c['rllab3'])} "
             f"| {c['p']:.3f} | {'yes' if c['not_worse'] else 'no'} "
-            f"| {c['ratio']:.3f} ({low:.2f}-{high:.2f}) | {'yes' if c['time_ok'] else 'no'} "
+            f"| {c['ratio']:.3f} ({low:.2f}-{high:.2f}) | {c['cpu_ratio']:.3f} "
+            f"| {'yes' if c['time_ok'] else 'no'} "
             f"| {pair.published} |"
         )
     return "\n".join(lines)
@@ -239,16 +250,27 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--pairs", default="", help="algo:env_id,... (default: all eight)")
     parser.add_argument("--quick", action="store_true", help="2 seeds, 2%% budgets, no section")
+    parser.add_argument(
+        "--raw", type=Path, help="JSON of every run, written after each pair; pairs in it are kept"
+    )
     args = parser.parse_args()
     wanted = {tuple(p.split(":", 1)) for p in args.pairs.split(",") if p}
     pairs = [p for p in PAIRS if not wanted or (p.algo, p.env_id) in wanted]
     seeds = list(range(2 if args.quick else args.seeds))
+    raw = json.loads(args.raw.read_text()) if args.raw and args.raw.exists() else {}
     rows = []
     with tempfile.TemporaryDirectory(prefix="rllab3_zoo_") as tmp:
         for pair in pairs:
             budget = max(pair.budget // 50, 2_000) if args.quick else pair.budget
-            print(f"{pair.algo} {pair.env_id}: {budget:,} steps x {len(seeds)} seeds", flush=True)
-            rows.append((pair, budget, compare(measure(pair, seeds, budget, Path(tmp)))))
+            key = f"{pair.algo}:{pair.env_id}:{budget}:{','.join(map(str, seeds))}"
+            if key not in raw:
+                print(
+                    f"{pair.algo} {pair.env_id}: {budget:,} steps x {len(seeds)} seeds", flush=True
+                )
+                raw[key] = measure(pair, seeds, budget, Path(tmp))
+                if args.raw:
+                    args.raw.write_text(json.dumps(raw, indent=1))
+            rows.append((pair, budget, compare(raw[key])))
     text = section(rows, seeds)
     print(text)
     if not args.quick and not wanted:
