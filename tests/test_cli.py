@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 import torch
 
+from conftest import run_cli
 from rllab3.algorithms.reinforce import load_policy
 from rllab3.rundir import RunDir
 
@@ -23,13 +24,23 @@ RUN_FILES = (
     "final_model.pt",
 )
 TINY = ["algo.episodes=50", "eval.episodes=5", "progress=off"]
+BASELINES = ("none", "constant", "normalized", "value")
 
 
-@pytest.mark.parametrize("baseline", ["none", "constant", "normalized", "value"])
-def test_each_baseline_writes_the_full_run_directory(cli, tmp_path, baseline):
-    res = cli("algo=reinforce", f"baseline={baseline}", *TINY, "hydra.run.dir=run")
+@pytest.fixture(scope="module")
+def baseline_runs(tmp_path_factory):
+    """The four baselines as one sweep: Hydra's basic launcher runs them in turn in one process
+    (one interpreter start-up, not four)."""
+    root = tmp_path_factory.mktemp("cli")
+    args = ["-m", "algo=reinforce", f"baseline={','.join(BASELINES)}", *TINY]
+    res = run_cli([*args, "hydra.sweep.dir=sweep", "hydra.sweep.subdir=${baseline.name}"], root)
     assert res.returncode == 0, res.stderr
-    run = tmp_path / "run"
+    return {baseline: root / "sweep" / baseline for baseline in BASELINES}
+
+
+@pytest.mark.parametrize("baseline", BASELINES)
+def test_each_baseline_writes_the_full_run_directory(baseline_runs, baseline):
+    run = baseline_runs[baseline]
     for name in RUN_FILES:
         assert (run / name).is_file(), name
     summary = json.loads((run / "summary.json").read_text())

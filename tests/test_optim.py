@@ -7,6 +7,8 @@ import torch
 
 from rllab3.optim import adam_step
 
+STEPS = 450  # each of the nine gradient scales 50 times, Adam's moments well past warm-up
+
 
 def _twins(shapes, **kwargs):
     torch.manual_seed(0)
@@ -26,7 +28,7 @@ def _twins(shapes, **kwargs):
 def test_adam_step_equals_torch_bit_for_bit(shapes):
     a, opt_a, b, opt_b = _twins(shapes, lr=5e-3)
     gen = torch.Generator().manual_seed(1)
-    for i in range(2000):
+    for i in range(STEPS):
         scale = 10.0 ** (i % 9 - 4)  # tiny to large gradients: every rounding regime
         for pa, pb in zip(a, b, strict=True):
             g = torch.randn(pa.shape, generator=gen) * scale
@@ -36,7 +38,7 @@ def test_adam_step_equals_torch_bit_for_bit(shapes):
     for pa, pb in zip(a, b, strict=True):
         assert torch.equal(pa, pb)
         sa, sb = opt_a.state[pa], opt_b.state[pb]
-        assert torch.equal(sa["step"], sb["step"]) and float(sb["step"]) == 2000
+        assert torch.equal(sa["step"], sb["step"]) and float(sb["step"]) == STEPS
         assert torch.equal(sa["exp_avg"], sb["exp_avg"])
         assert torch.equal(sa["exp_avg_sq"], sb["exp_avg_sq"])
     # the state dict (what a checkpoint holds) is the same

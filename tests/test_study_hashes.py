@@ -21,21 +21,39 @@ import study_hashes
 RECORDED = json.loads(study_hashes.FIXTURE.read_text(encoding="utf-8"))
 
 
-# The SAC cells take about a minute each: they run with the slow tests (CI runs both).
-CELLS = [pytest.param(c, marks=pytest.mark.slow) if "sac" in c else c for c in study_hashes.CELLS]
+# The SAC cells take about a minute each: they run with the slow tests (CI runs both), each
+# on its own; the others run as one sweep (one interpreter start-up for all of them).
+SLOW = [c for c in study_hashes.CELLS if "sac" in c]
+FAST = [c for c in study_hashes.CELLS if c not in SLOW]
 
 
-@pytest.mark.parametrize("cell", CELLS)
-def test_study_cell_gives_the_recorded_csv_bytes(cell, tmp_path):
+@pytest.fixture(scope="module")
+def fast_cells(tmp_path_factory):
+    return study_hashes.run_cells(FAST, tmp_path_factory.mktemp("cells") / "sweep")
+
+
+@pytest.fixture(scope="module")
+def grouped_cells(tmp_path_factory):
+    return study_hashes.run_groups(list(study_hashes.GROUPED), tmp_path_factory.mktemp("groups"))
+
+
+@pytest.mark.parametrize("cell", FAST)
+def test_study_cell_gives_the_recorded_csv_bytes(cell, fast_cells):
+    assert fast_cells[cell] == RECORDED[cell]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cell", SLOW)
+def test_slow_study_cell_gives_the_recorded_csv_bytes(cell, tmp_path):
     if cell.endswith("sbx") and importlib.util.find_spec("sbx") is None:
         pytest.skip("sbx (the jax extra) is not installed")
     assert study_hashes.run_cell(cell, tmp_path / cell) == RECORDED[cell]
 
 
 @pytest.mark.parametrize("grouped", study_hashes.GROUPED)
-def test_study_cell_trained_as_a_group_gives_the_recorded_csv_bytes(grouped, tmp_path):
+def test_study_cell_trained_as_a_group_gives_the_recorded_csv_bytes(grouped, grouped_cells):
     """How ``make reproduce`` trains REINFORCE (hydra/launcher=vectorized): docs/results' bytes."""
-    assert study_hashes.run_group(grouped, tmp_path / "sweep") == RECORDED[grouped]
+    assert grouped_cells[grouped] == RECORDED[grouped]
 
 
 @pytest.mark.parametrize("grouped", study_hashes.GROUPED)

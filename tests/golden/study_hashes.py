@@ -60,6 +60,47 @@ def run_cell(cell: str, out: Path) -> dict[str, str]:
     return {name: csv_hash(out / name) for name in CSVS if (out / name).exists()}
 
 
+def _sweep(cells: list[str], seeds: tuple[int, ...], launcher: str, out: Path) -> None:
+    cmd = [
+        sys.executable, "-m", "rllab3", "-m", "+cell=" + ",".join(f"quick/{c}" for c in cells),
+        f"seed={','.join(map(str, seeds))}", *overrides(cells[0])[2:],
+        f"hydra/launcher={launcher}", f"hydra.sweep.dir={out}",
+    ]  # fmt: skip
+    if launcher == "vectorized":
+        cmd.append("hydra.launcher.n_jobs=1")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    subprocess.run(cmd, check=True, env=env, capture_output=True, text=True, timeout=900)
+
+
+def _job_dir(out: Path, cell: str, seed: int | None = None) -> Path:
+    """A job's directory in a sweep of ``_sweep``: named by the swept keys (cell, and seed)."""
+    return out / (f"cell=quick_{cell}" + ("" if seed is None else f",seed={seed}"))
+
+
+def run_cells(cells: list[str], out: Path) -> dict[str, dict[str, str]]:
+    """The cells (seed 0) as one sweep through the CLI: Hydra's basic launcher runs them in turn
+    in one process (each a single run, as ``run_cell``'s, without an interpreter each)."""
+    _sweep(cells, (0,), "basic", out)
+    return {c: {n: csv_hash(_job_dir(out, c) / n) for n in CSVS if (_job_dir(out, c) / n).exists()}
+            for c in cells}  # fmt: skip
+
+
+def run_groups(grouped: list[str], out: Path) -> dict[str, dict[str, str]]:
+    """The REINFORCE cells' seeds as one vectorized sweep: one group per cell (``run_group``'s
+    groups, all in one process); each cell's seeds' hashes."""
+    cells = [g.removesuffix("@vectorized") for g in grouped]
+    _sweep(cells, GROUP_SEEDS, "vectorized", out)
+    return {
+        g: {
+            f"seed={seed}/{name}": csv_hash(_job_dir(out, c, seed) / name)
+            for seed in GROUP_SEEDS
+            for name in CSVS
+            if (_job_dir(out, c, seed) / name).exists()
+        }
+        for g, c in zip(grouped, cells, strict=True)
+    }
+
+
 def run_group(grouped: str, out: Path) -> dict[str, str]:
     """Run the cell's seeds as one group (a vectorized sweep into ``out``); each seed's hashes."""
     cell = grouped.removesuffix("@vectorized")
