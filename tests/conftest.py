@@ -62,8 +62,6 @@ LONG_TESTS = {
     "tests/test_tracking.py::test_ppo_logs_the_same_keys_through_the_same_path",
     "tests/test_reliability.py::test_sigterm_in_the_test_phase_stops_and_resume_tests_again",
     "tests/test_overrides.py::test_sbx_overrides_reach_the_model",
-    "tests/test_envs_any.py::test_reinforce_trains_and_tests_on_the_env[pendulum]",
-    "tests/test_envs_any.py::test_reinforce_trains_and_tests_on_the_env[module_id]",
     "tests/test_algorithms.py::test_tiny_cli_run_of_every_new_algorithm",
     "tests/test_algorithms.py::test_report_has_a_section_per_env_and_algorithm",
     "tests/test_reliability.py::test_sigkill_three_times_then_resume_is_identical_to_uninterrupted",

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +33,6 @@ from rllab3.registry import load_run_config, validate
 TESTS = Path(__file__).resolve().parent
 TINY = ["algo.episodes=3", "eval.episodes=2", "progress=off"]
 PLANE = "rllab3_test_envs:PlaneReach-v0"  # tests/rllab3_test_envs.py registers it
-# the CLI's subprocess imports the test env module from tests/
-WITH_TEST_ENVS = {"PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
 
 PRESETS = {  # preset -> (gymnasium id, action space class)
     "continuous_cartpole": ("ContinuousCartPole-v0", spaces.Box),
@@ -262,10 +259,10 @@ def test_one_dim_gymnasium_box_gets_arrays_and_the_lab_cartpole_floats():
     ],
     ids=["pendulum", "mountain_car_continuous", "acrobot", "cartpole", "gymnasium", "module_id"],
 )
-def test_reinforce_trains_and_tests_on_the_env(cli, tmp_path, args, negative):
-    res = cli(*args, *TINY, "hydra.run.dir=run", env=WITH_TEST_ENVS)
-    assert res.returncode == 0, res.stderr
-    run = tmp_path / "run"
+def test_reinforce_trains_and_tests_on_the_env(tmp_path, monkeypatch, args, negative):
+    # in the test process (the CLI's own path is test_cli's): the env, not the start-up
+    monkeypatch.syspath_prepend(str(TESTS))
+    run = train_run([*args, *TINY], tmp_path / "run")[0].path
     rewards, evals = pd.read_csv(run / "rewards.csv"), pd.read_csv(run / "eval.csv")
     assert len(rewards) == 3 and len(evals) == 2
     assert ((rewards["return"] < 0) == negative).all()  # the env's rewards, not +1 per step

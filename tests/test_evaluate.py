@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 
@@ -9,17 +10,27 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import run_cli
+from inprocess import train_run
 from rllab3.algorithms.reinforce import Policy
 from rllab3.config import EnvConfig
 from rllab3.evaluate import main as evaluate_main
 from rllab3.evaluation import evaluate_batched_cartpole, evaluate_sequential
 
 
-@pytest.fixture
-def reinforce_run(cli, tmp_path):
-    res = cli("algo.episodes=60", "eval.episodes=7", "progress=off", "hydra.run.dir=run")
+@pytest.fixture(scope="module")
+def trained_once(tmp_path_factory):
+    root = tmp_path_factory.mktemp("evaluate")
+    args = ["algo.episodes=60", "eval.episodes=7", "progress=off", "hydra.run.dir=run"]
+    res = run_cli(args, root)
     assert res.returncode == 0, res.stderr
-    return tmp_path / "run"
+    return root / "run"
+
+
+@pytest.fixture
+def reinforce_run(trained_once, tmp_path):
+    """A copy of one CLI run for each test (they delete and rewrite its files)."""
+    return shutil.copytree(trained_once, tmp_path / "run")
 
 
 def test_reevaluation_reproduces_eval_csv(reinforce_run, tmp_path):
@@ -105,18 +116,9 @@ def test_batched_evaluation_equals_sequential_for_reinforce(squash):
         assert (magnitude > 1).mean() > 0.3 and (magnitude > 2).mean() > 0.1, magnitude.mean()
 
 
-def test_reevaluation_reproduces_a_ppo_run(cli, tmp_path):
-    res = cli(
-        "algo=ppo",
-        "algo.total_timesteps=1024",
-        "algo.n_steps=512",
-        "algo.eval_freq=512",
-        "eval.episodes=5",
-        "progress=off",
-        "hydra.run.dir=ppo",
-    )
-    assert res.returncode == 0, res.stderr
-    run = tmp_path / "ppo"
+def test_reevaluation_reproduces_a_ppo_run(tmp_path):
+    args = ["algo=ppo", "algo.total_timesteps=1024", "algo.n_steps=512", "algo.eval_freq=512"]
+    run = train_run([*args, "eval.episodes=5"], tmp_path / "ppo")[0].path
     original = (run / "eval.csv").read_bytes()
     (run / "eval.csv").unlink()
     assert evaluate_main([str(run), "--write"]) == 0

@@ -25,6 +25,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from conftest import run_cli
+from inprocess import train_run
 from rllab3.algorithms import sb3_io
 from rllab3.algorithms.sb3 import build_model, deterministic_actor, make_train_env
 from rllab3.algorithms.sb3_config import NOT_FROM_CONFIG, RLLAB3_KEYS, sb3_base_class, sb3_kwargs
@@ -78,14 +79,15 @@ CARTPOLE = OmegaConf.create(
 
 @pytest.fixture(scope="module")
 def tiny_runs(tmp_path_factory):
-    """Each algorithm twice with seed 3 (``a``, ``b``): the runs several tests read."""
+    """Each algorithm twice with seed 3: ``a`` through the CLI, ``b`` in the test process (the
+    same files: what test_same_seed_same_files checks); the runs several tests read."""
     root = tmp_path_factory.mktemp("sb3")
     runs = {}
     for algo, args in TINY.items():
-        for name in ("a", "b"):
-            res = run_cli([*args, *COMMON, "seed=3", f"hydra.run.dir={algo}_{name}"], root)
-            assert res.returncode == 0, res.stderr
-            runs[algo, name] = root / f"{algo}_{name}"
+        res = run_cli([*args, *COMMON, "seed=3", f"hydra.run.dir={algo}_a"], root)
+        assert res.returncode == 0, res.stderr
+        runs[algo, "a"] = root / f"{algo}_a"
+        runs[algo, "b"] = train_run([*args, *COMMON, "seed=3"], root / f"{algo}_b")[0].path
     return runs
 
 
@@ -176,8 +178,7 @@ def test_same_seed_same_files(tiny_runs, algo):
 
 
 def test_other_seed_differs(tiny_runs, tmp_path):
-    res = run_cli([*TINY["ppo"], *COMMON, "seed=4", "hydra.run.dir=run"], tmp_path)
-    assert res.returncode == 0, res.stderr
+    train_run([*TINY["ppo"], *COMMON, "seed=4"], tmp_path / "run")
     assert _without_wall_time(tmp_path / "run" / "rewards.csv") != _without_wall_time(
         tiny_runs["ppo", "a"] / "rewards.csv"
     )
@@ -188,9 +189,7 @@ def default_runs(tmp_path_factory):
     """PPO (one rollout) and SAC (200 steps) with nothing but the budget changed, seed 0."""
     root = tmp_path_factory.mktemp("sb3_defaults")
     for algo, steps in DEFAULT_BUDGET.items():
-        args = [f"algo={algo}", f"algo.total_timesteps={steps}", *COMMON, f"hydra.run.dir={algo}"]
-        res = run_cli(args, root)
-        assert res.returncode == 0, res.stderr
+        train_run([f"algo={algo}", f"algo.total_timesteps={steps}", *COMMON], root / algo)
     return root
 
 
@@ -235,21 +234,14 @@ def test_hyperparameters_in_the_zips_are_tables_3_and_4(default_runs, compose_cf
         assert run.baseline.name == "none" and run.threads == 1 and run.eval.episodes == 100
 
 
-def test_discrete_cartpole_with_ppo(cli, tmp_path):
-    res = cli(*TINY["ppo"], "algo.total_timesteps=1024", "env=cartpole", *COMMON, "hydra.run.dir=r")
-    assert res.returncode == 0, res.stderr
+def test_discrete_cartpole_with_ppo(tmp_path):
+    train_run([*TINY["ppo"], "algo.total_timesteps=1024", "env=cartpole", *COMMON], tmp_path / "r")
     assert json.loads((tmp_path / "r" / "summary.json").read_text())["status"] == "completed"
 
 
-def test_tensorboard_of_sb3s_logger(cli, tmp_path):
-    res = cli(
-        *TINY["sac"],
-        "algo.total_timesteps=150",
-        "logger.tensorboard=true",
-        *COMMON,
-        "hydra.run.dir=r",
-    )
-    assert res.returncode == 0, res.stderr
+def test_tensorboard_of_sb3s_logger(tmp_path):
+    args = [*TINY["sac"], "algo.total_timesteps=150", "logger.tensorboard=true", *COMMON]
+    train_run(args, tmp_path / "r")
     assert list((tmp_path / "r" / "tensorboard").glob("events.out.tfevents.*"))
 
 
@@ -615,9 +607,7 @@ def test_interrupt_checkpoints_and_resume_completes(tmp_path, algo, args, rows, 
 
 
 def test_periodic_checkpoint_keeps_only_the_latest(tiny_runs, tmp_path):
-    args = [*TINY["ppo"], "checkpoint.every_steps=512", *COMMON, "seed=3", "hydra.run.dir=r"]
-    res = run_cli(args, tmp_path)
-    assert res.returncode == 0, res.stderr
+    train_run([*TINY["ppo"], "checkpoint.every_steps=512", *COMMON, "seed=3"], tmp_path / "r")
     checkpoints = tmp_path / "r" / "checkpoints"
     pointer = json.loads((checkpoints / "sb3_latest.json").read_text())
     assert pointer["timesteps"] == 2048 and pointer["state"]["evaluations"] == 2
