@@ -67,11 +67,12 @@ class Pair:
 PAIRS = (
     Pair("ppo", "CartPole-v1", 100_000, "500.0 +- 0.0 (100k)"),
     Pair("dqn", "CartPole-v1", 50_000, "500.0 +- 0.0 (50k)"),
-    Pair("sac", "Pendulum-v1", 20_000, "-157.0 +- 88.7 (20k)"),
-    Pair("td3", "Pendulum-v1", 20_000, "-151.9 +- 90.2 (20k)"),
     Pair("ppo", "MountainCarContinuous-v0", 20_000, "88.3 +- 2.6 (20k)"),
     # the costly pairs at a budget that fits (rl-zoo trains them on 1M steps)
     Pair("ppo", "LunarLander-v3", 100_000, "242.1 +- 31.8 (1M, LunarLander-v2)"),
+    # off-policy: one gradient step per env step, 6-15 minutes a run on this machine's core
+    Pair("sac", "Pendulum-v1", 20_000, "-157.0 +- 88.7 (20k)"),
+    Pair("td3", "Pendulum-v1", 20_000, "-151.9 +- 90.2 (20k)"),
     Pair("sac", "Hopper-v5", 30_000, "2325.5 +- 1129.7 (1M, Hopper-v3)", entry="Hopper-v4"),
     Pair("tqc", "Pendulum-v1", 20_000, "not in benchmark.md"),
 )
@@ -166,23 +167,24 @@ def rllab3_run(pair: Pair, seed: int, budget: int, work: Path, cpu: int | None) 
     return {"return": float(last["return_mean"]), "steps": steps, "wall_s": wall, "cpu_s": cpu_s}
 
 
-def measure(pair: Pair, seeds: list[int], budget: int, work: Path) -> dict:
-    """Both sides at each seed, side by side (one CPU each)."""
+def measure(pair: Pair, seeds: list[int], budget: int, work: Path, done: dict, save) -> dict:
+    """Both sides at each seed not in ``done`` (seed -> both runs), side by side (one CPU
+    each), ``save()`` after each seed; every seed's runs, in the order of ``seeds``."""
     cpus = _cpus()
     cpu_zoo, cpu_ours = (cpus[0], cpus[1]) if len(cpus) > 1 else (None, None)
-    zoo, ours = [], []
     with ThreadPoolExecutor(max_workers=2) as pool:
-        for seed in seeds:
+        for seed in (s for s in seeds if str(s) not in done):
             a = pool.submit(zoo_run, pair, seed, budget, work, cpu_zoo)
             b = pool.submit(rllab3_run, pair, seed, budget, work, cpu_ours)
-            zoo.append(a.result())
-            ours.append(b.result())
+            zoo, ours = a.result(), b.result()
+            done[str(seed)] = {"zoo": zoo, "rllab3": ours}
+            save()
             print(
-                f"  seed {seed}: rl-zoo3 {zoo[-1]['return']:9.2f} ({zoo[-1]['wall_s']:6.1f} s)"
-                f"  rllab3 {ours[-1]['return']:9.2f} ({ours[-1]['wall_s']:6.1f} s)",
+                f"  seed {seed}: rl-zoo3 {zoo['return']:9.2f} ({zoo['wall_s']:6.1f} s)"
+                f"  rllab3 {ours['return']:9.2f} ({ours['wall_s']:6.1f} s)",
                 flush=True,
             )
-    return {"zoo": zoo, "rllab3": ours}
+    return {side: [done[str(s)][side] for s in seeds] for side in ("zoo", "rllab3")}
 
 
 def compare(result: dict) -> dict:
@@ -251,27 +253,37 @@ def main() -> None:
     parser.add_argument("--pairs", default="", help="algo:env_id,... (default: all eight)")
     parser.add_argument("--quick", action="store_true", help="2 seeds, 2%% budgets, no section")
     parser.add_argument(
-        "--raw", type=Path, help="JSON of every run, written after each pair; pairs in it are kept"
+        "--raw", type=Path, help="JSON of every run, written after each seed; runs in it are kept"
+    )
+    parser.add_argument(
+        "--report-only", action="store_true", help="train nothing: the section from --raw's runs"
     )
     args = parser.parse_args()
     wanted = {tuple(p.split(":", 1)) for p in args.pairs.split(",") if p}
     pairs = [p for p in PAIRS if not wanted or (p.algo, p.env_id) in wanted]
     seeds = list(range(2 if args.quick else args.seeds))
     raw = json.loads(args.raw.read_text()) if args.raw and args.raw.exists() else {}
-    rows = []
+
+    def save() -> None:
+        if args.raw:
+            args.raw.write_text(json.dumps(raw, indent=1))
+
+    rows, missing = [], []
     with tempfile.TemporaryDirectory(prefix="rllab3_zoo_") as tmp:
         for pair in pairs:
             budget = max(pair.budget // 50, 2_000) if args.quick else pair.budget
-            key = f"{pair.algo}:{pair.env_id}:{budget}:{','.join(map(str, seeds))}"
-            if key not in raw:
-                print(
-                    f"{pair.algo} {pair.env_id}: {budget:,} steps x {len(seeds)} seeds", flush=True
-                )
-                raw[key] = measure(pair, seeds, budget, Path(tmp))
-                if args.raw:
-                    args.raw.write_text(json.dumps(raw, indent=1))
-            rows.append((pair, budget, compare(raw[key])))
+            done = raw.setdefault(f"{pair.algo}:{pair.env_id}:{budget}", {})
+            if args.report_only and not all(str(s) in done for s in seeds):
+                missing.append(f"{pair.algo} {pair.env_id} ({len(done)} of {len(seeds)} seeds)")
+                continue
+            print(f"{pair.algo} {pair.env_id}: {budget:,} steps x {len(seeds)} seeds", flush=True)
+            result = measure(pair, seeds, budget, Path(tmp), done, save)
+            rows.append((pair, budget, compare(result)))
     text = section(rows, seeds)
+    if missing:
+        text += (
+            "\n\nNot measured yet (`--raw` keeps every finished seed): " + ", ".join(missing) + "."
+        )
     print(text)
     if not args.quick and not wanted:
         print(f"wrote {write_section('zoo', text)}")

@@ -88,6 +88,7 @@ LONG_TESTS = {
     "tests/test_sweeps.py::test_unfinished_job_resumes_from_its_checkpoint",
     "tests/test_sweeps.py::test_joblib_runs_a_four_job_sweep_two_at_a_time",
     "tests/test_tracking.py::test_a_sweeps_jobs_share_a_group",
+    "tests/test_tracking.py::test_jobs_starting_together_on_a_new_store_all_get_their_runs",
     "tests/test_sb3.py::test_a_fresh_ppo_run_builds_one_model_and_validates_once",
     "tests/test_experiments.py::test_study_is_the_union_of_table1_and_table2",
     "tests/test_wrappers.py::test_ppo_with_a_cnn_policy_trains_on_pong_and_reevaluates",
