@@ -612,7 +612,8 @@ def test_periodic_checkpoint_keeps_only_the_latest(tiny_runs, tmp_path):
     pointer = json.loads((checkpoints / "sb3_latest.json").read_text())
     assert pointer["timesteps"] == 2048 and pointer["state"]["evaluations"] == 2
     assert sorted(p.name for p in checkpoints.iterdir()) == ["sb3_2048", "sb3_latest.json"]
-    assert {p.name for p in (checkpoints / "sb3_2048").iterdir()} == {"model.zip", "best_model.zip"}
+    saved = {p.name for p in (checkpoints / "sb3_2048").iterdir()}
+    assert saved == {"model.zip", "best_model.zip", "run_state.json", "run_state.npz"}
     # Checkpointing does not touch training.
     for name in ("rewards.csv", "losses.csv", "evaluations.csv"):
         assert _without_wall_time(tmp_path / "r" / name) == _without_wall_time(

@@ -32,6 +32,7 @@ from rllab3.algorithms.sb3_callbacks import SELECTION_SEED
 from rllab3.algorithms.sb3_envs import frozen_observation
 from rllab3.config import ConfigError, to_container, with_added_keys
 from rllab3.envs import is_bare_lab_cartpole, make_env
+from rllab3.envs.replay import EpisodeReplay
 from rllab3.evaluate import main as evaluate_main
 from rllab3.evaluation import evaluate_policy, first_observation, make_test_vec_env
 from rllab3.launch import plan
@@ -100,7 +101,8 @@ def test_a_gymnasium_wrapper_gets_its_kwargs_in_order_above_the_monitor():
     assert obs[-1] == pytest.approx(1 / 200)  # the time, normalised by Pendulum's 200 steps
     # SB3's Monitor records the env's own episodes beneath the wrappers (as rl-zoo puts it)
     for train_env in (make_train_env(run.env), make_train_env(run.env, 2).envs[1]):
-        assert type(train_env) is ClipAction and type(train_env.env.env) is Monitor
+        assert type(train_env) is EpisodeReplay  # outside everything: exact resume's replay
+        assert type(train_env.env) is ClipAction and type(train_env.env.env.env) is Monitor
     # the lab's CartPole with a wrapper leaves its fast paths: its episodes go through the env
     lab = run_config(["env.wrappers=[{name: ClipAction}]"])
     assert not is_bare_lab_cartpole(lab.env) and not Lockstep(lab).lab

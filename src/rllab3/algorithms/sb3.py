@@ -29,10 +29,11 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.preprocessing import is_image_space
 
 from rllab3 import rundir as rd
-from rllab3.algorithms import sb3_io
+from rllab3.algorithms import sb3_io, sb3_resume
 from rllab3.algorithms.contrib import check_env as check_contrib_env
 from rllab3.algorithms.contrib import contrib_actor
 from rllab3.algorithms.sb3_callbacks import (
@@ -42,6 +43,7 @@ from rllab3.algorithms.sb3_callbacks import (
     LearnStopped,
     LossesWriter,
     ModelSelection,
+    OnPolicyDumps,
     SB3State,
     StopOnRequest,
     TrainTimesteps,
@@ -146,7 +148,11 @@ def reference_model(run: Any) -> BaseAlgorithm:
 
 
 def load_model(
-    run: Any, path: Path, env: Any = None, reference: BaseAlgorithm | None = None
+    run: Any,
+    path: Path,
+    env: Any = None,
+    reference: BaseAlgorithm | None = None,
+    force_reset: bool = True,
 ) -> BaseAlgorithm:
     """A model zip of this run, loaded without unpickling (SB3's loader with trust_pickles);
     its config-dependent entries come from ``reference`` (a model of the same config, e.g.
@@ -157,6 +163,7 @@ def load_model(
         (lambda: reference) if reference is not None else (lambda: reference_model(run)),
         env=env,
         trust=run.trust_pickles,
+        force_reset=force_reset,
     )
 
 
@@ -236,11 +243,14 @@ def save_checkpoint(
     save_normalization(model, folder / "model.zip")
     if getattr(model, "replay_buffer", None) is not None:
         sb3_io.save_replay_buffer(model.replay_buffer, folder)
+    sb3_resume.save(model, folder)
     best = rundir.model_path("best", ".zip")
     if best.exists():
         copy_model(best, folder / best.name)
-    state.pending_train_values = {
-        k: float(v) for k, v in model.logger.name_to_value.items() if k.startswith("train/")
+    state.pending_train_values = {  # ints stay ints: losses.csv writes 10, not 10.0
+        k: int(v) if isinstance(v, int | np.integer) else float(v)
+        for k, v in model.logger.name_to_value.items()
+        if k.startswith("train/")
     }
     rd.atomic_write_json(
         root / CHECKPOINT_STATE,
@@ -261,10 +271,11 @@ def save_checkpoint(
 
 def load_checkpoint(
     run: Any, rundir: rd.RunDir, env: Any
-) -> tuple[BaseAlgorithm, SB3State, Counters, Path]:
-    """The model, state, counters and folder of the last checkpoint (``CheckpointError``
-    naming what is wrong). Reads only: the checkpoint's best model is checked here and put back
-    into the run by :func:`restore_best_model` once the resume checks have passed."""
+) -> tuple[BaseAlgorithm, SB3State, Counters, Path, Any]:
+    """The model, state, counters, folder and run state (:mod:`sb3_resume`; None in an older
+    checkpoint) of the last checkpoint (``CheckpointError`` naming what is wrong). Reads only:
+    the checkpoint's best model is checked here and put back into the run by
+    :func:`restore_best_model` once the resume checks have passed."""
     pointer = rundir.checkpoint_dir / CHECKPOINT_STATE
     try:
         data = rd.read_json(pointer)
@@ -274,10 +285,11 @@ def load_checkpoint(
         counted = {name: saved.pop(name) for name in SAVED_COUNTERS}
         state = SB3State(**saved)
         folder = rundir.checkpoint_dir / data["folder"]
-        model = load_model(run, folder / "model.zip", env=env)
+        model = load_model(run, folder / "model.zip", env=env, force_reset=False)
         restore_normalization(model, folder / "model.zip", run.env)
         if getattr(model, "replay_buffer", None) is not None:
             sb3_io.load_replay_buffer(model, folder, trust=run.trust_pickles)
+        run_state = sb3_resume.load(folder)
         best = folder / rundir.model_path("best", ".zip").name
         if best.exists() and not run.trust_pickles:
             sb3_io.custom_objects(best, reference_model(run))
@@ -285,7 +297,8 @@ def load_checkpoint(
         raise
     except (OSError, KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{pointer}: cannot resume from this checkpoint: {err}") from None
-    return model, state, Counters(timesteps=int(model.num_timesteps), **counted), folder
+    counters = Counters(timesteps=int(model.num_timesteps), **counted)
+    return model, state, counters, folder, run_state
 
 
 def restore_best_model(rundir: rd.RunDir, folder: Path) -> None:
@@ -335,9 +348,18 @@ class SB3Learner:
     def restore(self, ctx: RunContext) -> Counters | None:
         if not (ctx.rundir.checkpoint_dir / CHECKPOINT_STATE).exists():
             return None  # a resume before the first checkpoint: a fresh start
-        model, state, counters, self.folder = load_checkpoint(self.run, ctx.rundir, self.env)
-        # Wrapped into numpy's seed range (identical for every sum below 2**32).
-        model.set_random_seed((self.run.seed + model.num_timesteps) % (MAX_SEED + 1))
+        model, state, counters, self.folder, run_state = load_checkpoint(
+            self.run, ctx.rundir, self.env
+        )
+        why = sb3_resume.not_exact(self.run, model)
+        if why is None and run_state is None:
+            why = "the checkpoint was written by an rllab3 without exact resume"
+        if why is None:
+            why = sb3_resume.restore(model, *run_state)
+        if why is not None:  # continue, reseeded (wrapped into numpy's seed range)
+            print(f"rllab3: notice: resume continues, not exactly: {why}", file=sys.stderr)
+            model._last_obs = None  # SB3 resets the env as learn starts
+            model.set_random_seed((self.run.seed + model.num_timesteps) % (MAX_SEED + 1))
         self.resume_slack = getattr(model, "n_steps", 0) * model.n_envs  # PPO's last rollout
         if not collects_rollouts(model):  # ARS's last update: all its candidates' episodes
             self.resume_slack = sys.maxsize
@@ -364,6 +386,7 @@ class SB3Learner:
         self._learn_time_before = state.learn_time_s
         self._selection_time_before = state.selection_time_s
         stop = StopOnRequest(ctx)
+        on_policy = isinstance(model, OnPolicyAlgorithm)
         callbacks = CallbackList(
             [
                 TrainTimesteps(losses),
@@ -371,6 +394,7 @@ class SB3Learner:
                 ModelSelection(ctx, state, self.selection_actor),
                 Checkpointer(ctx),
                 stop,
+                *([OnPolicyDumps(algo.log_interval)] if on_policy else []),
             ]
         )
         try:
@@ -378,14 +402,16 @@ class SB3Learner:
                 model.learn(
                     total_timesteps=max(algo.total_timesteps - start_timesteps, 0),
                     callback=callbacks,
-                    log_interval=algo.log_interval,
+                    log_interval=None if on_policy else algo.log_interval,
                     reset_num_timesteps=not ctx.resumed or start_timesteps == 0,
                 )
             self._learn_time = ctx.clock.total()
             self._selection_time = ctx.clock.paused_s.get("selection", 0.0)
             if not stop.stopped:  # learn ended with a train(): the last update is at the last step
                 losses.train_timesteps = model.num_timesteps
-            model.logger.dump(model.num_timesteps)  # the last update's values (SB3 dumps before)
+                model.logger.dump(model.num_timesteps)  # its values (SB3 dumps before a train)
+            # stopped: the values not yet written go into the checkpoint, and the resumed run
+            # writes them where the uninterrupted one does
             ctx.counters.timesteps = int(model.num_timesteps)
             if stop.stopped:
                 ctx.checkpoint()

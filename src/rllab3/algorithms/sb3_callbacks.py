@@ -153,6 +153,26 @@ class CandidateEpisodes(BaseCallback):
         return True
 
 
+class OnPolicyDumps(BaseCallback):
+    """An on-policy algorithm's logger dumps (``losses.csv``'s rows) every ``log_interval``
+    rollouts counted from the run's start. SB3's ``learn`` counts them from its own start, so
+    a resumed run would dump elsewhere; ``learn`` runs with ``log_interval=None`` and this
+    dumps as each rollout ends, right where SB3's loop would (``dump_logs`` after it)."""
+
+    def __init__(self, log_interval: int):
+        super().__init__()
+        self.log_interval = log_interval
+
+    def _on_rollout_end(self) -> None:
+        model = self.model
+        rollouts = model.num_timesteps // (model.n_steps * model.n_envs)
+        if rollouts % self.log_interval == 0:
+            model.dump_logs(rollouts)
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class EpisodeLog(BaseCallback):
     """Each finished training episode (Monitor's episode info) to the Runner."""
 
@@ -204,35 +224,57 @@ class ModelSelection(BaseCallback):
 
 
 class Checkpointer(BaseCallback):
-    """At the Runner's checkpoint schedule (``checkpoint.every_steps``): a checkpoint."""
+    """At the Runner's checkpoint schedule (``checkpoint.every_steps``): a checkpoint, taken as
+    the next rollout starts (or training ends), where SB3's loop has nothing in flight (the
+    last ``train()`` done, no step of the new rollout taken): what exact resume restarts from
+    (:mod:`rllab3.algorithms.sb3_resume`). ARS, which has no such loop, checkpoints at the step."""
 
     def __init__(self, ctx: RunContext):
         super().__init__()
         self.ctx = ctx
+        self.due = False
+
+    def _on_rollout_start(self) -> None:
+        if self.due:
+            self.due = False
+            self.ctx.checkpoint()
+
+    def _on_training_end(self) -> None:  # the loop's end is such a point too
+        self._on_rollout_start()
 
     def _on_step(self) -> bool:
         self.ctx.counters.timesteps = self.num_timesteps
         if self.ctx.checkpoint_due():
-            self.ctx.checkpoint()
+            if collects_rollouts(self.model):
+                self.due = True
+            else:
+                self.ctx.checkpoint()
         return True
 
 
 class LearnStopped(Exception):
-    """A stop request ending ARS's ``learn``, which ignores a callback's False (its weights stay
-    those of its last update: the candidates' evaluation it interrupts is dropped)."""
+    """A stop request ending ``learn`` as a rollout starts (and ARS's, which ignores a
+    callback's False: its weights stay those of its last update, the candidates' evaluation it
+    interrupts is dropped)."""
 
 
 class StopOnRequest(BaseCallback):
-    """Ends ``learn`` at the next step once the Runner's stop flag is set."""
+    """Ends ``learn`` once the Runner's stop flag is set: as the next rollout starts (the
+    rollout in progress and its ``train()`` finish first: the point a checkpoint resumes from
+    exactly), ARS at the next step."""
 
     def __init__(self, ctx: RunContext):
         super().__init__()
         self.ctx = ctx
         self.stopped = False
 
-    def _on_step(self) -> bool:
+    def _on_rollout_start(self) -> None:
         if self.ctx.stopping:
             self.stopped = True
-            if not collects_rollouts(self.model):
-                raise LearnStopped
-        return not self.stopped
+            raise LearnStopped
+
+    def _on_step(self) -> bool:
+        if self.ctx.stopping and not collects_rollouts(self.model):
+            self.stopped = True
+            raise LearnStopped
+        return True

@@ -33,6 +33,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack,
 from rllab3 import rundir as rd
 from rllab3.checkpoint import CheckpointError
 from rllab3.envs import env_spaces, gym_wrappers, make_bare_env, make_env, vec_wrapped
+from rllab3.envs.replay import EpisodeReplay
 from rllab3.envs.wrappers import apply_wrappers
 
 STATS_FORMAT = "rllab3-vecnormalize/1"
@@ -46,14 +47,15 @@ def normalizes(env_cfg: Any) -> bool:
 
 
 def make_train_env(env_cfg: Any, n_envs: int = 1, gamma: float = DEFAULT_GAMMA) -> Any:
-    """The training env (the module's docstring): a ``Monitor``-wrapped env, or a VecEnv."""
+    """The training env (the module's docstring): a ``Monitor``-wrapped env, or a VecEnv.
+    Each env is an :class:`EpisodeReplay` outside everything (what exact resume replays)."""
     if n_envs == 1 and not vec_wrapped(env_cfg):
-        return make_env(env_cfg, beneath=Monitor)
+        return EpisodeReplay(make_env(env_cfg, beneath=Monitor))
     venv: VecEnv = make_vec_env(
         lambda: make_bare_env(env_cfg),
         n_envs=n_envs,
         vec_env_cls=DummyVecEnv,
-        wrapper_class=lambda env: apply_wrappers(env, gym_wrappers(env_cfg)),
+        wrapper_class=lambda env: EpisodeReplay(apply_wrappers(env, gym_wrappers(env_cfg))),
     )
     if normalizes(env_cfg):
         n = env_cfg.normalize

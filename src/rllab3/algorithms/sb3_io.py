@@ -119,19 +119,23 @@ def load_model(
     build_reference: Callable[[], BaseAlgorithm],
     env: Any = None,
     trust: bool = False,
+    force_reset: bool = True,
 ) -> BaseAlgorithm:
     """``cls.load(path)`` with every pickled entry of ``data`` rebuilt (see the module doc).
 
-    ``build_reference()`` builds a fresh model from the run's config (not needed with trust).
+    ``build_reference()`` builds a fresh model from the run's config (not needed with trust);
+    ``force_reset``: SB3's (False keeps the saved ``_last_obs``, for an exact resume).
     """
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
     try:
         if trust:
             warn_trusted(path)
-            return cls.load(path, env=env, device="cpu")
+            return cls.load(path, env=env, device="cpu", force_reset=force_reset)
         custom = custom_objects(path, build_reference())
-        model = cls.load(path, env=env, device="cpu", custom_objects=custom)
+        model = cls.load(
+            path, env=env, device="cpu", custom_objects=custom, force_reset=force_reset
+        )
         if set(custom) & set(FROM_PARAMETERS):
             from torch.nn.utils import parameters_to_vector
 
