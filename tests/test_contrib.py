@@ -373,7 +373,9 @@ def test_resume_continues_from_the_checkpoint(runs, name):
     summary = json.loads((resumed / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["train_timesteps"] >= BUDGET[name]
     pointer = json.loads((first / "checkpoints" / "sb3_latest.json").read_text())
-    assert pointer["timesteps"] == 200
+    # at the first rollout start from step 200 (checkpoint.every_steps), where it is exact:
+    # the on-policy ones' rollouts are 64 steps (their last ends at 256)
+    assert pointer["timesteps"] == (256 if "algo.n_steps=64" in TINY[name] else 200)
     state = pointer["state"]
     for csv, rows in (("rewards.csv", state["episodes"]), ("losses.csv", state["loss_rows"])):
         before = pd.read_csv(first / csv).drop(columns="wall_time_s", errors="ignore")

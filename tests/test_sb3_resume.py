@@ -50,6 +50,12 @@ SLOW = {
         "algo=maskable_ppo env=masked_choice algo.n_steps=256 checkpoint.every_steps=256",
         2048,
     ),
+    # a MuJoCo simulation and a Box2D world, rebuilt by replaying the episode in progress
+    "sac_hopper": (f"algo=sac env=gymnasium env.id=Hopper-v5 {OFF_POLICY}", 400),
+    "ppo_lunar_lander": (
+        "algo=ppo env=gymnasium env.id=LunarLander-v3 algo.n_steps=256 checkpoint.every_steps=256",
+        2048,
+    ),
     # VecNormalize's running returns and raw observation; Pendulum's episodes replayed
     "ppo_normalize": (
         "algo=ppo env=gymnasium env.id=Pendulum-v1 env.normalize.obs=true "
