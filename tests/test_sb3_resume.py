@@ -46,6 +46,7 @@ SLOW = {
     "crossq": (f"algo=crossq {OFF_POLICY}", 300),
     "qrdqn": ("algo=qrdqn env=cartpole algo.learning_starts=100 checkpoint.every_steps=100", 1200),
     "trpo": ("algo=trpo algo.n_steps=256 checkpoint.every_steps=256", 2048),
+    "recurrent_ppo": ("algo=recurrent_ppo algo.n_steps=128 checkpoint.every_steps=128", 1024),
     "maskable_ppo": (
         "algo=maskable_ppo env=masked_choice algo.n_steps=256 checkpoint.every_steps=256",
         2048,
@@ -122,7 +123,7 @@ def test_every_algorithm_stopped_three_times_equals_uninterrupted(name, tmp_path
 
 
 def test_what_does_not_resume_exactly_says_so_in_one_line(tmp_path, capfd):
-    overrides = ["algo=recurrent_ppo", "algo.n_steps=128", "checkpoint.every_steps=128"]
+    overrides = ["algo=ppo", "algo.use_sde=true", "algo.n_steps=128", "checkpoint.every_steps=128"]
     overrides += ["algo.total_timesteps=512", *COMMON]
     rewards = tmp_path / "run" / "rewards.csv"
 
@@ -134,7 +135,8 @@ def test_what_does_not_resume_exactly_says_so_in_one_line(tmp_path, capfd):
     assert train_run(overrides, tmp_path / "run", resume=True)[1]["status"] == "completed"
     notices = [line for line in capfd.readouterr().err.splitlines() if "not exactly" in line]
     assert notices == [
-        "rllab3: notice: resume continues, not exactly: RecurrentPPO's LSTM states are not saved"
+        "rllab3: notice: resume continues, not exactly: algo.use_sde=true (the exploration "
+        "noise drawn as a rollout starts is not saved)"
     ]
 
 

@@ -11,7 +11,8 @@ one only if everything else the next step reads is the same as well (issue #32):
 - each training env's state, rebuilt by replaying the episode in progress
   (:class:`rllab3.envs.replay.EpisodeReplay`), checked against the saved observation;
 - ``VecNormalize``'s running discounted returns and last raw observation (its statistics are
-  saved beside the model zip), and the state of Ornstein-Uhlenbeck action noise.
+  saved beside the model zip), the state of Ornstein-Uhlenbeck action noise, and
+  RecurrentPPO's LSTM states (which SB3's zip leaves out).
 
 A checkpoint is taken where SB3's loop has nothing in flight: as a rollout starts
 (:class:`rllab3.algorithms.sb3_callbacks.Checkpointer`); a stop request ends ``learn`` there too.
@@ -49,8 +50,6 @@ def not_exact(run: Any, model: Any) -> str | None:
         return "algo.use_sde=true (the exploration noise drawn as a rollout starts is not saved)"
     if run.env.frame_stack > 1:
         return "env.frame_stack (the stacked frames, and ALE's own RNG, are not saved)"
-    if hasattr(model, "_last_lstm_states"):
-        return f"{type(model).__name__}'s LSTM states are not saved"
     return None
 
 
@@ -91,6 +90,11 @@ def capture(model: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     for i, noise in enumerate(_noises(model)):
         if hasattr(noise, "noise_prev"):
             arrays[f"action_noise{i}"] = noise.noise_prev
+    lstm = getattr(model, "_last_lstm_states", None)  # RecurrentPPO (not in SB3's zip)
+    if lstm is not None:
+        for part in ("pi", "vf"):
+            for j, tensor in enumerate(getattr(lstm, part)):
+                arrays[f"lstm_{part}{j}"] = tensor.detach().cpu().numpy()
     return state, arrays
 
 
@@ -131,6 +135,17 @@ def restore(model: Any, state: dict[str, Any], arrays: dict[str, np.ndarray]) ->
     for i, noise in enumerate(_noises(model)):
         if f"action_noise{i}" in arrays:
             noise.noise_prev = arrays[f"action_noise{i}"].copy()
+    lstm = getattr(model, "_last_lstm_states", None)
+    if lstm is not None:
+        model._last_lstm_states = type(lstm)(
+            *(
+                tuple(
+                    torch.from_numpy(arrays[f"lstm_{part}{j}"].copy())
+                    for j in range(len(getattr(lstm, part)))
+                )
+                for part in ("pi", "vf")
+            )
+        )
     for i, env in enumerate(_dummy_vec_env(model).envs):
         if not isinstance(env, EpisodeReplay):
             return f"env {i} is not replayable (a run directory of an older rllab3)"
