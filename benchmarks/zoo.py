@@ -44,7 +44,7 @@ from scipy import stats
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from rllab3.report.stats import bootstrap_ci  # noqa: E402
-from sections import write_section  # noqa: E402
+from sections import SECTIONS, write_section  # noqa: E402
 
 EVAL_EPISODES = 10
 EVALUATIONS = 4  # per run, the last at the end of training
@@ -253,7 +253,10 @@ def main() -> None:
     parser.add_argument("--pairs", default="", help="algo:env_id,... (default: all eight)")
     parser.add_argument("--quick", action="store_true", help="2 seeds, 2%% budgets, no section")
     parser.add_argument(
-        "--raw", type=Path, help="JSON of every run, written after each seed; runs in it are kept"
+        "--raw",
+        type=Path,
+        help="JSON of every run, written after each seed; runs in it are kept "
+        "(default: benchmarks/sections/zoo.json, none with --quick)",
     )
     parser.add_argument(
         "--report-only", action="store_true", help="train nothing: the section from --raw's runs"
@@ -262,6 +265,8 @@ def main() -> None:
     wanted = {tuple(p.split(":", 1)) for p in args.pairs.split(",") if p}
     pairs = [p for p in PAIRS if not wanted or (p.algo, p.env_id) in wanted]
     seeds = list(range(2 if args.quick else args.seeds))
+    if args.raw is None and not args.quick:  # every measured seed, kept with the section
+        args.raw = SECTIONS / "zoo.json"
     raw = json.loads(args.raw.read_text()) if args.raw and args.raw.exists() else {}
 
     def save() -> None:
