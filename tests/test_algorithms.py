@@ -145,7 +145,9 @@ def test_several_training_envs(tmp_path):
     evaluations = pd.read_csv(rundir.file("evaluations.csv"))
     assert list(evaluations["timesteps"]) == [128, 252, 376, 500]
     pointer = json.loads((rundir.checkpoint_dir / "sb3_latest.json").read_text())
-    assert pointer["timesteps"] == 400  # the checkpoints at 200 and 400 (the last one kept)
+    # due at 200 and 400, each taken where it is exact: the next rollout start (256 steps:
+    # 4 envs x 64) and the end of training (512); the last one is kept
+    assert pointer["timesteps"] == 512
     losses = pd.read_csv(rundir.file("losses.csv"))
     assert list(losses["timesteps"]) == [256, 512]
 
@@ -160,7 +162,8 @@ def test_several_training_envs(tmp_path):
 
 def test_one_env_is_the_monitor_env_of_the_study():
     run = run_config(["algo=sac"])
-    assert type(make_train_env(run.env, 1)).__name__ == "Monitor"
+    env = make_train_env(run.env, 1)  # the lab's Monitor env, in exact resume's pass-through
+    assert type(env).__name__ == "EpisodeReplay" and type(env.env).__name__ == "Monitor"
 
 
 # ----------------------------------------------------------------------------- validation
