@@ -351,11 +351,7 @@ class SB3Learner:
         model, state, counters, self.folder, run_state = load_checkpoint(
             self.run, ctx.rundir, self.env
         )
-        why = sb3_resume.not_exact(self.run, model)
-        if why is None and run_state is None:
-            why = "the checkpoint was written by an rllab3 without exact resume"
-        if why is None:
-            why = sb3_resume.restore(model, *run_state)
+        why = sb3_resume.resume(self.run, model, run_state)
         if why is not None:  # continue, reseeded (wrapped into numpy's seed range)
             print(f"rllab3: notice: resume continues, not exactly: {why}", file=sys.stderr)
             model._last_obs = None  # SB3 resets the env as learn starts

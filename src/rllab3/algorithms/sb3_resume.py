@@ -53,13 +53,6 @@ def not_exact(run: Any, model: Any) -> str | None:
     return None
 
 
-def _dummy_vec_env(model: Any) -> Any:
-    venv = model.get_env()
-    while hasattr(venv, "venv"):
-        venv = venv.venv
-    return venv
-
-
 def _noises(model: Any) -> list[Any]:
     noise = getattr(model, "action_noise", None)
     return list(getattr(noise, "noises", [noise])) if noise is not None else []
@@ -80,7 +73,7 @@ def capture(model: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         "envs": [],
     }
     arrays = {"numpy_random_keys": mt, "torch_random": torch.get_rng_state().numpy()}
-    for i, env in enumerate(_dummy_vec_env(model).envs):
+    for i, env in enumerate(model.get_env().unwrapped.envs):
         begun, arrays[f"env{i}_actions"] = env.snapshot()
         state["envs"].append(begun)
     vec_normalize = model.get_vec_normalize_env()
@@ -117,6 +110,14 @@ def load(folder: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]] | None:
         return state, {name: data[name] for name in data.files}
 
 
+def resume(run: Any, model: Any, saved: tuple[dict[str, Any], dict] | None) -> str | None:
+    """Put ``saved`` (of :func:`load`) into ``model``; None, or why this resume is not exact."""
+    why = not_exact(run, model)
+    if why is None and saved is None:
+        why = "the checkpoint was written by an rllab3 without exact resume"
+    return why if why is not None else restore(model, *saved)
+
+
 def restore(model: Any, state: dict[str, Any], arrays: dict[str, np.ndarray]) -> str | None:
     """Put the run state into a model loaded from the same checkpoint (its env fresh); None,
     or why an env's replayed state differs from the checkpoint's (the RNGs are set anyway)."""
@@ -146,7 +147,7 @@ def restore(model: Any, state: dict[str, Any], arrays: dict[str, np.ndarray]) ->
                 for part in ("pi", "vf")
             )
         )
-    for i, env in enumerate(_dummy_vec_env(model).envs):
+    for i, env in enumerate(model.get_env().unwrapped.envs):
         if not isinstance(env, EpisodeReplay):
             return f"env {i} is not replayable (a run directory of an older rllab3)"
         obs = env.restore(state["envs"][i], arrays[f"env{i}_actions"])
